@@ -1,0 +1,92 @@
+//! Renders an FMU's `documentation/index.html` from a hand-written template and the variable
+//! table of the checked model description, so the documented names, units and defaults are the
+//! ones the binary uses.
+
+use std::fmt::Write;
+
+use crate::{Causality, CheckedDescription, Value, Variability};
+
+/// Placeholder in the template replaced by the variable table.
+pub const VARIABLES_PLACEHOLDER: &str = "<!-- @VARIABLES@ -->";
+/// Placeholder replaced by the GUID.
+pub const GUID_PLACEHOLDER: &str = "@GUID@";
+
+/// Fills the template. Fails if the template has no variable-table placeholder, so that a
+/// template edit cannot silently drop the table.
+pub fn render(template: &str, md: &CheckedDescription) -> Result<String, crate::Error> {
+    if !template.contains(VARIABLES_PLACEHOLDER) {
+        return Err(crate::Error(format!(
+            "documentation template has no {VARIABLES_PLACEHOLDER} placeholder"
+        )));
+    }
+    Ok(template
+        .replace(VARIABLES_PLACEHOLDER, &variables_table(md))
+        .replace(GUID_PLACEHOLDER, &escape(&md.raw.guid)))
+}
+
+/// An HTML table of every variable: name, causality, variability, type, unit, start, range, meaning.
+pub fn variables_table(md: &CheckedDescription) -> String {
+    let mut s = String::new();
+    s.push_str("<table class=\"variables\">\n<thead><tr><th>name</th><th>causality</th><th>variability</th><th>type</th><th>unit</th><th>start</th><th>range</th><th>value reference</th><th>meaning</th></tr></thead>\n<tbody>\n");
+    for v in &md.variables {
+        let causality = match v.causality {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        };
+        let variability = match v.variability {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        };
+        let unit = match (&v.unit, &v.display_unit) {
+            (Some(u), Some(d)) => format!("{u} (shown in {d})"),
+            (Some(u), None) => u.clone(),
+            _ => String::new(),
+        };
+        let range = match (v.min, v.max) {
+            (None, None) => String::new(),
+            (lo, hi) => format!(
+                "[{}, {}]",
+                lo.map(value_text).unwrap_or_else(|| "-inf".into()),
+                hi.map(value_text).unwrap_or_else(|| "inf".into())
+            ),
+        };
+        let _ = writeln!(
+            s,
+            "<tr><td><code>{}</code></td><td>{causality}</td><td>{variability}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            escape(&v.name),
+            v.var_type.xml_name(),
+            escape(&unit),
+            v.start
+                .map(value_text)
+                .unwrap_or_else(|| "calculated".into()),
+            escape(&range),
+            v.value_reference,
+            escape(&v.description)
+        );
+    }
+    s.push_str("</tbody>\n</table>\n");
+    s
+}
+
+fn value_text(v: Value) -> String {
+    match v {
+        Value::Real(x) => format!("{x}"),
+        Value::Integer(i) => i.to_string(),
+        Value::Boolean(b) => b.to_string(),
+    }
+}
+
+/// Escapes text for HTML element content and attribute values.
+pub fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}

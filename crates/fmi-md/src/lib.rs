@@ -1,0 +1,557 @@
+//! Build-time support for the project's FMUs: the `modelDescription/*.xml` files are the single
+//! source of truth for the variables, and this crate reads them, checks them against the FMI 2.0
+//! rules that matter to importers, generates the Rust variable table the FMU binary is compiled
+//! with, renders the HTML documentation and packs the `.fmu` archive.
+//!
+//! It runs in build scripts, so errors are plain strings that name the file and the rule.
+
+pub mod codegen;
+pub mod docs;
+pub mod model;
+pub mod pack;
+
+use std::collections::{BTreeSet, HashSet};
+use std::fmt;
+use std::path::Path;
+
+pub use model::ModelDescription;
+
+/// Base type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum VarType {
+    Real,
+    Integer,
+    Boolean,
+}
+
+impl VarType {
+    /// Name of the type element in the XML.
+    pub fn xml_name(self) -> &'static str {
+        match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+        }
+    }
+}
+
+/// FMI 2.0 causality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+    Independent,
+}
+
+/// FMI 2.0 variability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+/// FMI 2.0 `initial`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+/// A start (or min/max) value, parsed for its type.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+}
+
+/// One variable after checking, with the effective `initial` filled in.
+#[derive(Debug, Clone)]
+pub struct Variable {
+    /// 1-based position in `ModelVariables` (what `ModelStructure` indices refer to).
+    pub index: usize,
+    pub name: String,
+    pub value_reference: u32,
+    pub var_type: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// Effective `initial` (the FMI default where the XML has none); `None` for inputs and the
+    /// independent variable, which have no `initial`.
+    pub initial: Option<Initial>,
+    pub start: Option<Value>,
+    pub min: Option<Value>,
+    pub max: Option<Value>,
+    pub unit: Option<String>,
+    pub display_unit: Option<String>,
+    pub description: String,
+}
+
+/// A model description that passed every check of [`load`].
+#[derive(Debug, Clone)]
+pub struct CheckedDescription {
+    pub raw: ModelDescription,
+    pub model_identifier: String,
+    pub variables: Vec<Variable>,
+}
+
+impl CheckedDescription {
+    /// Variables of one base type, ordered by value reference (which is dense from 0).
+    pub fn of_type(&self, var_type: VarType) -> Vec<&Variable> {
+        let mut v: Vec<&Variable> = self
+            .variables
+            .iter()
+            .filter(|v| v.var_type == var_type)
+            .collect();
+        v.sort_by_key(|v| v.value_reference);
+        v
+    }
+
+    /// The declared log category names, in XML order.
+    pub fn log_categories(&self) -> Vec<&str> {
+        self.raw
+            .log_categories
+            .categories
+            .iter()
+            .map(|c| c.name.as_str())
+            .collect()
+    }
+}
+
+/// Why a model description was refused.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Error(pub String);
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Error {}
+
+macro_rules! bail {
+    ($($arg:tt)*) => { return Err(Error(format!($($arg)*))) };
+}
+
+/// The log categories the export layer writes to; every FMU must declare them.
+pub const REQUIRED_LOG_CATEGORIES: &[&str] = &[
+    "logEvents",
+    "logStatusWarning",
+    "logStatusDiscard",
+    "logStatusError",
+    "logStatusFatal",
+    "logAll",
+];
+
+/// Reads and checks a `modelDescription.xml`.
+pub fn load(path: &Path) -> Result<CheckedDescription, Error> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error(format!("{}: cannot read: {e}", path.display())))?;
+    parse(&text).map_err(|e| Error(format!("{}: {}", path.display(), e.0)))
+}
+
+/// Parses and checks the text of a `modelDescription.xml`.
+pub fn parse(text: &str) -> Result<CheckedDescription, Error> {
+    let raw: ModelDescription =
+        quick_xml::de::from_str(text).map_err(|e| Error(format!("not readable XML: {e}")))?;
+    check(raw)
+}
+
+fn check(raw: ModelDescription) -> Result<CheckedDescription, Error> {
+    if raw.fmi_version != "2.0" {
+        bail!("fmiVersion must be \"2.0\", found {:?}", raw.fmi_version);
+    }
+    if raw.guid.trim().is_empty() {
+        bail!("guid is empty");
+    }
+    if raw.model_exchange.is_some() {
+        bail!("ModelExchange is not supported by the export layer (Co-Simulation only)");
+    }
+    let Some(cs) = &raw.co_simulation else {
+        bail!("no CoSimulation element");
+    };
+    let model_identifier = cs.model_identifier.clone();
+    if !is_c_identifier(&model_identifier) {
+        bail!("modelIdentifier {model_identifier:?} is not a C identifier");
+    }
+    if !cs.can_not_use_memory_management_functions {
+        bail!(
+            "canNotUseMemoryManagementFunctions must be true: Rust allocates with its own allocator"
+        );
+    }
+    if cs.can_serialize_fmu_state && !cs.can_get_and_set_fmu_state {
+        bail!("canSerializeFMUstate requires canGetAndSetFMUstate");
+    }
+    if cs.can_be_instantiated_only_once_per_process {
+        bail!("canBeInstantiatedOnlyOncePerProcess must be false: instances share no state");
+    }
+    if cs.provides_directional_derivative {
+        bail!("providesDirectionalDerivative must be false: the export layer does not provide it");
+    }
+
+    let cats = raw
+        .log_categories
+        .categories
+        .iter()
+        .map(|c| c.name.as_str());
+    let cats: HashSet<&str> = cats.collect();
+    for required in REQUIRED_LOG_CATEGORIES {
+        if !cats.contains(required) {
+            bail!("LogCategories must declare {required:?} (the export layer logs to it)");
+        }
+    }
+
+    let mut units: HashSet<&str> = HashSet::new();
+    let mut display_units: HashSet<(&str, &str)> = HashSet::new();
+    for u in &raw.unit_definitions.units {
+        if !units.insert(u.name.as_str()) {
+            bail!("unit {:?} is defined twice", u.name);
+        }
+        for d in &u.display_units {
+            display_units.insert((u.name.as_str(), d.name.as_str()));
+        }
+    }
+
+    let mut variables = Vec::new();
+    let mut names = HashSet::new();
+    for (i, sv) in raw.model_variables.variables.iter().enumerate() {
+        let v = check_variable(i + 1, sv)?;
+        if !names.insert(v.name.clone()) {
+            bail!("variable name {:?} is used twice", v.name);
+        }
+        if let Some(unit) = &v.unit {
+            if !units.contains(unit.as_str()) {
+                bail!(
+                    "variable {:?}: unit {unit:?} is not in UnitDefinitions",
+                    v.name
+                );
+            }
+        }
+        if let Some(du) = &v.display_unit {
+            let Some(unit) = &v.unit else {
+                bail!("variable {:?}: displayUnit without unit", v.name);
+            };
+            if !display_units.contains(&(unit.as_str(), du.as_str())) {
+                bail!(
+                    "variable {:?}: displayUnit {du:?} is not defined for unit {unit:?}",
+                    v.name
+                );
+            }
+        }
+        variables.push(v);
+    }
+    if variables.is_empty() {
+        bail!("ModelVariables is empty");
+    }
+    if variables
+        .iter()
+        .filter(|v| v.causality == Causality::Independent)
+        .count()
+        > 1
+    {
+        bail!("more than one independent variable");
+    }
+
+    // Value references: dense from 0 per base type, so the binary indexes arrays by them.
+    for ty in [VarType::Real, VarType::Integer, VarType::Boolean] {
+        let mut vrs: Vec<u32> = variables
+            .iter()
+            .filter(|v| v.var_type == ty)
+            .map(|v| v.value_reference)
+            .collect();
+        vrs.sort_unstable();
+        for (expected, vr) in vrs.iter().enumerate() {
+            if *vr as usize != expected {
+                bail!(
+                    "{} value references must be 0..{} without gaps or aliases; found {vrs:?}",
+                    ty.xml_name(),
+                    vrs.len()
+                );
+            }
+        }
+    }
+
+    check_model_structure(&raw, &variables)?;
+    Ok(CheckedDescription {
+        raw,
+        model_identifier,
+        variables,
+    })
+}
+
+fn check_variable(index: usize, sv: &model::ScalarVariable) -> Result<Variable, Error> {
+    let name = sv.name.clone();
+    if name.is_empty() || name.contains(['\r', '\n', '\t']) {
+        bail!("variable #{index}: name {name:?} is empty or has CR, LF or TAB");
+    }
+    if !is_c_identifier(&name) {
+        bail!(
+            "variable {name:?}: names must be identifiers so that the Rust side can name their value references"
+        );
+    }
+    if sv.string.is_some() {
+        bail!("variable {name:?}: String variables are not supported by the export layer");
+    }
+    if sv.enumeration.is_some() {
+        bail!(
+            "variable {name:?}: use Integer with min/max instead of Enumeration (libcosim cannot set Enumerations)"
+        );
+    }
+    let typed = [
+        (VarType::Real, &sv.real),
+        (VarType::Integer, &sv.integer),
+        (VarType::Boolean, &sv.boolean),
+    ];
+    let mut found = typed
+        .iter()
+        .filter_map(|(t, a)| a.as_ref().map(|a| (*t, a)));
+    let Some((var_type, attrs)) = found.next() else {
+        bail!("variable {name:?}: no type element (Real, Integer or Boolean)");
+    };
+    if found.next().is_some() {
+        bail!("variable {name:?}: more than one type element");
+    }
+
+    let causality = match sv.causality.as_deref().unwrap_or("local") {
+        "parameter" => Causality::Parameter,
+        "calculatedParameter" => Causality::CalculatedParameter,
+        "input" => Causality::Input,
+        "output" => Causality::Output,
+        "local" => Causality::Local,
+        "independent" => Causality::Independent,
+        other => bail!("variable {name:?}: unknown causality {other:?}"),
+    };
+    let variability = match sv.variability.as_deref() {
+        None => Variability::Continuous,
+        Some("constant") => Variability::Constant,
+        Some("fixed") => Variability::Fixed,
+        Some("tunable") => Variability::Tunable,
+        Some("discrete") => Variability::Discrete,
+        Some("continuous") => Variability::Continuous,
+        Some(other) => bail!("variable {name:?}: unknown variability {other:?}"),
+    };
+    if var_type != VarType::Real && variability == Variability::Continuous {
+        bail!(
+            "variable {name:?}: only Real variables can be continuous (write variability explicitly)"
+        );
+    }
+    let written_initial = match sv.initial.as_deref() {
+        None => None,
+        Some("exact") => Some(Initial::Exact),
+        Some("approx") => Some(Initial::Approx),
+        Some("calculated") => Some(Initial::Calculated),
+        Some(other) => bail!("variable {name:?}: unknown initial {other:?}"),
+    };
+    let initial = effective_initial(&name, causality, variability, written_initial)?;
+
+    let parse = |what: &str, text: &Option<String>| -> Result<Option<Value>, Error> {
+        let Some(text) = text else { return Ok(None) };
+        let t = text.trim();
+        let value = match var_type {
+            VarType::Real => t
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .map(Value::Real),
+            VarType::Integer => t.parse::<i32>().ok().map(Value::Integer),
+            VarType::Boolean => match t {
+                "true" | "1" => Some(Value::Boolean(true)),
+                "false" | "0" => Some(Value::Boolean(false)),
+                _ => None,
+            },
+        };
+        match value {
+            Some(v) => Ok(Some(v)),
+            None => bail!(
+                "variable {name:?}: {what} {text:?} is not a valid {}",
+                var_type.xml_name()
+            ),
+        }
+    };
+    let start = parse("start", &attrs.start)?;
+    let min = parse("min", &attrs.min)?;
+    let max = parse("max", &attrs.max)?;
+
+    let needs_start = causality == Causality::Input
+        || matches!(initial, Some(Initial::Exact) | Some(Initial::Approx));
+    let forbids_start = causality == Causality::Independent || initial == Some(Initial::Calculated);
+    if needs_start && start.is_none() {
+        bail!("variable {name:?}: a start value is required (input, or initial exact/approx)");
+    }
+    if forbids_start && start.is_some() {
+        bail!(
+            "variable {name:?}: a start value is not allowed (initial calculated or independent)"
+        );
+    }
+    if let (Some(Value::Real(lo)), Some(Value::Real(s))) = (min, start) {
+        if s < lo {
+            bail!("variable {name:?}: start {s} is below min {lo}");
+        }
+    }
+    if let (Some(Value::Real(hi)), Some(Value::Real(s))) = (max, start) {
+        if s > hi {
+            bail!("variable {name:?}: start {s} is above max {hi}");
+        }
+    }
+    if let (Some(Value::Integer(lo)), Some(Value::Integer(s))) = (min, start) {
+        if s < lo {
+            bail!("variable {name:?}: start {s} is below min {lo}");
+        }
+    }
+    if let (Some(Value::Integer(hi)), Some(Value::Integer(s))) = (max, start) {
+        if s > hi {
+            bail!("variable {name:?}: start {s} is above max {hi}");
+        }
+    }
+    if var_type != VarType::Real && (attrs.unit.is_some() || attrs.display_unit.is_some()) {
+        bail!("variable {name:?}: only Real variables carry units");
+    }
+
+    Ok(Variable {
+        index,
+        name,
+        value_reference: sv.value_reference,
+        var_type,
+        causality,
+        variability,
+        initial,
+        start,
+        min,
+        max,
+        unit: attrs.unit.clone(),
+        display_unit: attrs.display_unit.clone(),
+        description: sv.description.clone().unwrap_or_default(),
+    })
+}
+
+/// The FMI 2.0 table of legal (causality, variability, initial) combinations, with defaults.
+fn effective_initial(
+    name: &str,
+    causality: Causality,
+    variability: Variability,
+    written: Option<Initial>,
+) -> Result<Option<Initial>, Error> {
+    use Causality as C;
+    use Initial as I;
+    use Variability as V;
+    let (allowed, default): (&[I], Option<I>) = match (causality, variability) {
+        (C::Parameter, V::Fixed | V::Tunable) => (&[I::Exact], Some(I::Exact)),
+        (C::CalculatedParameter, V::Fixed | V::Tunable) => {
+            (&[I::Calculated, I::Approx], Some(I::Calculated))
+        }
+        (C::Input, V::Discrete | V::Continuous) => (&[], None),
+        (C::Output, V::Constant) => (&[I::Exact], Some(I::Exact)),
+        (C::Output, V::Discrete | V::Continuous) => {
+            (&[I::Calculated, I::Exact, I::Approx], Some(I::Calculated))
+        }
+        (C::Local, V::Constant) => (&[I::Exact], Some(I::Exact)),
+        (C::Local, V::Fixed | V::Tunable) => (&[I::Calculated, I::Approx], Some(I::Calculated)),
+        (C::Local, V::Discrete | V::Continuous) => {
+            (&[I::Calculated, I::Exact, I::Approx], Some(I::Calculated))
+        }
+        (C::Independent, V::Continuous) => (&[], None),
+        _ => bail!(
+            "variable {name:?}: causality {causality:?} with variability {variability:?} is not allowed"
+        ),
+    };
+    match written {
+        None => Ok(default),
+        Some(i) if allowed.contains(&i) => Ok(Some(i)),
+        Some(i) => bail!(
+            "variable {name:?}: initial {i:?} is not allowed for causality {causality:?}, variability {variability:?}"
+        ),
+    }
+}
+
+fn check_model_structure(raw: &ModelDescription, vars: &[Variable]) -> Result<(), Error> {
+    let ms = &raw.model_structure;
+    let n = vars.len();
+    let check_list = |what: &str, list: &model::UnknownList| -> Result<Vec<usize>, Error> {
+        let mut idx = Vec::new();
+        for u in &list.unknowns {
+            if u.index == 0 || u.index > n {
+                bail!("ModelStructure/{what}: index {} is out of 1..{n}", u.index);
+            }
+            if let Some(deps) = &u.dependencies {
+                let mut last = 0;
+                let parsed: Vec<usize> = deps
+                    .split_whitespace()
+                    .map(|d| d.parse::<usize>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| {
+                        Error(format!("ModelStructure/{what}: bad dependencies {deps:?}"))
+                    })?;
+                for d in &parsed {
+                    if *d == 0 || *d > n || *d <= last {
+                        bail!(
+                            "ModelStructure/{what}: dependencies {deps:?} must be ascending indices in 1..{n}"
+                        );
+                    }
+                    last = *d;
+                }
+                if let Some(kind) = &u.dependencies_kind {
+                    if kind.split_whitespace().count() != parsed.len() {
+                        bail!(
+                            "ModelStructure/{what}: dependenciesKind length differs from dependencies"
+                        );
+                    }
+                }
+            } else if u.dependencies_kind.is_some() {
+                bail!("ModelStructure/{what}: dependenciesKind without dependencies");
+            }
+            idx.push(u.index);
+        }
+        if idx.windows(2).any(|w| w[0] >= w[1]) {
+            bail!("ModelStructure/{what}: indices must be ascending without duplicates");
+        }
+        Ok(idx)
+    };
+
+    let outputs = check_list("Outputs", &ms.outputs)?;
+    let expected: Vec<usize> = vars
+        .iter()
+        .filter(|v| v.causality == Causality::Output)
+        .map(|v| v.index)
+        .collect();
+    if outputs != expected {
+        bail!(
+            "ModelStructure/Outputs must list exactly the outputs {expected:?}, found {outputs:?}"
+        );
+    }
+    if !ms.derivatives.unknowns.is_empty() {
+        bail!("ModelStructure/Derivatives: this Co-Simulation layer declares no derivatives");
+    }
+    let initial = check_list("InitialUnknowns", &ms.initial_unknowns)?;
+    let expected: BTreeSet<usize> = vars
+        .iter()
+        .filter(|v| {
+            (v.causality == Causality::Output
+                && matches!(v.initial, Some(Initial::Approx) | Some(Initial::Calculated)))
+                || v.causality == Causality::CalculatedParameter
+        })
+        .map(|v| v.index)
+        .collect();
+    let found: BTreeSet<usize> = initial.iter().copied().collect();
+    if found != expected {
+        bail!(
+            "ModelStructure/InitialUnknowns must be exactly {expected:?} (outputs with initial approx or calculated, and calculated parameters), found {found:?}"
+        );
+    }
+    Ok(())
+}
+
+fn is_c_identifier(s: &str) -> bool {
+    let mut chars = s.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+#[cfg(test)]
+mod tests;

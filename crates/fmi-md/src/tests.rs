@@ -1,0 +1,160 @@
+use super::*;
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../modelDescription");
+
+fn minimal(vars: &str, structure: &str) -> String {
+    format!(
+        r#"<?xml version="1.0"?>
+<fmiModelDescription fmiVersion="2.0" modelName="T" guid="{{1}}">
+  <CoSimulation modelIdentifier="T" canNotUseMemoryManagementFunctions="true"/>
+  <UnitDefinitions><Unit name="m"><BaseUnit m="1"/></Unit></UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents"/><Category name="logStatusWarning"/><Category name="logStatusDiscard"/>
+    <Category name="logStatusError"/><Category name="logStatusFatal"/><Category name="logAll"/>
+  </LogCategories>
+  <ModelVariables>{vars}</ModelVariables>
+  <ModelStructure>{structure}</ModelStructure>
+</fmiModelDescription>"#
+    )
+}
+
+const GOOD_VARS: &str = r#"
+  <ScalarVariable name="u" valueReference="0" causality="input"><Real unit="m" start="1"/></ScalarVariable>
+  <ScalarVariable name="y" valueReference="1" causality="output" variability="discrete" initial="calculated"><Real/></ScalarVariable>
+  <ScalarVariable name="k" valueReference="0" causality="parameter" variability="fixed"><Integer start="2" min="1" max="3"/></ScalarVariable>"#;
+const GOOD_STRUCTURE: &str = r#"<Outputs><Unknown index="2" dependencies=""/></Outputs>
+  <InitialUnknowns><Unknown index="2"/></InitialUnknowns>"#;
+
+fn refused(vars: &str, structure: &str, needle: &str) {
+    match parse(&minimal(vars, structure)) {
+        Ok(_) => panic!("accepted, expected an error containing {needle:?}"),
+        Err(e) => assert!(e.0.contains(needle), "error {:?} lacks {needle:?}", e.0),
+    }
+}
+
+#[test]
+fn project_descriptions_pass_the_checks() {
+    for name in ["CraneController", "CranePlant"] {
+        let md = load(&std::path::Path::new(ROOT).join(format!("{name}.xml"))).unwrap();
+        assert_eq!(md.model_identifier, name);
+        assert!(md.of_type(VarType::Real).len() > 5);
+        let code = codegen::generate_rust(&md);
+        assert!(code.contains("pub mod vr"));
+    }
+}
+
+#[test]
+fn good_minimal_description_passes_and_fills_defaults() {
+    let md = parse(&minimal(GOOD_VARS, GOOD_STRUCTURE)).unwrap();
+    let k = &md.variables[2];
+    assert_eq!(k.initial, Some(Initial::Exact));
+    assert_eq!(k.start, Some(Value::Integer(2)));
+    let u = &md.variables[0];
+    assert_eq!(u.variability, Variability::Continuous);
+    assert_eq!(u.initial, None);
+}
+
+#[test]
+fn outputs_must_be_exactly_the_output_variables() {
+    refused(
+        GOOD_VARS,
+        r#"<InitialUnknowns><Unknown index="2"/></InitialUnknowns>"#,
+        "Outputs must list exactly",
+    );
+    refused(
+        GOOD_VARS,
+        r#"<Outputs><Unknown index="1"/><Unknown index="2"/></Outputs><InitialUnknowns><Unknown index="2"/></InitialUnknowns>"#,
+        "Outputs must list exactly",
+    );
+}
+
+#[test]
+fn initial_unknowns_must_be_exact_set() {
+    refused(
+        GOOD_VARS,
+        r#"<Outputs><Unknown index="2"/></Outputs>"#,
+        "InitialUnknowns must be exactly",
+    );
+}
+
+#[test]
+fn start_rules_are_enforced() {
+    refused(
+        r#"<ScalarVariable name="u" valueReference="0" causality="input"><Real/></ScalarVariable>"#,
+        "",
+        "start value is required",
+    );
+    refused(
+        r#"<ScalarVariable name="y" valueReference="0" causality="output" initial="calculated"><Real start="1"/></ScalarVariable>"#,
+        r#"<Outputs><Unknown index="1"/></Outputs><InitialUnknowns><Unknown index="1"/></InitialUnknowns>"#,
+        "not allowed",
+    );
+}
+
+#[test]
+fn illegal_combinations_and_types_are_refused() {
+    refused(
+        r#"<ScalarVariable name="u" valueReference="0" causality="input" initial="exact"><Real start="0"/></ScalarVariable>"#,
+        "",
+        "initial Exact is not allowed",
+    );
+    refused(
+        r#"<ScalarVariable name="p" valueReference="0" causality="parameter" variability="continuous"><Real start="0"/></ScalarVariable>"#,
+        "",
+        "is not allowed",
+    );
+    refused(
+        r#"<ScalarVariable name="k" valueReference="0" causality="input"><Integer start="0"/></ScalarVariable>"#,
+        "",
+        "only Real variables can be continuous",
+    );
+}
+
+#[test]
+fn value_references_must_be_dense_and_names_unique() {
+    refused(
+        r#"<ScalarVariable name="u" valueReference="3" causality="input"><Real start="0"/></ScalarVariable>"#,
+        "",
+        "without gaps",
+    );
+    refused(
+        r#"<ScalarVariable name="u" valueReference="0" causality="input"><Real start="0"/></ScalarVariable>
+           <ScalarVariable name="u" valueReference="1" causality="input"><Real start="0"/></ScalarVariable>"#,
+        "",
+        "used twice",
+    );
+}
+
+#[test]
+fn undeclared_units_are_refused() {
+    refused(
+        r#"<ScalarVariable name="u" valueReference="0" causality="input"><Real unit="kg" start="0"/></ScalarVariable>"#,
+        "",
+        "not in UnitDefinitions",
+    );
+}
+
+#[test]
+fn start_outside_range_is_refused() {
+    refused(
+        r#"<ScalarVariable name="k" valueReference="0" causality="parameter" variability="fixed"><Integer start="5" min="1" max="3"/></ScalarVariable>"#,
+        "",
+        "above max",
+    );
+}
+
+#[test]
+fn generated_literals_round_trip() {
+    let md = parse(&minimal(GOOD_VARS, GOOD_STRUCTURE)).unwrap();
+    let code = codegen::generate_rust(&md);
+    assert!(code.contains("start: Some(1.0_f64)"), "{code}");
+    assert!(code.contains("pub const k: ::fmi_export::IntegerRef = ::fmi_export::IntegerRef(0);"));
+}
+
+#[test]
+fn documentation_requires_the_table_placeholder() {
+    let md = parse(&minimal(GOOD_VARS, GOOD_STRUCTURE)).unwrap();
+    assert!(docs::render("<html></html>", &md).is_err());
+    let html = docs::render("<p>@GUID@</p><!-- @VARIABLES@ -->", &md).unwrap();
+    assert!(html.contains("<code>u</code>") && html.contains("{1}"));
+}
