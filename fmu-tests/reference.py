@@ -1,0 +1,575 @@
+"""Independent Python reference of the crane controller and plant.
+
+Written from ``shared/spec/controller.md`` only (no Rust code was read):
+
+* :class:`Controller` -- the sampled-data controller of section 5 (DOBC, law 1,
+  with ``exponent_rule`` 1 = theory eq. (42) and 2 = published), plus the two
+  comparison laws of section 6 (EDC, law 2; PSCDC, law 3) with their
+  ``integral of sin(theta) dt`` state.
+* The plant: the exact nonlinear model (1)-(2) with optional trolley friction
+  ``b_x x' + F_c tanh(x'/v_eps)`` (v_eps = 0.01), the four disturbance
+  profiles, the true ``phi_d``; integrated either with scipy ``solve_ivp``
+  DOP853 (rtol = atol = 1e-12, restarted at every communication point and at
+  every disturbance breakpoint) or with a fast plain-float RK4
+  (:class:`FastPlant`) for long closed-loop runs.
+* :func:`closed_loop` -- the Gauss-Seidel ZOH loop of section 5 with the
+  reference controller and the reference plant, recording the same signals as
+  ``cosim.run_closed_loop``.
+
+Everything here is plain Python floats + ``math`` in the hot paths.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, asdict, replace
+
+import numpy as np
+
+# ---------------------------------------------------------------------------
+# parameters
+# ---------------------------------------------------------------------------
+
+LAW_DOBC, LAW_EDC, LAW_PSCDC = 1, 2, 3
+RULE_THEORY, RULE_PUBLISHED = 1, 2
+DIST_NONE, DIST_G1, DIST_G21, DIST_G22 = 0, 1, 2, 3
+
+V_EPS = 0.01  # Coulomb-friction smoothing velocity (m/s)
+
+
+@dataclass
+class ControllerParams:
+    """Controller parameters; names and defaults as in interface.md."""
+
+    law: int = LAW_DOBC
+    exponent_rule: int = RULE_THEORY
+    M: float = 24.0
+    m: float = 12.0
+    l: float = 2.0
+    g: float = 9.8
+    kappa: float = 3.0
+    k1: float = 1.0
+    k2: float = 3.0
+    k3: float = 3.4
+    k4: float = 1.7
+    alpha: float = 0.9
+    rho_d: float = 0.01
+    k_d: float = 1.0
+    c1d: float = 2.0
+    c2d: float = 2.0
+    a1d: float = 30.0
+    a2d: float = 0.5
+    edc_kp: float = 0.3
+    edc_kd: float = 3.2
+    edc_kE: float = 1.4
+    edc_lambda: float = 1.8
+    pscdc_kp: float = 1.8
+    pscdc_kd: float = 1000.0
+    theta_limit: float = 1.3963  # 80 deg, as declared in interface.md
+
+    def exponents(self):
+        """(a1, a2, a3, a4) of the control law (40)."""
+        a = self.alpha
+        a4 = a
+        a3 = a / (2.0 - a)
+        a2 = a / (3.0 - 2.0 * a)
+        if self.exponent_rule == RULE_PUBLISHED:
+            a1 = a3
+        else:
+            a1 = a / (4.0 - 3.0 * a)
+        return a1, a2, a3, a4
+
+
+@dataclass
+class PlantParams:
+    """Plant parameters; names and defaults as in interface.md."""
+
+    M: float = 24.0
+    m: float = 12.0
+    l: float = 2.0
+    g: float = 9.8
+    x0: float = 0.0
+    x_dot0: float = 0.0
+    theta0: float = 0.0
+    theta_dot0: float = 0.0
+    disturbance: int = DIST_NONE
+    b_x: float = 0.0
+    F_c: float = 0.0
+
+
+CONTROLLER_INTEGER_PARAMS = ("law", "exponent_rule")
+PLANT_INTEGER_PARAMS = ("disturbance",)
+
+
+def controller_params(**kw) -> ControllerParams:
+    return replace(ControllerParams(), **kw)
+
+
+def plant_params(**kw) -> PlantParams:
+    return replace(PlantParams(), **kw)
+
+
+# ---------------------------------------------------------------------------
+# helpers
+# ---------------------------------------------------------------------------
+
+
+def sgn(y: float) -> float:
+    """sgn with sgn(0) = 0."""
+    if y > 0.0:
+        return 1.0
+    if y < 0.0:
+        return -1.0
+    return 0.0
+
+
+def sig(y: float, a: float) -> float:
+    """sig(y)^a = sgn(y) |y|^a (0 at y = 0)."""
+    if y > 0.0:
+        return y ** a
+    if y < 0.0:
+        return -((-y) ** a)
+    return 0.0
+
+
+class ControllerError(ValueError):
+    """A step the FMU must refuse with fmi2Error (state left unchanged)."""
+
+
+# ---------------------------------------------------------------------------
+# controller (section 5 / section 6)
+# ---------------------------------------------------------------------------
+
+
+@dataclass
+class ControllerState:
+    first: bool = True
+    zeta: float = 0.0
+    e_prev: float = 0.0
+    h_prev: float = 0.0
+    I: float = 0.0
+    phi_d_hat: float = 0.0
+    S: float = 0.0  # integral of sin(theta) dt (EDC / PSCDC)
+
+
+@dataclass
+class ControllerOutput:
+    F: float
+    phi_d_hat: float
+    d_hat: float
+    w: float
+    e: float
+
+
+class Controller:
+    """Reference of one controller instance.
+
+    ``output(inputs)`` computes steps 1-4 (what the FMU shows after
+    ExitInitializationMode, or the ``F_k`` of a step) without changing the
+    state; ``step(inputs, h)`` does steps 1-5 and returns the outputs computed
+    at the sample time (before the Euler update), i.e. what the FMU reports
+    after ``fmi2DoStep(t_k, h)``.
+    """
+
+    def __init__(self, params: ControllerParams | None = None, **kw):
+        if params is None:
+            params = ControllerParams()
+        if kw:
+            params = replace(params, **kw)
+        self.p = params
+        self.a1, self.a2, self.a3, self.a4 = params.exponents()
+        self.state = ControllerState()
+
+    # -- the law --------------------------------------------------------
+    def _compute(self, x, x_dot, theta, theta_dot, p_d, h):
+        """Steps 1-4 (+ the derivatives needed by step 5).
+
+        Returns (outputs, derivative tuple or None)."""
+        p = self.p
+        for v in (x, x_dot, theta, theta_dot, p_d):
+            if not math.isfinite(v):
+                raise ControllerError("input is not finite")
+        if abs(theta) >= p.theta_limit:
+            raise ControllerError("|theta| >= theta_limit")
+        st = self.state
+        M, m, l, g = p.M, p.m, p.l, p.g
+        s = math.sin(theta)
+        c = math.cos(theta)
+        sec = 1.0 / c
+        tan = s / c
+        cos2 = c * c
+        den = M + m * s * s  # M + m sin^2(theta)
+        td2 = theta_dot * theta_dot
+
+        if p.law == LAW_DOBC:
+            xi1 = x + l * math.log(sec + tan) - p_d
+            xi2 = x_dot + l * theta_dot * sec
+            xi3 = -g * tan
+            xi4 = -g * sec * sec * theta_dot
+            if st.first:
+                zeta, e_prev, I, phi_hat = xi4, 0.0, 0.0, 0.0
+            else:
+                zeta, e_prev, I, phi_hat = st.zeta, st.e_prev, st.I, st.phi_d_hat
+            e = zeta - xi4
+            fe = p.c1d * sig(e, p.a1d) + p.c2d * sig(e, p.a2d)
+            if st.first:
+                e_dot = 0.0
+            else:
+                e_dot = (e - e_prev) / st.h_prev
+            ed = e_dot + fe
+            mu = (-p.k4 * sig(xi4, self.a4) - p.k3 * sig(xi3, self.a3)
+                  - p.k2 * sig(xi2, self.a2) - p.k1 * sig(xi1, self.a1))
+            w = xi4 - I
+            u = (-phi_hat - 2.0 * td2 * tan + p.kappa * (cos2 / g) * w
+                 - (cos2 / g) * mu)
+            phi_u = -den * l * sec
+            F = phi_u * u - m * l * td2 * s - (M + m) * g * tan
+            out = ControllerOutput(F=F, phi_d_hat=phi_hat, d_hat=phi_hat * phi_u,
+                                   w=w, e=e)
+            zeta_dot = -g * sec * sec * (u + phi_hat + 2.0 * td2 * tan) - fe
+            return out, ("dobc", zeta, zeta_dot, phi_hat, ed, I, mu, e)
+
+        S = 0.0 if st.first else st.S
+        grav = m * s * (g * c + l * td2)
+        if p.law == LAW_EDC:
+            kp, kd, kE, lam = p.edc_kp, p.edc_kd, p.edc_kE, p.edc_lambda
+            chi = kp * (x - lam * S - p_d) - kE * s
+            chi_dot = kp * x_dot - lam * kp * s - kE * theta_dot * c
+            v = -kd * chi_dot - chi
+            F = den * v - grav
+        elif p.law == LAW_PSCDC:
+            kp, kd = p.pscdc_kp, p.pscdc_kd
+            eps = x - l * S - p_d - s / l
+            eps_dot = x_dot - l * s - c * theta_dot / l
+            F = -kp * den * math.tanh(eps) - kd * eps_dot / den - grav
+        else:
+            raise ControllerError(f"unknown law {p.law}")
+        out = ControllerOutput(F=F, phi_d_hat=0.0, d_hat=0.0, w=0.0, e=0.0)
+        return out, ("pfl", S, s)
+
+    def output(self, x, x_dot, theta, theta_dot, p_d=15.0) -> ControllerOutput:
+        """Steps 1-4 only (Initialization Mode)."""
+        out, _ = self._compute(x, x_dot, theta, theta_dot, p_d, None)
+        return out
+
+    def step(self, x, x_dot, theta, theta_dot, p_d, h) -> ControllerOutput:
+        """One fmi2DoStep: steps 1-5; returns the outputs computed at t_k."""
+        if not (h > 0.0):
+            raise ControllerError("h must be > 0")
+        out, der = self._compute(x, x_dot, theta, theta_dot, p_d, h)
+        st = self.state
+        if der[0] == "dobc":
+            _, zeta, zeta_dot, phi_hat, ed, I, mu, e = der
+            st.zeta = zeta + h * zeta_dot
+            st.phi_d_hat = phi_hat + h * (self.p.rho_d + self.p.k_d) * sgn(ed)
+            st.I = I + h * mu
+            st.e_prev = e
+            st.h_prev = h
+        else:
+            _, S, s = der
+            st.S = S + h * s
+            st.h_prev = h
+        st.first = False
+        return out
+
+
+def validate_controller_params(p: ControllerParams) -> list[str]:
+    """Names of parameters violating the conditions of sections 3-4."""
+    bad = []
+    for n in ("M", "m", "l", "g"):
+        if not getattr(p, n) > 0:
+            bad.append(n)
+    if not (0.0 < p.alpha < 1.0):
+        bad.append("alpha")
+    for n in ("kappa", "k1", "k2", "k3", "k4", "c1d", "c2d", "rho_d", "k_d"):
+        if not getattr(p, n) > 0:
+            bad.append(n)
+    if not p.a1d >= 1.0:
+        bad.append("a1d")
+    if not (0.0 < p.a2d < 1.0):
+        bad.append("a2d")
+    return bad
+
+
+# ---------------------------------------------------------------------------
+# plant
+# ---------------------------------------------------------------------------
+
+_BREAKPOINTS = {
+    DIST_NONE: (),
+    DIST_G1: (20.0,),
+    DIST_G21: (20.0,),
+    DIST_G22: (2.0, 8.0, 12.0, 20.0),
+}
+
+
+def breakpoints(profile: int):
+    return _BREAKPOINTS[profile]
+
+
+def _branch(profile: int, t: float) -> int:
+    """Index of the piece of the profile that applies at t (right-continuous,
+    except that the profile's last piece includes t = 20)."""
+    if profile == DIST_G22:
+        if t < 2.0:
+            return 0
+        if t < 8.0:
+            return 1
+        if t < 12.0:
+            return 2
+        if t <= 20.0:
+            return 3
+        return 4
+    if profile in (DIST_G1, DIST_G21):
+        return 0 if t <= 20.0 else 1
+    return 0
+
+
+_PI = math.pi
+
+
+def _d_formula(profile: int, br: int, t: float) -> float:
+    if profile == DIST_NONE:
+        return 0.0
+    if profile == DIST_G1:
+        return 5.0 * math.sin(0.4 * _PI * t) if br == 0 else 0.0
+    if profile == DIST_G21:
+        return 10.0 * math.sin(t) / (1.0 + 0.5 * t * t) if br == 0 else 0.0
+    if profile == DIST_G22:
+        if br == 0:
+            return 0.0
+        if br == 1:
+            return 5.0
+        if br == 2:
+            return -0.5 * t + 5.0
+        if br == 3:
+            return 5.0 * math.sin(0.2 * _PI * t) + 5.0
+        return 0.0
+    raise ValueError(f"unknown disturbance profile {profile}")
+
+
+def disturbance(profile: int, t: float) -> float:
+    """The profile's d(t) (N), with d = 0 for t > 20."""
+    return _d_formula(profile, _branch(profile, t), t)
+
+
+def phi_d_true(d: float, theta: float, M: float, m: float, l: float) -> float:
+    """phi_d = -d cos(theta) / ((M + m sin^2 theta) l)   (6)."""
+    s = math.sin(theta)
+    return -d * math.cos(theta) / ((M + m * s * s) * l)
+
+
+def plant_rhs(y, F, d, p: PlantParams):
+    """Exact nonlinear (1)-(2) with friction; y = (x, x', theta, theta')."""
+    x, xd, th, thd = y
+    s = math.sin(th)
+    c = math.cos(th)
+    fr = p.b_x * xd + p.F_c * math.tanh(xd / V_EPS)
+    xdd = (F + d - fr + p.m * s * (p.g * c + p.l * thd * thd)) / (p.M + p.m * s * s)
+    thdd = -(xdd * c + p.g * s) / p.l
+    return (xd, xdd, thd, thdd)
+
+
+def _pieces(profile: int, t0: float, t1: float):
+    """Split [t0, t1] at the profile's breakpoints strictly inside."""
+    tol = 1e-12 * max(1.0, abs(t1))
+    pts = [t0]
+    for b in _BREAKPOINTS[profile]:
+        if t0 + tol < b < t1 - tol:
+            pts.append(b)
+    pts.append(t1)
+    return [(pts[i], pts[i + 1]) for i in range(len(pts) - 1)]
+
+
+def ivp_step(y, F, t0, t1, p: PlantParams, rtol=1e-12, atol=1e-12):
+    """Integrate the plant over [t0, t1] with F held, scipy DOP853,
+    restarting at disturbance breakpoints. Returns the state at t1."""
+    from scipy.integrate import solve_ivp
+
+    y = list(y)
+    for a, b in _pieces(p.disturbance, t0, t1):
+        br = _branch(p.disturbance, 0.5 * (a + b))
+        prof = p.disturbance
+
+        def f(t, yy, br=br):
+            return plant_rhs(yy, F, _d_formula(prof, br, t), p)
+
+        sol = solve_ivp(f, (a, b), y, method="DOP853", rtol=rtol, atol=atol)
+        if not sol.success:
+            raise RuntimeError(sol.message)
+        y = [float(v) for v in sol.y[:, -1]]
+    return y
+
+
+def ivp_simulate(F_steps, h, p: PlantParams, rtol=1e-12, atol=1e-12):
+    """Plant driven by a ZOH force sequence F_steps[k] on [k h, (k+1) h].
+
+    Returns an array (N+1, 4) of states at t_k = k h (solve_ivp DOP853
+    restarted at every communication point and breakpoint)."""
+    y = [p.x0, p.x_dot0, p.theta0, p.theta_dot0]
+    n = len(F_steps)
+    out = np.empty((n + 1, 4))
+    out[0] = y
+    for k in range(n):
+        y = ivp_step(y, float(F_steps[k]), k * h, (k + 1) * h, p, rtol, atol)
+        out[k + 1] = y
+    return out
+
+
+class FastPlant:
+    """Classic RK4 in plain floats, ``n_sub`` substeps of at most ``dt_max``
+    per communication step, restarted at the disturbance breakpoints.
+
+    With dt_max = 2.5e-4 s its error against DOP853 (rtol 1e-12) is below
+    1e-10 m / 1e-11 rad over the paper's 20 s runs (see test_reference.py)."""
+
+    def __init__(self, p: PlantParams, dt_max: float = 2.5e-4):
+        self.p = p
+        self.dt_max = dt_max
+        self.y = (p.x0, p.x_dot0, p.theta0, p.theta_dot0)
+
+    def step(self, F: float, t0: float, t1: float):
+        p = self.p
+        M, m, l, g, bx, Fc = p.M, p.m, p.l, p.g, p.b_x, p.F_c
+        prof = p.disturbance
+        sin, cos, tanh = math.sin, math.cos, math.tanh
+        dform = _d_formula
+        x, xd, th, thd = self.y
+
+        for a, b in _pieces(prof, t0, t1):
+            br = _branch(prof, 0.5 * (a + b))
+
+            def acc(t, xd, th, thd):
+                s = sin(th)
+                c = cos(th)
+                fr = bx * xd
+                if Fc != 0.0:
+                    fr += Fc * tanh(xd / V_EPS)
+                xdd = ((F + dform(prof, br, t) - fr + m * s * (g * c + l * thd * thd))
+                       / (M + m * s * s))
+                return xdd, -(xdd * c + g * s) / l
+
+            n = max(1, int(math.ceil((b - a) / self.dt_max - 1e-9)))
+            dt = (b - a) / n
+            hd = 0.5 * dt
+            w6 = dt / 6.0
+            for i in range(n):
+                t = a + i * dt
+                a1, b1 = acc(t, xd, th, thd)
+                xd2 = xd + hd * a1
+                th2 = th + hd * thd
+                thd2 = thd + hd * b1
+                a2, b2 = acc(t + hd, xd2, th2, thd2)
+                xd3 = xd + hd * a2
+                th3 = th + hd * thd2
+                thd3 = thd + hd * b2
+                a3, b3 = acc(t + hd, xd3, th3, thd3)
+                xd4 = xd + dt * a3
+                th4 = th + dt * thd3
+                thd4 = thd + dt * b3
+                a4, b4 = acc(t + dt, xd4, th4, thd4)
+                x = x + w6 * (xd + 2.0 * xd2 + 2.0 * xd3 + xd4)
+                xd = xd + w6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+                th = th + w6 * (thd + 2.0 * thd2 + 2.0 * thd3 + thd4)
+                thd = thd + w6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+        self.y = (x, xd, th, thd)
+        return self.y
+
+
+class IvpPlant:
+    """Same interface as FastPlant, but solve_ivp DOP853 (slow, exact)."""
+
+    def __init__(self, p: PlantParams, rtol=1e-12, atol=1e-12):
+        self.p = p
+        self.rtol, self.atol = rtol, atol
+        self.y = (p.x0, p.x_dot0, p.theta0, p.theta_dot0)
+
+    def step(self, F, t0, t1):
+        self.y = tuple(ivp_step(self.y, F, t0, t1, self.p, self.rtol, self.atol))
+        return self.y
+
+
+# ---------------------------------------------------------------------------
+# closed loop (pure Python), recording format shared with cosim.py
+# ---------------------------------------------------------------------------
+
+SIGNALS = ("t", "x", "x_dot", "theta", "theta_dot", "F", "phi_d_hat",
+           "phi_d", "d", "d_hat", "w", "e")
+CSV_COLUMNS = ("t", "x", "x_dot", "theta", "theta_dot", "F", "phi_d_hat",
+               "phi_d", "d", "d_hat")
+
+
+def new_record(n_points: int) -> dict:
+    return {k: np.zeros(n_points) for k in SIGNALS}
+
+
+def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
+                p_d=15.0, integrator="rk4", dt_max=2.5e-4) -> dict:
+    """Gauss-Seidel ZOH loop of section 5 with reference controller + plant.
+
+    Row k holds the plant outputs at t_k = k h and the controller outputs
+    computed from them at t_k (F_k, held over [t_k, t_k + h]). The last row
+    (t_N = t_end) also has controller outputs (the controller is stepped once
+    more at t_N; the plant is not)."""
+    n = int(round(t_end / h))
+    rec = new_record(n + 1)
+    c = Controller(ctrl)
+    pl = FastPlant(plant, dt_max) if integrator == "rk4" else IvpPlant(plant)
+    M, m, l = plant.M, plant.m, plant.l
+    prof = plant.disturbance
+    T, X, XD, TH, THD = rec["t"], rec["x"], rec["x_dot"], rec["theta"], rec["theta_dot"]
+    FF, PH, PD, D, DH, W, E = (rec["F"], rec["phi_d_hat"], rec["phi_d"], rec["d"],
+                               rec["d_hat"], rec["w"], rec["e"])
+    step = c.step
+    for k in range(n + 1):
+        t = k * h
+        x, xd, th, thd = pl.y
+        d = disturbance(prof, t)
+        T[k] = t
+        X[k] = x
+        XD[k] = xd
+        TH[k] = th
+        THD[k] = thd
+        D[k] = d
+        PD[k] = phi_d_true(d, th, M, m, l)
+        o = step(x, xd, th, thd, p_d, h)
+        FF[k] = o.F
+        PH[k] = o.phi_d_hat
+        DH[k] = o.d_hat
+        W[k] = o.w
+        E[k] = o.e
+        if k < n:
+            pl.step(o.F, t, (k + 1) * h)
+    return rec
+
+
+# ---------------------------------------------------------------------------
+# scenarios of section 7
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    m: float
+    p_d: float
+    disturbance: int
+
+
+SCENARIOS = {
+    "G1": Scenario("G1", 12.0, 15.0, DIST_G1),
+    "G2.1": Scenario("G2.1", 16.0, 10.0, DIST_G21),
+    "G2.2": Scenario("G2.2", 16.0, 10.0, DIST_G22),
+}
+
+
+def scenario_params(name: str, law=LAW_DOBC, exponent_rule=RULE_PUBLISHED):
+    """(controller params, plant params, p_d) of a paper scenario."""
+    sc = SCENARIOS[name]
+    cp = ControllerParams(law=law, exponent_rule=exponent_rule, M=24.0, m=sc.m,
+                          l=2.0, g=9.8)
+    pp = PlantParams(M=24.0, m=sc.m, l=2.0, g=9.8, disturbance=sc.disturbance)
+    return cp, pp, sc.p_d
+
+
+def params_dict(p) -> dict:
+    return asdict(p)
