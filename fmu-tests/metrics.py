@@ -52,3 +52,72 @@ def format_metrics(m: dict) -> str:
             f"theta_max {m['theta_max']:.3f}  theta_res {m['theta_res']:.4f}  "
             f"e_max {m['e_max']:.4f}  F_max {m['F_max']:.2f}  "
             f"phi_err_max {m['phi_err_max']:.5f}")
+
+
+# ---------------------------------------------------------------------------
+# reference tables (controller.md section 7)
+# ---------------------------------------------------------------------------
+
+# "equations" rows at h = 1 ms, DOBC with exponent_rule = published
+SPEC_EQUATIONS = {
+    "G1": dict(tr=8.67, theta_max=15.06, theta_res=0.383, e_max=0.036, F_max=70.48,
+               phi_err_max=0.0028),
+    "G2.1": dict(tr=10.79, theta_max=10.17, theta_res=0.104, e_max=0.029, F_max=51.45,
+                 phi_err_max=0.0027),
+    "G2.2": dict(tr=10.87, theta_max=10.17, theta_res=0.218, e_max=0.030, F_max=56.01,
+                 phi_err_max=0.2234),
+}
+SPEC_TOL = dict(tr=0.03, theta_max=0.03, theta_res=0.01, e_max=0.003, F_max=0.2,
+                phi_err_max=0.0005)
+SPEC_TOL_PHI_G22 = 0.002
+
+# published Table 1 (None: no value in the paper)
+PAPER_TABLE1 = {
+    "G1": dict(tr=8.67, theta_max=15.05, theta_res=0.38, e_max=0.04, F_max=70.43,
+               phi_err_max=0.005),
+    "G2.1": dict(tr=10.80, theta_max=10.16, theta_res=0.11, e_max=0.0, F_max=51.44,
+                 phi_err_max=0.004),
+    "G2.2": dict(tr=10.90, theta_max=10.16, theta_res=0.21, e_max=0.0, F_max=56.05,
+                 phi_err_max=0.222),
+    "EDC G1": dict(tr=8.13, theta_max=15.61, theta_res=1.31, e_max=0.11, F_max=112.5,
+                   phi_err_max=None),
+    "PSCDC G1": dict(tr=15.86, theta_max=7.31, theta_res=2.12, e_max=0.17, F_max=43.2,
+                     phi_err_max=None),
+}
+
+# other section-7 statements checked by the tests: (value, tolerance)
+SPEC_THEORY_G1 = dict(tr_strict=(17.31, 0.05), theta_max=(10.11, 0.05), F_max=(44.7, 0.3))
+SPEC_EDC_G1 = dict(tr=(8.2, 0.2), F_max=(108.0, 1.0))
+SPEC_PSCDC_G1 = dict(tr=(16.0, 0.2), F_max=(43.2, 1.0))
+
+# tables printed by conftest.pytest_terminal_summary
+REPORT: dict[str, list[str]] = {}
+
+_FMT = dict(tr="{:8.3f}", tr_strict="{:9.3f}", theta_max="{:9.3f}", theta_res="{:9.4f}",
+            e_max="{:7.4f}", F_max="{:8.2f}", phi_err_max="{:11.5f}")
+TABLE_COLS = ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max")
+
+
+def table_header(cols=TABLE_COLS, label_width=26) -> str:
+    widths = [len(_FMT[c].format(0.0)) for c in cols]
+    return "".join([f"{'row':<{label_width}}"] + [f"{c:>{w + 1}}" for c, w in zip(cols, widths)])
+
+
+def table_row(label: str, m: dict, cols=TABLE_COLS, label_width=26) -> str:
+    parts = [f"{label:<{label_width}}"]
+    for c in cols:
+        v = m.get(c)
+        w = len(_FMT[c].format(0.0))
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            parts.append(f"{'-':>{w + 1}}")
+        else:
+            parts.append(" " + _FMT[c].format(v))
+    return "".join(parts)
+
+
+def diff_row(label: str, ours: dict, ref: dict, cols=TABLE_COLS, label_width=26) -> str:
+    d = {}
+    for c in cols:
+        a, b = ours.get(c), ref.get(c)
+        d[c] = None if a is None or b is None else a - b
+    return table_row(label, d, cols, label_width)

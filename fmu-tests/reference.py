@@ -420,10 +420,12 @@ class FastPlant:
     """Classic RK4 in plain floats, ``n_sub`` substeps of at most ``dt_max``
     per communication step, restarted at the disturbance breakpoints.
 
-    With dt_max = 2.5e-4 s its error against DOP853 (rtol 1e-12) is below
-    1e-10 m / 1e-11 rad over the paper's 20 s runs (see test_reference.py)."""
+    With the default dt_max = 5e-4 s (2 substeps per 1 ms step) it agrees with
+    DOP853 (rtol = atol = 1e-12) to about 4e-13 m in x and 1e-14 rad in theta
+    over the paper's 20 s closed-loop force sequences; test_reference.py
+    asserts < 1e-11 m and < 1e-12 rad."""
 
-    def __init__(self, p: PlantParams, dt_max: float = 2.5e-4):
+    def __init__(self, p: PlantParams, dt_max: float = 5e-4):
         self.p = p
         self.dt_max = dt_max
         self.y = (p.x0, p.x_dot0, p.theta0, p.theta_dot0)
@@ -504,13 +506,19 @@ def new_record(n_points: int) -> dict:
 
 
 def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
-                p_d=15.0, integrator="rk4", dt_max=2.5e-4) -> dict:
-    """Gauss-Seidel ZOH loop of section 5 with reference controller + plant.
+                p_d=15.0, integrator="rk4", dt_max=5e-4,
+                coupling="gauss-seidel") -> dict:
+    """Closed loop with reference controller + reference plant.
 
-    Row k holds the plant outputs at t_k = k h and the controller outputs
-    computed from them at t_k (F_k, held over [t_k, t_k + h]). The last row
-    (t_N = t_end) also has controller outputs (the controller is stepped once
-    more at t_N; the plant is not)."""
+    coupling "gauss-seidel" is the ZOH loop of section 5: row k holds the
+    plant outputs at t_k = k h and the controller outputs computed from them
+    at t_k (F_k, held over [t_k, t_k + h]). The last row (t_N = t_end) also
+    has controller outputs (the controller is stepped once more at t_N; the
+    plant is not). coupling "jacobi" feeds the plant over [t_k, t_k + h] with
+    the F computed at t_{k-1} (at k = 0 the initialization output)."""
+    if coupling not in ("gauss-seidel", "jacobi"):
+        raise ValueError(coupling)
+    jacobi = coupling == "jacobi"
     n = int(round(t_end / h))
     rec = new_record(n + 1)
     c = Controller(ctrl)
@@ -521,6 +529,8 @@ def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
     FF, PH, PD, D, DH, W, E = (rec["F"], rec["phi_d_hat"], rec["phi_d"], rec["d"],
                                rec["d_hat"], rec["w"], rec["e"])
     step = c.step
+    y0 = pl.y
+    F_prev = c.output(y0[0], y0[1], y0[2], y0[3], p_d).F
     for k in range(n + 1):
         t = k * h
         x, xd, th, thd = pl.y
@@ -539,7 +549,11 @@ def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
         W[k] = o.w
         E[k] = o.e
         if k < n:
-            pl.step(o.F, t, (k + 1) * h)
+            if jacobi:
+                pl.step(F_prev, t, (k + 1) * h)
+                F_prev = o.F
+            else:
+                pl.step(o.F, t, (k + 1) * h)
     return rec
 
 

@@ -1,0 +1,418 @@
+"""A small co-simulation master for the two crane FMUs, on FMPy's FMU2Slave.
+
+* :class:`FMUInstance` loads and instantiates one FMU, sets parameters and
+  inputs **by name** (Real, Integer and Boolean variables are dispatched to the
+  right fmi2Set*), captures the FMU's log messages per instance (a logger
+  callback through FMPy's printf proxy) and offers fast raw ctypes access
+  for hot loops.
+* :func:`run_closed_loop` couples CraneController and CranePlant
+  (Gauss-Seidel order of controller.md section 5, or Jacobi) and records every
+  signal into numpy arrays in the same format as
+  ``reference.closed_loop`` (the pure-Python loop).
+
+Row k of a record holds the plant outputs at t_k = k h and the controller
+outputs of the step starting at t_k (F_k held over [t_k, t_k + h] and the
+phi_d_hat used for it). The controller is stepped once more at t_N = t_end so
+that the last row is complete; the plant is stepped N times.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import tempfile
+from ctypes import CFUNCTYPE, POINTER, byref, c_double, c_int, c_size_t, c_uint, c_void_p
+from dataclasses import asdict, is_dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, defaultCallbacks, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE)
+
+import reference
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+FMU_DIR = REPO_ROOT / "target" / "fmu"
+CONTROLLER_FMU = FMU_DIR / "CraneController.fmu"
+PLANT_FMU = FMU_DIR / "CranePlant.fmu"
+
+STATUS_LABELS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+# ---------------------------------------------------------------------------
+# logging: one Python logger for all instances, dispatched on
+# componentEnvironment (falls back to instanceName)
+# ---------------------------------------------------------------------------
+
+_LOG_BY_ENV: dict[int, "FMUInstance"] = {}
+_LOG_BY_NAME: dict[str, "FMUInstance"] = {}
+_next_env = [1]
+
+
+def _dispatch(env, instance_name, status, category, message):
+    try:
+        name = instance_name.decode("utf-8", "replace") if instance_name else ""
+        cat = category.decode("utf-8", "replace") if category else ""
+        msg = message.decode("utf-8", "replace") if message else ""
+        inst = _LOG_BY_ENV.get(env) if env is not None else None
+        if inst is None:
+            inst = _LOG_BY_NAME.get(name)
+        entry = (int(status), cat, msg)
+        if inst is not None:
+            inst.log.append(entry)
+            if inst.echo_log:
+                print(f"[{name}] [{STATUS_LABELS[status] if 0 <= status < 6 else status}] {cat}: {msg}")
+        else:
+            print(f"[{name}] [{status}] {cat}: {msg}")
+    except Exception as exc:  # never let an exception cross the C boundary
+        print(f"logger callback failed: {exc}")
+
+
+_LOGGER_CB = fmi2CallbackLoggerTYPE(_dispatch)
+
+
+def _make_callbacks(env_id: int) -> fmi2CallbackFunctions:
+    cb = fmi2CallbackFunctions()
+    cb.logger = _LOGGER_CB
+    cb.allocateMemory = defaultCallbacks.allocateMemory
+    cb.freeMemory = defaultCallbacks.freeMemory
+    cb.componentEnvironment = env_id
+    try:
+        # FMPy's native proxy applies the printf varargs, then calls _LOGGER_CB
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(byref(cb))
+    except Exception as exc:  # pragma: no cover - the proxy ships with FMPy
+        print(f"Failed to add FMPy's logger proxy: {exc}")
+    return cb
+
+
+# raw prototypes taking plain addresses (no per-call ctypes conversions)
+_GetRealT = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
+_DoStepT = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
+
+
+class FMUError(RuntimeError):
+    pass
+
+
+# ---------------------------------------------------------------------------
+# one FMU instance
+# ---------------------------------------------------------------------------
+
+
+class FMUInstance:
+    """One instantiated Co-Simulation FMU, addressed by variable names."""
+
+    def __init__(self, fmu_path, instance_name: str | None = None,
+                 logging_on: bool = False, echo_log: bool = False,
+                 fmi_call_logger=None, guid: str | None = None):
+        self.path = str(fmu_path)
+        if not os.path.isfile(self.path):
+            raise FileNotFoundError(self.path)
+        self.md = read_model_description(self.path)
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.vr = {n: v.valueReference for n, v in self.vars.items()}
+        self.model_identifier = self.md.coSimulation.modelIdentifier
+        self.instance_name = instance_name or self.model_identifier
+        self.log: list[tuple[int, str, str]] = []
+        self.echo_log = echo_log
+        self._tmp = tempfile.mkdtemp(prefix=f"{self.model_identifier}_")
+        self.unzip_dir = extract(self.path, unzipdir=self._tmp)
+        self.slave = FMU2Slave(guid=guid if guid is not None else self.md.guid,
+                               unzipDirectory=self.unzip_dir,
+                               modelIdentifier=self.model_identifier,
+                               instanceName=self.instance_name,
+                               fmiCallLogger=fmi_call_logger)
+        self._env = _next_env[0]
+        _next_env[0] += 1
+        _LOG_BY_ENV[self._env] = self
+        _LOG_BY_NAME[self.instance_name] = self
+        self._callbacks = _make_callbacks(self._env)
+        self._freed = False
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        self.component = self.slave.component
+        # raw entry points
+        dll = self.slave.dll
+        self._raw_get = _GetRealT(("fmi2GetReal", dll))
+        self._raw_set = _GetRealT(("fmi2SetReal", dll))
+        self._raw_step = _DoStepT(("fmi2DoStep", dll))
+
+    # -- life cycle -------------------------------------------------------
+    def setup(self, start: float = 0.0, stop: float | None = None,
+              tolerance: float | None = None):
+        self.slave.setupExperiment(tolerance=tolerance, startTime=start, stopTime=stop)
+
+    def enter_init(self):
+        self.slave.enterInitializationMode()
+
+    def exit_init(self):
+        self.slave.exitInitializationMode()
+
+    def initialize(self, params: dict | None = None, inputs: dict | None = None,
+                   start: float = 0.0, stop: float | None = None):
+        """setupExperiment, enterInit, set params + inputs by name, exitInit."""
+        self.setup(start, stop)
+        self.enter_init()
+        if params:
+            self.set(params)
+        if inputs:
+            self.set(inputs)
+        self.exit_init()
+
+    def do_step(self, t: float, h: float):
+        self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+
+    def terminate(self):
+        self.slave.terminate()
+
+    def free(self):
+        if self._freed:
+            return
+        self._freed = True
+        try:
+            self.slave.freeInstance()
+        finally:
+            _LOG_BY_ENV.pop(self._env, None)
+            if _LOG_BY_NAME.get(self.instance_name) is self:
+                _LOG_BY_NAME.pop(self.instance_name, None)
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def close(self):
+        """terminate (if allowed) and free."""
+        if self._freed:
+            return
+        try:
+            self.terminate()
+        except FMICallException:
+            pass
+        self.free()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -- values by name -----------------------------------------------------
+    def set(self, values: dict | None = None, **kw):
+        """Set variables by name; Real/Integer/Boolean/String by declared type."""
+        vals = dict(values or {})
+        vals.update(kw)
+        groups: dict[str, tuple[list, list]] = {}
+        for name, value in vals.items():
+            if name not in self.vars:
+                raise KeyError(f"{self.model_identifier} has no variable {name!r}")
+            typ = self.vars[name].type
+            g = groups.setdefault(typ, ([], []))
+            g[0].append(self.vr[name])
+            g[1].append(value)
+        for typ, (vrs, vs) in groups.items():
+            if typ == "Real":
+                self.slave.setReal(vrs, [float(v) for v in vs])
+            elif typ in ("Integer", "Enumeration"):
+                self.slave.setInteger(vrs, [int(v) for v in vs])
+            elif typ == "Boolean":
+                self.slave.setBoolean(vrs, [bool(v) for v in vs])
+            elif typ == "String":
+                self.slave.setString(vrs, [str(v) for v in vs])
+            else:
+                raise TypeError(f"cannot set {typ} variables")
+
+    def get(self, names):
+        """Values of the named variables (single name -> scalar)."""
+        single = isinstance(names, str)
+        names = [names] if single else list(names)
+        out = []
+        for n in names:
+            typ = self.vars[n].type
+            if typ == "Real":
+                out.append(self.slave.getReal([self.vr[n]])[0])
+            elif typ in ("Integer", "Enumeration"):
+                out.append(self.slave.getInteger([self.vr[n]])[0])
+            elif typ == "Boolean":
+                out.append(self.slave.getBoolean([self.vr[n]])[0])
+            else:
+                out.append(self.slave.getString([self.vr[n]])[0])
+        return out[0] if single else out
+
+    def get_reals(self, names) -> list[float]:
+        return self.slave.getReal([self.vr[n] for n in names])
+
+    def vr_array(self, names):
+        """A ctypes fmi2ValueReference array for the named Real variables."""
+        for n in names:
+            if self.vars[n].type != "Real":
+                raise TypeError(f"{n} is not Real")
+        return (c_uint * len(names))(*[self.vr[n] for n in names])
+
+    def messages(self, min_status: int = 0) -> list[str]:
+        return [m for s, _, m in self.log if s >= min_status]
+
+
+def _as_dict(p) -> dict:
+    if p is None:
+        return {}
+    if is_dataclass(p):
+        return asdict(p)
+    return dict(p)
+
+
+# ---------------------------------------------------------------------------
+# closed loop
+# ---------------------------------------------------------------------------
+
+PLANT_OUT = ("x", "x_dot", "theta", "theta_dot", "d", "phi_d")
+CTRL_IN = ("x", "x_dot", "theta", "theta_dot")
+CTRL_OUT = ("F", "phi_d_hat", "d_hat", "w", "e")
+
+
+def run_closed_loop(controller_params, plant_params, h: float = 1e-3,
+                    t_end: float = 20.0, coupling: str = "gauss-seidel",
+                    p_d: float | None = None, controller_fmu=None, plant_fmu=None,
+                    plant_stop_time: bool = True) -> dict:
+    """Closed loop CraneController + CranePlant through FMPy.
+
+    controller_params / plant_params: dicts by variable name (or the
+    reference dataclasses). ``p_d`` is the controller's target input (also
+    accepted as controller_params["p_d"]).
+
+    coupling "gauss-seidel" (controller.md section 5): at t_k read plant
+    outputs -> set controller inputs -> controller doStep(t_k, h) -> read F ->
+    set plant F -> plant doStep(t_k, h).
+    coupling "jacobi": at t_k both FMUs get the outputs of the other one at
+    t_k (the plant gets the F computed at t_{k-1}; at k = 0 the controller's
+    initialization output) and then both step.
+    """
+    if coupling not in ("gauss-seidel", "jacobi"):
+        raise ValueError(coupling)
+    cparams = _as_dict(controller_params)
+    pparams = _as_dict(plant_params)
+    if "p_d" in cparams:
+        pd_in = cparams.pop("p_d")
+        p_d = pd_in if p_d is None else p_d
+    n = int(round(t_end / h))
+    ctrl = FMUInstance(controller_fmu or CONTROLLER_FMU, instance_name="controller")
+    plant = FMUInstance(plant_fmu or PLANT_FMU, instance_name="plant")
+    try:
+        plant.initialize(pparams, stop=t_end if plant_stop_time else None)
+        y0 = plant.get_reals(PLANT_OUT)
+        inputs = dict(zip(CTRL_IN, y0[:4]))
+        if p_d is not None:
+            inputs["p_d"] = p_d
+        ctrl.initialize(cparams, inputs)  # no stop time: one more step at t_N
+
+        P = np.zeros((n + 1, len(PLANT_OUT)))
+        C = np.zeros((n + 1, len(CTRL_OUT)))
+        p_out = plant.vr_array(PLANT_OUT)
+        c_in = ctrl.vr_array(CTRL_IN)
+        c_out = ctrl.vr_array(CTRL_OUT)
+        p_in = plant.vr_array(("F",))
+        a_pout = ctypes.addressof(p_out)
+        a_cin = ctypes.addressof(c_in)
+        a_cout = ctypes.addressof(c_out)
+        a_pin = ctypes.addressof(p_in)
+        pbase = P.ctypes.data
+        cbase = C.ctypes.data
+        prow = 8 * len(PLANT_OUT)
+        crow = 8 * len(CTRL_OUT)
+        npo, nci, nco = len(PLANT_OUT), len(CTRL_IN), len(CTRL_OUT)
+        pc, cc = plant.component, ctrl.component
+        pget, pset, pstep = plant._raw_get, plant._raw_set, plant._raw_step
+        cget, cset, cstep = ctrl._raw_get, ctrl._raw_set, ctrl._raw_step
+
+        def fail(who, what, k, st):
+            inst = plant if who == "plant" else ctrl
+            raise FMUError(f"{who} {what} failed at k={k} (t={k * h}) with status {st}: "
+                           + " | ".join(inst.messages(1)[-3:]))
+
+        if coupling == "gauss-seidel":
+            for k in range(n + 1):
+                t = k * h
+                pa = pbase + k * prow
+                ca = cbase + k * crow
+                st = pget(pc, a_pout, npo, pa)
+                if st > 1:
+                    fail("plant", "fmi2GetReal", k, st)
+                st = cset(cc, a_cin, nci, pa)
+                if st > 1:
+                    fail("controller", "fmi2SetReal", k, st)
+                st = cstep(cc, t, h, 1)
+                if st > 1:
+                    fail("controller", "fmi2DoStep", k, st)
+                st = cget(cc, a_cout, nco, ca)
+                if st > 1:
+                    fail("controller", "fmi2GetReal", k, st)
+                if k < n:
+                    st = pset(pc, a_pin, 1, ca)
+                    if st > 1:
+                        fail("plant", "fmi2SetReal", k, st)
+                    st = pstep(pc, t, h, 1)
+                    if st > 1:
+                        fail("plant", "fmi2DoStep", k, st)
+        else:
+            prev = np.zeros(len(CTRL_OUT))
+            st = cget(cc, a_cout, nco, prev.ctypes.data)  # initialization output
+            if st > 1:
+                fail("controller", "fmi2GetReal", 0, st)
+            pa_prev = prev.ctypes.data
+            for k in range(n + 1):
+                t = k * h
+                pa = pbase + k * prow
+                ca = cbase + k * crow
+                st = pget(pc, a_pout, npo, pa)
+                if st > 1:
+                    fail("plant", "fmi2GetReal", k, st)
+                # inputs of both from the outputs at t_k
+                st = cset(cc, a_cin, nci, pa)
+                if st > 1:
+                    fail("controller", "fmi2SetReal", k, st)
+                if k < n:
+                    st = pset(pc, a_pin, 1, pa_prev)
+                    if st > 1:
+                        fail("plant", "fmi2SetReal", k, st)
+                st = cstep(cc, t, h, 1)
+                if st > 1:
+                    fail("controller", "fmi2DoStep", k, st)
+                if k < n:
+                    st = pstep(pc, t, h, 1)
+                    if st > 1:
+                        fail("plant", "fmi2DoStep", k, st)
+                st = cget(cc, a_cout, nco, ca)
+                if st > 1:
+                    fail("controller", "fmi2GetReal", k, st)
+                pa_prev = ca
+        rec = {"t": np.arange(n + 1) * h}
+        for i, name in enumerate(PLANT_OUT):
+            rec[name] = np.ascontiguousarray(P[:, i])
+        for i, name in enumerate(CTRL_OUT):
+            rec[name] = np.ascontiguousarray(C[:, i])
+        return rec
+    finally:
+        ctrl.close()
+        plant.close()
+
+
+def run_scenario(name: str, law: int = reference.LAW_DOBC,
+                 exponent_rule: int = reference.RULE_PUBLISHED, h: float = 1e-3,
+                 t_end: float = 20.0, coupling: str = "gauss-seidel", **kw):
+    """A paper scenario through the FMUs; returns (record, p_d)."""
+    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule)
+    rec = run_closed_loop(cp, pp, h, t_end, coupling, p_d=p_d, **kw)
+    return rec, p_d
+
+
+def reference_scenario(name: str, law: int = reference.LAW_DOBC,
+                       exponent_rule: int = reference.RULE_PUBLISHED, h: float = 1e-3,
+                       t_end: float = 20.0, coupling: str = "gauss-seidel", **kw):
+    """The same scenario with the pure-Python reference loop; (record, p_d)."""
+    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule)
+    rec = reference.closed_loop(cp, pp, h, t_end, p_d, coupling=coupling, **kw)
+    return rec, p_d
+
+
+def write_csv(rec: dict, path, columns=reference.CSV_COLUMNS):
+    data = np.column_stack([rec[c] for c in columns])
+    np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="",
+               fmt="%.17g")
