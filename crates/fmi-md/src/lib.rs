@@ -5,6 +5,7 @@
 //!
 //! It runs in build scripts, so errors are plain strings that name the file and the rule.
 
+pub mod build_script;
 pub mod codegen;
 pub mod docs;
 pub mod model;

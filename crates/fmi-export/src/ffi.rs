@@ -1,0 +1,1002 @@
+//! The C edge. Each FMI function is one generic function here, instantiated per model by
+//! [`export_fmi2_cs!`](crate::export_fmi2_cs). Every one follows the same guard: null checks →
+//! state check → `catch_unwind` → the safe method on [`Instance`] → `fmi2Status`. No panic
+//! crosses into the importer.
+
+use std::ffi::{CStr, c_char, c_int};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use crate::instance::{Instance, Model, Snapshot};
+use crate::logger::{Logger, Reject};
+use crate::state::Call;
+use crate::types::*;
+use crate::uri;
+
+/// The `fmi2GetTypesPlatform` string.
+pub const TYPES_PLATFORM: &CStr = c"default";
+/// The `fmi2GetVersion` string.
+pub const VERSION: &CStr = c"2.0";
+
+/// Runs `f` on the instance behind `c` under the full guard.
+///
+/// # Safety
+/// `c` must be null or a pointer returned by `fmi2Instantiate` of this model and not yet freed.
+pub unsafe fn guarded<M: Model>(
+    c: Fmi2Component,
+    call: Call,
+    f: impl FnOnce(&mut Instance<M>) -> Result<(), Reject>,
+) -> Fmi2Status {
+    if c.is_null() {
+        return Fmi2Status::Error;
+    }
+    // SAFETY: by the caller's contract `c` came from `instantiate::<M>` (a leaked
+    // `Box<Instance<M>>`) and is not freed; the importer does not call one instance from two
+    // threads at once (FMI 2.0 §2.1.2), so this is the only reference.
+    let inst = unsafe { &mut *(c as *mut Instance<M>) };
+    if !inst.is_valid() {
+        return Fmi2Status::Error;
+    }
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        inst.check_state(call)?;
+        f(inst)
+    }));
+    match outcome {
+        Ok(Ok(())) => Fmi2Status::Ok,
+        Ok(Err(reject)) => {
+            inst.enter_failure(reject.status());
+            reject.status()
+        }
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .copied()
+                .or_else(|| payload.downcast_ref::<String>().map(String::as_str))
+                .unwrap_or("unknown cause");
+            let _ = inst.logger.error(format_args!(
+                "{}: internal error (panic: {what}); the instance is in the error state, use fmi2SetFMUstate or fmi2Reset",
+                call.name()
+            ));
+            inst.enter_failure(Fmi2Status::Error);
+            Fmi2Status::Error
+        }
+    }
+}
+
+/// A slice from an importer's pointer and length; `None` if the pointer is null while the length
+/// is not zero, or the length cannot be a real array.
+///
+/// # Safety
+/// If not null, `p` must point to `n` initialised elements valid for the call.
+unsafe fn slice_in<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+    if n == 0 {
+        return Some(&[]);
+    }
+    if p.is_null() || n > isize::MAX as usize / size_of::<T>().max(1) {
+        return None;
+    }
+    // SAFETY: non-null, length in range; the importer guarantees `n` elements (caller contract).
+    Some(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+/// Like [`slice_in`] for an output array.
+///
+/// # Safety
+/// If not null, `p` must point to `n` writable elements valid for the call, not aliased.
+unsafe fn slice_out<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+    if n == 0 {
+        return Some(&mut []);
+    }
+    if p.is_null() || n > isize::MAX as usize / size_of::<T>().max(1) {
+        return None;
+    }
+    // SAFETY: non-null, length in range; the importer guarantees `n` writable elements.
+    Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+fn null_argument(log: &mut Logger, call: Call, what: &str) -> Reject {
+    log.error(format_args!("{}: {what} is NULL", call.name()))
+}
+
+/// # Safety
+/// `instance_name`, `guid` and `resource_location` must be null or NUL-terminated strings and
+/// `functions` null or a valid `fmi2CallbackFunctions`, all for the duration of the call.
+pub unsafe fn instantiate<M: Model>(
+    instance_name: Fmi2String,
+    fmu_type: c_int,
+    guid: Fmi2String,
+    resource_location: Fmi2String,
+    functions: *const Fmi2CallbackFunctions,
+    _visible: Fmi2Boolean,
+    logging_on: Fmi2Boolean,
+) -> Fmi2Component {
+    let made = catch_unwind(|| {
+        if functions.is_null() {
+            return std::ptr::null_mut();
+        }
+        // SAFETY: non-null and valid during this call (caller contract); copied because the
+        // struct itself need not outlive fmi2Instantiate.
+        let callbacks = unsafe { *functions };
+        // SAFETY: null or NUL-terminated for the call (caller contract).
+        let name = unsafe { c_str(instance_name) }.filter(|n| !n.is_empty());
+        let mut logger = Logger::new(
+            M::info(),
+            callbacks.logger,
+            callbacks.component_environment,
+            name.unwrap_or(c"(unnamed)"),
+            logging_on != 0,
+        );
+        let id = M::info().model_identifier;
+        if name.is_none() {
+            let _ = logger.error(format_args!(
+                "fmi2Instantiate ({id}): instanceName must be a non-empty string"
+            ));
+            return std::ptr::null_mut();
+        }
+        if fmu_type != FMI2_CO_SIMULATION {
+            let _ = logger.error(format_args!(
+                "fmi2Instantiate ({id}): fmuType {fmu_type} requested, but this FMU supports only Co-Simulation (1)"
+            ));
+            return std::ptr::null_mut();
+        }
+        // SAFETY: as above.
+        let given = unsafe { c_str(guid) };
+        let expected = M::info().guid;
+        if given.map(|g| g.to_bytes()) != Some(expected.as_bytes()) {
+            let shown = given.map(|g| g.to_string_lossy()).unwrap_or("NULL".into());
+            let _ = logger.error(format_args!(
+                "fmi2Instantiate ({id}): wrong GUID {shown}; this binary is {expected}: the modelDescription.xml and the library do not belong together"
+            ));
+            return std::ptr::null_mut();
+        }
+        // SAFETY: as above.
+        let location = unsafe { c_str(resource_location) }.and_then(|l| l.to_str().ok());
+        let resources = location.and_then(uri::resource_folder);
+        if resources.is_none() {
+            logger.event(format_args!(
+                "fmi2Instantiate: resource location {location:?} is not a local file URI; this FMU reads no resources, so it is ignored"
+            ));
+        }
+        let instance = Box::new(Instance::<M>::new(logger, resources));
+        Box::into_raw(instance) as Fmi2Component
+    });
+    made.unwrap_or(std::ptr::null_mut())
+}
+
+/// # Safety
+/// `p` must be null or a NUL-terminated string valid for the call.
+unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a CStr> {
+    if p.is_null() {
+        None
+    } else {
+        // SAFETY: non-null and NUL-terminated by the caller's contract.
+        Some(unsafe { CStr::from_ptr(p) })
+    }
+}
+
+/// # Safety
+/// `c` must be null or a live instance of this model; it is invalid afterwards.
+pub unsafe fn free_instance<M: Model>(c: Fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    let _ = catch_unwind(|| {
+        let p = c as *mut Instance<M>;
+        // SAFETY: `c` is a leaked Box<Instance<M>> not yet freed (caller contract).
+        let inst = unsafe { &mut *p };
+        if !inst.is_valid() {
+            return;
+        }
+        inst.invalidate();
+        // SAFETY: the pointer came from Box::into_raw in `instantiate` and is freed only here.
+        drop(unsafe { Box::from_raw(p) });
+    });
+}
+
+/// # Safety
+/// See [`guarded`]; `categories` must point to `n` strings when `n > 0`.
+pub unsafe fn set_debug_logging<M: Model>(
+    c: Fmi2Component,
+    logging_on: Fmi2Boolean,
+    n: usize,
+    categories: *const Fmi2String,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::SetDebugLogging, |inst| {
+            let Some(names) = slice_in(categories, n) else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::SetDebugLogging,
+                    "categories",
+                ));
+            };
+            let mut parsed: [&CStr; 32] = [c""; 32];
+            if names.len() > parsed.len() {
+                return Err(inst.logger.error(format_args!(
+                    "fmi2SetDebugLogging: {} categories given; this FMU declares {}",
+                    names.len(),
+                    M::info().log_categories.len()
+                )));
+            }
+            for (slot, p) in parsed.iter_mut().zip(names) {
+                match c_str(*p) {
+                    Some(s) => *slot = s,
+                    None => {
+                        return Err(null_argument(
+                            &mut inst.logger,
+                            Call::SetDebugLogging,
+                            "a category name",
+                        ));
+                    }
+                }
+            }
+            inst.set_debug_logging(logging_on != 0, &parsed[..names.len()])
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn setup_experiment<M: Model>(
+    c: Fmi2Component,
+    tolerance_defined: Fmi2Boolean,
+    tolerance: f64,
+    start_time: f64,
+    stop_time_defined: Fmi2Boolean,
+    stop_time: f64,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::SetupExperiment, |inst| {
+            inst.setup_experiment(
+                (tolerance_defined != 0).then_some(tolerance),
+                start_time,
+                (stop_time_defined != 0).then_some(stop_time),
+            )
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn enter_initialization_mode<M: Model>(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::EnterInitializationMode, |i| {
+            i.enter_initialization_mode()
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn exit_initialization_mode<M: Model>(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::ExitInitializationMode, |i| {
+            i.exit_initialization_mode()
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn terminate<M: Model>(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe { guarded::<M>(c, Call::Terminate, |i| i.terminate()) }
+}
+
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn reset<M: Model>(c: Fmi2Component) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe { guarded::<M>(c, Call::Reset, |i| i.reset()) }
+}
+
+macro_rules! getter {
+    ($(#[$doc:meta])* $name:ident, $call:expr, $ty:ty, $method:ident) => {
+        $(#[$doc])*
+        /// # Safety
+        /// See [`guarded`]; `vr` and `value` must hold `nvr` elements.
+        pub unsafe fn $name<M: Model>(
+            c: Fmi2Component,
+            vr: *const Fmi2ValueReference,
+            nvr: usize,
+            value: *mut $ty,
+        ) -> Fmi2Status {
+            // SAFETY: contract of this function.
+            unsafe {
+                guarded::<M>(c, $call, |inst| {
+                    let (Some(vrs), Some(out)) = (slice_in(vr, nvr), slice_out(value, nvr)) else {
+                        return Err(null_argument(&mut inst.logger, $call, "vr or value"));
+                    };
+                    inst.$method(vrs, out)
+                })
+            }
+        }
+    };
+}
+
+macro_rules! setter {
+    ($name:ident, $call:expr, $ty:ty, $method:ident) => {
+        /// # Safety
+        /// See [`guarded`]; `vr` and `value` must hold `nvr` elements.
+        pub unsafe fn $name<M: Model>(
+            c: Fmi2Component,
+            vr: *const Fmi2ValueReference,
+            nvr: usize,
+            value: *const $ty,
+        ) -> Fmi2Status {
+            // SAFETY: contract of this function.
+            unsafe {
+                guarded::<M>(c, $call, |inst| {
+                    let (Some(vrs), Some(values)) = (slice_in(vr, nvr), slice_in(value, nvr))
+                    else {
+                        return Err(null_argument(&mut inst.logger, $call, "vr or value"));
+                    };
+                    inst.$method(vrs, values)
+                })
+            }
+        }
+    };
+}
+
+getter!(get_real, Call::GetReal, Fmi2Real, get_real);
+getter!(get_integer, Call::GetInteger, Fmi2Integer, get_integer);
+getter!(get_boolean, Call::GetBoolean, Fmi2Boolean, get_boolean);
+setter!(set_real, Call::SetReal, Fmi2Real, set_real);
+setter!(set_integer, Call::SetInteger, Fmi2Integer, set_integer);
+setter!(set_boolean, Call::SetBoolean, Fmi2Boolean, set_boolean);
+
+/// # Safety
+/// See [`guarded`]; `vr` must hold `nvr` elements.
+pub unsafe fn get_string<M: Model>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *mut Fmi2String,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::GetString, |inst| {
+            let (Some(vrs), Some(_)) = (slice_in(vr, nvr), slice_out(value, nvr)) else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::GetString,
+                    "vr or value",
+                ));
+            };
+            inst.string_variable(Call::GetString, vrs)
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `vr` must hold `nvr` elements.
+pub unsafe fn set_string<M: Model>(
+    c: Fmi2Component,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    value: *const Fmi2String,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::SetString, |inst| {
+            let (Some(vrs), Some(_)) = (slice_in(vr, nvr), slice_in(value, nvr)) else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::SetString,
+                    "vr or value",
+                ));
+            };
+            inst.string_variable(Call::SetString, vrs)
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `state` must be null or point to null or to a state of this model.
+pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::GetFmuState, |inst| {
+            if state.is_null() {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::GetFmuState,
+                    "FMUstate",
+                ));
+            }
+            let existing = *state as *mut Snapshot<M>;
+            // SAFETY: `*state` is null or a snapshot this model made (caller contract).
+            let reuse = existing.as_mut();
+            if let Some(new) = inst.get_state(reuse)? {
+                *state = Box::into_raw(new) as Fmi2FmuState;
+            }
+            Ok(())
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `state` must be a state of this model.
+pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::SetFmuState, |inst| {
+            // SAFETY: null or a snapshot this model made (caller contract).
+            match (state as *const Snapshot<M>).as_ref() {
+                Some(s) => inst.set_state(s),
+                None => Err(null_argument(
+                    &mut inst.logger,
+                    Call::SetFmuState,
+                    "FMUstate",
+                )),
+            }
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `state` must be null or point to null or to a state of this model.
+pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::FreeFmuState, |inst| {
+            if state.is_null() {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::FreeFmuState,
+                    "FMUstate",
+                ));
+            }
+            let p = *state as *mut Snapshot<M>;
+            // SAFETY: null or a snapshot made by Box::into_raw in this module (caller contract).
+            if let Some(s) = p.as_mut() {
+                if !s.is_valid() {
+                    return Err(inst.logger.error(format_args!(
+                        "fmi2FreeFMUstate: the state was not made by this FMU or was freed already"
+                    )));
+                }
+                s.invalidate();
+                drop(Box::from_raw(p));
+            }
+            *state = std::ptr::null_mut();
+            Ok(())
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `state` a state of this model, `size` writable.
+pub unsafe fn serialized_fmu_state_size<M: Model>(
+    c: Fmi2Component,
+    state: Fmi2FmuState,
+    size: *mut usize,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::SerializedFmuStateSize, |inst| {
+            let (Some(s), Some(size)) = ((state as *const Snapshot<M>).as_ref(), size.as_mut())
+            else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::SerializedFmuStateSize,
+                    "FMUstate or size",
+                ));
+            };
+            *size = inst.serialize_state(s)?.len();
+            Ok(())
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `bytes` must hold `size` writable bytes.
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: Fmi2Component,
+    state: Fmi2FmuState,
+    bytes: *mut Fmi2Byte,
+    size: usize,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::SerializeFmuState, |inst| {
+            let (Some(s), Some(out)) = (
+                (state as *const Snapshot<M>).as_ref(),
+                slice_out(bytes as *mut u8, size),
+            ) else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::SerializeFmuState,
+                    "FMUstate or buffer",
+                ));
+            };
+            let blob = inst.serialize_state(s)?;
+            if out.len() < blob.len() {
+                return Err(inst.logger.error(format_args!(
+                    "fmi2SerializeFMUstate: the buffer has {} bytes, the state needs {} (ask fmi2SerializedFMUstateSize)",
+                    out.len(),
+                    blob.len()
+                )));
+            }
+            out[..blob.len()].copy_from_slice(&blob);
+            Ok(())
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `bytes` must hold `size` bytes; `state` as for [`get_fmu_state`].
+pub unsafe fn deserialize_fmu_state<M: Model>(
+    c: Fmi2Component,
+    bytes: *const Fmi2Byte,
+    size: usize,
+    state: *mut Fmi2FmuState,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::DeSerializeFmuState, |inst| {
+            let (Some(blob), false) = (slice_in(bytes as *const u8, size), state.is_null()) else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::DeSerializeFmuState,
+                    "buffer or FMUstate",
+                ));
+            };
+            let core = inst.deserialize_state(blob)?;
+            let existing = *state as *mut Snapshot<M>;
+            // SAFETY: `*state` is null or a snapshot this model made (caller contract).
+            if let Some(new) = inst.snapshot_from(core, existing.as_mut())? {
+                *state = Box::into_raw(new) as Fmi2FmuState;
+            }
+            Ok(())
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn do_step<M: Model>(
+    c: Fmi2Component,
+    current_communication_point: f64,
+    communication_step_size: f64,
+    _no_set_fmu_state_prior: Fmi2Boolean,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::DoStep, |inst| {
+            inst.do_step(current_communication_point, communication_step_size)
+        })
+    }
+}
+
+/// A call this FMU's capability flags say it does not support; logged and refused.
+///
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn unsupported<M: Model>(
+    c: Fmi2Component,
+    call: Call,
+    flag: &'static str,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, call, |inst| {
+            Err(inst
+                .logger
+                .error(format_args!("{}: not supported ({flag})", call.name())))
+        })
+    }
+}
+
+/// `fmi2GetStatus`, `fmi2GetIntegerStatus`, `fmi2GetStringStatus` and the unsupported kinds of
+/// the Real and Boolean ones: `fmi2Discard`, as FMI 2.0 §4.2.3 asks.
+fn status_not_available(inst: &mut Instance<impl Model>, call: Call, kind: c_int) -> Reject {
+    inst.logger.reject(
+        Fmi2Status::Discard,
+        format_args!(
+            "{}: status kind {kind} is not available (this FMU steps synchronously)",
+            call.name()
+        ),
+    )
+}
+
+/// # Safety
+/// See [`guarded`]; `value` must be writable.
+pub unsafe fn get_real_status<M: Model>(
+    c: Fmi2Component,
+    kind: c_int,
+    value: *mut f64,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::GetRealStatus, |inst| {
+            let Some(out) = value.as_mut() else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::GetRealStatus,
+                    "value",
+                ));
+            };
+            if kind == FMI2_LAST_SUCCESSFUL_TIME {
+                *out = inst.last_successful_time();
+                Ok(())
+            } else {
+                Err(status_not_available(inst, Call::GetRealStatus, kind))
+            }
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `value` must be writable.
+pub unsafe fn get_boolean_status<M: Model>(
+    c: Fmi2Component,
+    kind: c_int,
+    value: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::GetBooleanStatus, |inst| {
+            let Some(out) = value.as_mut() else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::GetBooleanStatus,
+                    "value",
+                ));
+            };
+            if kind == FMI2_TERMINATED {
+                // The FMU never asks the master to stop.
+                *out = FMI2_FALSE;
+                Ok(())
+            } else {
+                Err(status_not_available(inst, Call::GetBooleanStatus, kind))
+            }
+        })
+    }
+}
+
+/// `fmi2GetStatus`, `fmi2GetIntegerStatus` and `fmi2GetStringStatus`.
+///
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn get_other_status<M: Model>(c: Fmi2Component, call: Call, kind: c_int) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe { guarded::<M>(c, call, |inst| Err(status_not_available(inst, call, kind))) }
+}
+
+/// Exports the 34 FMI 2.0 common and Co-Simulation functions for one model type. Use once per
+/// cdylib.
+#[macro_export]
+macro_rules! export_fmi2_cs {
+    ($model:ty) => {
+        mod fmi2_exports {
+            #![allow(non_snake_case, clippy::missing_safety_doc)]
+            use super::*;
+            use std::ffi::{c_char, c_int};
+            use $crate::ffi;
+            use $crate::state::Call;
+            use $crate::types::*;
+            type Model = $model;
+
+            #[unsafe(no_mangle)]
+            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+                ffi::TYPES_PLATFORM.as_ptr()
+            }
+            #[unsafe(no_mangle)]
+            pub extern "C" fn fmi2GetVersion() -> *const c_char {
+                ffi::VERSION.as_ptr()
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetDebugLogging(
+                c: Fmi2Component,
+                on: Fmi2Boolean,
+                n: usize,
+                cats: *const Fmi2String,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::set_debug_logging::<Model>(c, on, n, cats) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2Instantiate(
+                name: Fmi2String,
+                ty: c_int,
+                guid: Fmi2String,
+                res: Fmi2String,
+                f: *const Fmi2CallbackFunctions,
+                visible: Fmi2Boolean,
+                log: Fmi2Boolean,
+            ) -> Fmi2Component {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::instantiate::<Model>(name, ty, guid, res, f, visible, log) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::free_instance::<Model>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: Fmi2Component,
+                tol_def: Fmi2Boolean,
+                tol: f64,
+                start: f64,
+                stop_def: Fmi2Boolean,
+                stop: f64,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::setup_experiment::<Model>(c, tol_def, tol, start, stop_def, stop) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::enter_initialization_mode::<Model>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::exit_initialization_mode::<Model>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::terminate::<Model>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::reset::<Model>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetReal(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *mut Fmi2Real,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_real::<Model>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetInteger(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *mut Fmi2Integer,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_integer::<Model>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetBoolean(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *mut Fmi2Boolean,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_boolean::<Model>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetString(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *mut Fmi2String,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_string::<Model>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetReal(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *const Fmi2Real,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::set_real::<Model>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetInteger(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *const Fmi2Integer,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::set_integer::<Model>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetBoolean(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *const Fmi2Boolean,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::set_boolean::<Model>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetString(
+                c: Fmi2Component,
+                vr: *const Fmi2ValueReference,
+                n: usize,
+                v: *const Fmi2String,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::set_string::<Model>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetFMUstate(
+                c: Fmi2Component,
+                s: *mut Fmi2FmuState,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_fmu_state::<Model>(c, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetFMUstate(
+                c: Fmi2Component,
+                s: Fmi2FmuState,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::set_fmu_state::<Model>(c, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2FreeFMUstate(
+                c: Fmi2Component,
+                s: *mut Fmi2FmuState,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::free_fmu_state::<Model>(c, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+                c: Fmi2Component,
+                s: Fmi2FmuState,
+                size: *mut usize,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::serialized_fmu_state_size::<Model>(c, s, size) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(
+                c: Fmi2Component,
+                s: Fmi2FmuState,
+                b: *mut Fmi2Byte,
+                size: usize,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::serialize_fmu_state::<Model>(c, s, b, size) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: Fmi2Component,
+                b: *const Fmi2Byte,
+                size: usize,
+                s: *mut Fmi2FmuState,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::deserialize_fmu_state::<Model>(c, b, size, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: Fmi2Component,
+                _u: *const Fmi2ValueReference,
+                _nu: usize,
+                _z: *const Fmi2ValueReference,
+                _nz: usize,
+                _dv: *const Fmi2Real,
+                _dz: *mut Fmi2Real,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe {
+                    ffi::unsupported::<Model>(
+                        c,
+                        Call::GetDirectionalDerivative,
+                        "providesDirectionalDerivative=false",
+                    )
+                }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: Fmi2Component,
+                _vr: *const Fmi2ValueReference,
+                _n: usize,
+                _order: *const Fmi2Integer,
+                _v: *const Fmi2Real,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe {
+                    ffi::unsupported::<Model>(
+                        c,
+                        Call::SetRealInputDerivatives,
+                        "canInterpolateInputs=false",
+                    )
+                }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: Fmi2Component,
+                _vr: *const Fmi2ValueReference,
+                _n: usize,
+                _order: *const Fmi2Integer,
+                _v: *mut Fmi2Real,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe {
+                    ffi::unsupported::<Model>(
+                        c,
+                        Call::GetRealOutputDerivatives,
+                        "maxOutputDerivativeOrder=0",
+                    )
+                }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2DoStep(
+                c: Fmi2Component,
+                t: f64,
+                h: f64,
+                no_prior: Fmi2Boolean,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::do_step::<Model>(c, t, h, no_prior) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe {
+                    ffi::unsupported::<Model>(c, Call::CancelStep, "canRunAsynchronuously=false")
+                }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetStatus(
+                c: Fmi2Component,
+                kind: c_int,
+                _v: *mut Fmi2Status,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_other_status::<Model>(c, Call::GetStatus, kind) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetRealStatus(
+                c: Fmi2Component,
+                kind: c_int,
+                v: *mut Fmi2Real,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_real_status::<Model>(c, kind, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(
+                c: Fmi2Component,
+                kind: c_int,
+                _v: *mut Fmi2Integer,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_other_status::<Model>(c, Call::GetIntegerStatus, kind) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(
+                c: Fmi2Component,
+                kind: c_int,
+                v: *mut Fmi2Boolean,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_boolean_status::<Model>(c, kind, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetStringStatus(
+                c: Fmi2Component,
+                kind: c_int,
+                _v: *mut Fmi2String,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_other_status::<Model>(c, Call::GetStringStatus, kind) }
+            }
+        }
+        pub use fmi2_exports::*;
+    };
+}

@@ -1,0 +1,245 @@
+//! Logging through the importer's `fmi2CallbackLogger`.
+//!
+//! Messages are formatted into a buffer reserved at instantiation, so logging allocates
+//! nothing, and are always passed through a `"%s"` format because every importer treats the
+//! message argument as a printf format. Only categories the model description declares are
+//! used, and only enabled ones are sent: filtering is the FMU's job.
+
+use std::ffi::{CStr, CString, c_int, c_void};
+use std::fmt;
+
+use crate::info::ModelInfo;
+use crate::types::{Fmi2CallbackLogger, Fmi2Status};
+
+/// Longest message sent, in bytes; longer ones are cut and end in "...".
+pub const MESSAGE_CAPACITY: usize = 1024;
+
+/// The standard categories the layer writes to. `fmi-md` refuses a model description that does
+/// not declare all of them, so their lookup cannot fail for a generated model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Category {
+    Events,
+    Warning,
+    Discard,
+    Error,
+    Fatal,
+}
+
+impl Category {
+    /// The XML name of the category.
+    pub fn name(self) -> &'static str {
+        match self {
+            Category::Events => "logEvents",
+            Category::Warning => "logStatusWarning",
+            Category::Discard => "logStatusDiscard",
+            Category::Error => "logStatusError",
+            Category::Fatal => "logStatusFatal",
+        }
+    }
+
+    /// The category a message with this status belongs to.
+    pub fn of_status(status: Fmi2Status) -> Category {
+        match status {
+            Fmi2Status::Ok | Fmi2Status::Pending => Category::Events,
+            Fmi2Status::Warning => Category::Warning,
+            Fmi2Status::Discard => Category::Discard,
+            Fmi2Status::Error => Category::Error,
+            Fmi2Status::Fatal => Category::Fatal,
+        }
+    }
+}
+
+/// Proof that a failure was logged: the only way to make one is [`Logger::reject`], so every
+/// non-OK status the layer returns has a logged reason.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[must_use]
+pub struct Reject {
+    status: Fmi2Status,
+}
+
+impl Reject {
+    /// The status to return.
+    pub fn status(self) -> Fmi2Status {
+        self.status
+    }
+}
+
+/// The logger of one instance.
+pub struct Logger {
+    callback: Option<Fmi2CallbackLogger>,
+    environment: *mut c_void,
+    instance_name: CString,
+    /// Declared category names as C strings, in XML order.
+    categories: Vec<CString>,
+    enabled: Vec<bool>,
+    /// Index of `logAll`, which enables every category.
+    all: Option<usize>,
+    buffer: Vec<u8>,
+}
+
+impl Logger {
+    /// A logger for one instance. Debug categories (`logEvents`, `logAll`) follow `logging_on`;
+    /// the status categories (warning, discard, error, fatal) start enabled, so that an importer
+    /// that instantiates with logging off (FMPy's default) still learns why a call failed.
+    pub fn new(
+        info: &'static ModelInfo,
+        callback: Option<Fmi2CallbackLogger>,
+        environment: *mut c_void,
+        instance_name: &CStr,
+        logging_on: bool,
+    ) -> Self {
+        let categories: Vec<CString> = info
+            .log_categories
+            .iter()
+            .map(|c| CString::new(*c).unwrap_or_default())
+            .collect();
+        let status_names = [
+            Category::Warning.name(),
+            Category::Discard.name(),
+            Category::Error.name(),
+            Category::Fatal.name(),
+        ];
+        let enabled = info
+            .log_categories
+            .iter()
+            .map(|c| logging_on || status_names.contains(c))
+            .collect();
+        Logger {
+            callback,
+            environment,
+            instance_name: instance_name.to_owned(),
+            categories,
+            enabled,
+            all: info.log_category("logAll"),
+            buffer: Vec::with_capacity(MESSAGE_CAPACITY + 1),
+        }
+    }
+
+    /// The instance name given to `fmi2Instantiate`.
+    pub fn instance_name(&self) -> &CStr {
+        &self.instance_name
+    }
+
+    /// `fmi2SetDebugLogging` with no category names: every category on or off.
+    pub fn set_all(&mut self, on: bool) {
+        self.enabled.iter_mut().for_each(|e| *e = on);
+    }
+
+    /// Index of a declared category name.
+    pub fn category_index(&self, name: &CStr) -> Option<usize> {
+        self.categories.iter().position(|c| c.as_c_str() == name)
+    }
+
+    /// Enables or disables one declared category by index.
+    pub fn set_enabled(&mut self, index: usize, on: bool) {
+        if let Some(e) = self.enabled.get_mut(index) {
+            *e = on;
+        }
+    }
+
+    /// Whether messages of this category are sent.
+    pub fn is_enabled(&self, category: Category) -> bool {
+        let on = |i: Option<usize>| {
+            i.and_then(|i| self.enabled.get(i).copied())
+                .unwrap_or(false)
+        };
+        on(self.index_of(category)) || on(self.all)
+    }
+
+    fn index_of(&self, category: Category) -> Option<usize> {
+        let name = category.name().as_bytes();
+        self.categories.iter().position(|c| c.as_bytes() == name)
+    }
+
+    /// Sends a message if its category is enabled.
+    pub fn log(&mut self, status: Fmi2Status, category: Category, args: fmt::Arguments<'_>) {
+        let Some(callback) = self.callback else {
+            return;
+        };
+        if !self.is_enabled(category) {
+            return;
+        }
+        let Some(index) = self.index_of(category) else {
+            return;
+        };
+        self.buffer.clear();
+        let mut writer = BoundedWriter {
+            buffer: &mut self.buffer,
+            truncated: false,
+        };
+        let _ = fmt::write(&mut writer, args);
+        if writer.truncated {
+            self.buffer.extend_from_slice(b"...");
+        }
+        self.buffer.push(0);
+        let status = if status == Fmi2Status::Pending {
+            Fmi2Status::Ok
+        } else {
+            status
+        };
+        // SAFETY: the callback was supplied by the importer in fmi2Instantiate and stays valid
+        // for the instance's lifetime (FMI 2.0 §2.1.5). Every pointer passed is a NUL-terminated
+        // string owned by this logger that outlives the call, and the message goes through a
+        // "%s" format so no `%` in it is interpreted.
+        unsafe {
+            callback(
+                self.environment,
+                self.instance_name.as_ptr(),
+                status as c_int,
+                self.categories[index].as_ptr(),
+                c"%s".as_ptr(),
+                self.buffer.as_ptr(),
+            );
+        }
+    }
+
+    /// Logs an informational event (`logEvents`).
+    pub fn event(&mut self, args: fmt::Arguments<'_>) {
+        self.log(Fmi2Status::Ok, Category::Events, args);
+    }
+
+    /// Logs a warning that does not change the call's outcome.
+    pub fn warning(&mut self, args: fmt::Arguments<'_>) {
+        self.log(Fmi2Status::Warning, Category::Warning, args);
+    }
+
+    /// Logs why a call fails and returns the token that lets it fail.
+    pub fn reject(&mut self, status: Fmi2Status, args: fmt::Arguments<'_>) -> Reject {
+        let status = match status {
+            Fmi2Status::Ok | Fmi2Status::Pending => Fmi2Status::Error,
+            s => s,
+        };
+        self.log(status, Category::of_status(status), args);
+        Reject { status }
+    }
+
+    /// Shorthand for `reject(Fmi2Status::Error, ..)`.
+    pub fn error(&mut self, args: fmt::Arguments<'_>) -> Reject {
+        self.reject(Fmi2Status::Error, args)
+    }
+}
+
+/// Writes into a buffer of fixed capacity; a NUL would end the C string early and `#` is the
+/// FMI logger's escape character, so both are replaced.
+struct BoundedWriter<'a> {
+    buffer: &'a mut Vec<u8>,
+    truncated: bool,
+}
+
+impl fmt::Write for BoundedWriter<'_> {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        for &b in s.as_bytes() {
+            let needed = if b == b'#' { 2 } else { 1 };
+            if self.buffer.len() + needed > MESSAGE_CAPACITY - 3 {
+                self.truncated = true;
+                return Ok(());
+            }
+            match b {
+                0 => self.buffer.push(b'?'),
+                b'#' => self.buffer.extend_from_slice(b"##"),
+                _ => self.buffer.push(b),
+            }
+        }
+        Ok(())
+    }
+}

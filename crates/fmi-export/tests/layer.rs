@@ -1,0 +1,811 @@
+//! The export layer through its C functions, with a small model that integrates its input
+//! (y' = k·u), panics when u = 666 and fails fatally when u = -666.
+
+mod common;
+
+use std::ffi::{CString, c_int};
+use std::ptr::{null, null_mut};
+
+use common::{Recorder, callbacks};
+use fmi_export::types::*;
+use fmi_export::{
+    Call, Causality, Initial, IntegerRef, Logger, Model, ModelInfo, RealRef, Reject, Snapshot,
+    State, Variability, VariableInfo, Variables,
+};
+use serde::{Deserialize, Serialize};
+
+const U: RealRef = RealRef(0);
+const Y: RealRef = RealRef(1);
+const K: RealRef = RealRef(2);
+const STEPS: IntegerRef = IntegerRef(0);
+
+static INFO: ModelInfo = ModelInfo {
+    model_identifier: "Toy",
+    guid: "{toy-guid}",
+    reals: &[
+        VariableInfo {
+            name: "u",
+            causality: Causality::Input,
+            variability: Variability::Continuous,
+            initial: None,
+            start: Some(0.0),
+            min: None,
+            max: None,
+        },
+        VariableInfo {
+            name: "y",
+            causality: Causality::Output,
+            variability: Variability::Continuous,
+            initial: Some(Initial::Calculated),
+            start: None,
+            min: None,
+            max: None,
+        },
+        VariableInfo {
+            name: "k",
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            initial: Some(Initial::Exact),
+            start: Some(1.0),
+            min: None,
+            max: None,
+        },
+    ],
+    integers: &[VariableInfo {
+        name: "steps",
+        causality: Causality::Output,
+        variability: Variability::Discrete,
+        initial: Some(Initial::Calculated),
+        start: None,
+        min: None,
+        max: None,
+    }],
+    booleans: &[VariableInfo {
+        name: "flag",
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        initial: Some(Initial::Exact),
+        start: Some(false),
+        min: None,
+        max: None,
+    }],
+    log_categories: &[
+        "logEvents",
+        "logStatusWarning",
+        "logStatusDiscard",
+        "logStatusError",
+        "logStatusFatal",
+        "logAll",
+    ],
+};
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Toy {
+    y: f64,
+    steps: i32,
+}
+
+impl Model for Toy {
+    fn info() -> &'static ModelInfo {
+        &INFO
+    }
+    fn new() -> Self {
+        Toy { y: 0.0, steps: 0 }
+    }
+    fn calculate_outputs(
+        &mut self,
+        vars: &mut Variables,
+        _t: f64,
+        _log: &mut Logger,
+    ) -> Result<(), Reject> {
+        vars.set_real(Y, self.y);
+        vars.set_integer(STEPS, self.steps);
+        Ok(())
+    }
+    fn exit_initialization(
+        &mut self,
+        vars: &mut Variables,
+        _t: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let k = vars.real(K);
+        if k <= 0.0 {
+            return Err(log.error(format_args!("parameter k = {k} violates k > 0")));
+        }
+        vars.set_real(Y, self.y);
+        vars.set_integer(STEPS, self.steps);
+        Ok(())
+    }
+    fn do_step(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        h: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let u = vars.real(U);
+        if u == 666.0 {
+            panic!("forced panic inside the model");
+        }
+        if u == -666.0 {
+            return Err(log.reject(Fmi2Status::Fatal, format_args!("forced fatal at t = {t}")));
+        }
+        if !u.is_finite() {
+            return Err(log.error(format_args!("input u = {u} is not finite")));
+        }
+        self.y += vars.real(K) * u * h;
+        self.steps += 1;
+        vars.set_real(Y, self.y);
+        vars.set_integer(STEPS, self.steps);
+        Ok(())
+    }
+}
+
+fmi_export::export_fmi2_cs!(crate::Toy);
+
+/// One instance with its recorder; freed on drop.
+struct Fmu {
+    c: Fmi2Component,
+    log: Box<Recorder>,
+}
+
+impl Fmu {
+    fn new() -> Self {
+        Self::with_guid("{toy-guid}").expect("instantiate")
+    }
+    fn with_guid(guid: &str) -> Option<Self> {
+        let log = Box::new(Recorder::default());
+        let f = callbacks(&log);
+        let guid = CString::new(guid).unwrap();
+        // SAFETY: valid strings and callbacks for the duration of the call.
+        let c = unsafe {
+            fmi2Instantiate(
+                c"toy".as_ptr(),
+                FMI2_CO_SIMULATION,
+                guid.as_ptr(),
+                c"file:///tmp/toy/resources".as_ptr(),
+                &f,
+                0,
+                1,
+            )
+        };
+        (!c.is_null()).then_some(Fmu { c, log })
+    }
+    fn setup(&self) -> Fmi2Status {
+        // SAFETY: live instance.
+        unsafe { fmi2SetupExperiment(self.c, 0, 0.0, 0.0, 1, 10.0) }
+    }
+    fn init(&self) {
+        assert_eq!(self.setup(), Fmi2Status::Ok);
+        // SAFETY: live instance.
+        unsafe {
+            assert_eq!(fmi2EnterInitializationMode(self.c), Fmi2Status::Ok);
+            assert_eq!(fmi2ExitInitializationMode(self.c), Fmi2Status::Ok);
+        }
+    }
+    fn set(&self, vr: u32, v: f64) -> Fmi2Status {
+        // SAFETY: live instance, one-element arrays.
+        unsafe { fmi2SetReal(self.c, &vr, 1, &v) }
+    }
+    fn get(&self, vr: u32) -> (Fmi2Status, f64) {
+        let mut v = f64::NAN;
+        // SAFETY: live instance, one-element arrays.
+        let s = unsafe { fmi2GetReal(self.c, &vr, 1, &mut v) };
+        (s, v)
+    }
+    fn step(&self, t: f64, h: f64) -> Fmi2Status {
+        // SAFETY: live instance.
+        unsafe { fmi2DoStep(self.c, t, h, 1) }
+    }
+    fn snapshot(&self) -> Fmi2FmuState {
+        let mut s: Fmi2FmuState = null_mut();
+        // SAFETY: live instance, out-pointer to a null state.
+        assert_eq!(unsafe { fmi2GetFMUstate(self.c, &mut s) }, Fmi2Status::Ok);
+        s
+    }
+    fn serialize(&self, s: Fmi2FmuState) -> Vec<u8> {
+        let mut size = 0usize;
+        // SAFETY: live instance and state; buffer of the reported size.
+        unsafe {
+            assert_eq!(
+                fmi2SerializedFMUstateSize(self.c, s, &mut size),
+                Fmi2Status::Ok
+            );
+            let mut buf = vec![0u8; size];
+            assert_eq!(
+                fmi2SerializeFMUstate(self.c, s, buf.as_mut_ptr() as *mut Fmi2Byte, size),
+                Fmi2Status::Ok
+            );
+            buf
+        }
+    }
+    fn free_state(&self, mut s: Fmi2FmuState) {
+        // SAFETY: live instance and a state it made.
+        assert_eq!(unsafe { fmi2FreeFMUstate(self.c, &mut s) }, Fmi2Status::Ok);
+        assert!(s.is_null());
+    }
+}
+
+impl Drop for Fmu {
+    fn drop(&mut self) {
+        // SAFETY: the instance is live and freed once.
+        unsafe { fmi2FreeInstance(self.c) };
+    }
+}
+
+/// Brings a fresh instance into `state` through legal calls.
+fn in_state(state: State) -> Fmu {
+    let f = Fmu::new();
+    // SAFETY: live instance throughout.
+    unsafe {
+        match state {
+            // Set up, as every master does first; the state stays Instantiated.
+            State::Instantiated => assert_eq!(f.setup(), Fmi2Status::Ok),
+            State::InitializationMode => {
+                assert_eq!(f.setup(), Fmi2Status::Ok);
+                assert_eq!(fmi2EnterInitializationMode(f.c), Fmi2Status::Ok);
+            }
+            State::StepComplete => f.init(),
+            State::Terminated => {
+                f.init();
+                assert_eq!(fmi2Terminate(f.c), Fmi2Status::Ok);
+            }
+            State::Error => {
+                f.init();
+                assert_eq!(f.step(0.0, -1.0), Fmi2Status::Error);
+            }
+            State::Fatal => {
+                f.init();
+                assert_eq!(f.set(U.0, -666.0), Fmi2Status::Ok);
+                assert_eq!(f.step(0.0, 0.1), Fmi2Status::Fatal);
+            }
+        }
+    }
+    f.log.take();
+    f
+}
+
+/// Makes `call` with arguments that are valid apart from the state, and returns the status.
+fn make_call(f: &Fmu, call: Call) -> Fmi2Status {
+    let c = f.c;
+    let vr_u = U.0;
+    let vr_y = Y.0;
+    let mut real = 0.0;
+    let mut int: c_int = 0;
+    let mut boolean: Fmi2Boolean = 0;
+    let mut string: Fmi2String = null();
+    let cat = c"logEvents".as_ptr();
+    // SAFETY: live instance; every pointer is to a local that outlives the call.
+    unsafe {
+        match call {
+            Call::SetDebugLogging => fmi2SetDebugLogging(c, 1, 1, &cat),
+            Call::FreeInstance => Fmi2Status::Ok, // checked separately: it ends the instance
+            Call::SetupExperiment => fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
+            Call::EnterInitializationMode => fmi2EnterInitializationMode(c),
+            Call::ExitInitializationMode => fmi2ExitInitializationMode(c),
+            Call::Terminate => fmi2Terminate(c),
+            Call::Reset => fmi2Reset(c),
+            Call::GetReal => fmi2GetReal(c, &vr_y, 1, &mut real),
+            Call::GetInteger => fmi2GetInteger(c, &STEPS.0, 1, &mut int),
+            Call::GetBoolean => fmi2GetBoolean(c, &0, 1, &mut boolean),
+            Call::GetString => fmi2GetString(c, null(), 0, &mut string),
+            Call::SetReal => fmi2SetReal(c, &vr_u, 1, &1.0),
+            Call::SetInteger => fmi2SetInteger(c, null(), 0, null()),
+            Call::SetBoolean => fmi2SetBoolean(c, null(), 0, null()),
+            Call::SetString => fmi2SetString(c, null(), 0, null()),
+            Call::GetFmuState => {
+                let mut s: Fmi2FmuState = null_mut();
+                let st = fmi2GetFMUstate(c, &mut s);
+                if !s.is_null() {
+                    fmi2FreeFMUstate(c, &mut s);
+                }
+                st
+            }
+            Call::SetFmuState
+            | Call::FreeFmuState
+            | Call::SerializedFmuStateSize
+            | Call::SerializeFmuState
+            | Call::DeSerializeFmuState => {
+                // A state taken in another instance of the same model is valid here.
+                let other = Fmu::new();
+                let s = other.snapshot();
+                let blob = other.serialize(s);
+                let st = match call {
+                    Call::SetFmuState => fmi2SetFMUstate(c, s),
+                    Call::FreeFmuState => {
+                        let mut s2 = s;
+                        return fmi2FreeFMUstate(c, &mut s2);
+                    }
+                    Call::SerializedFmuStateSize => {
+                        let mut n = 0usize;
+                        fmi2SerializedFMUstateSize(c, s, &mut n)
+                    }
+                    Call::SerializeFmuState => {
+                        let mut buf = vec![0u8; blob.len()];
+                        fmi2SerializeFMUstate(c, s, buf.as_mut_ptr() as *mut Fmi2Byte, buf.len())
+                    }
+                    _ => {
+                        let mut out: Fmi2FmuState = null_mut();
+                        let st = fmi2DeSerializeFMUstate(
+                            c,
+                            blob.as_ptr() as *const Fmi2Byte,
+                            blob.len(),
+                            &mut out,
+                        );
+                        if !out.is_null() {
+                            other.free_state(out);
+                        }
+                        st
+                    }
+                };
+                other.free_state(s);
+                st
+            }
+            Call::GetDirectionalDerivative => {
+                fmi2GetDirectionalDerivative(c, null(), 0, null(), 0, null(), null_mut())
+            }
+            Call::SetRealInputDerivatives => {
+                fmi2SetRealInputDerivatives(c, null(), 0, null(), null())
+            }
+            Call::GetRealOutputDerivatives => {
+                fmi2GetRealOutputDerivatives(c, null(), 0, null(), null_mut())
+            }
+            Call::DoStep => fmi2DoStep(c, 0.0, 0.1, 1),
+            Call::CancelStep => fmi2CancelStep(c),
+            Call::GetStatus => {
+                let mut s = Fmi2Status::Ok;
+                fmi2GetStatus(c, FMI2_DO_STEP_STATUS, &mut s)
+            }
+            Call::GetRealStatus => fmi2GetRealStatus(c, FMI2_LAST_SUCCESSFUL_TIME, &mut real),
+            Call::GetIntegerStatus => fmi2GetIntegerStatus(c, FMI2_DO_STEP_STATUS, &mut int),
+            Call::GetBooleanStatus => fmi2GetBooleanStatus(c, FMI2_TERMINATED, &mut boolean),
+            Call::GetStringStatus => fmi2GetStringStatus(c, FMI2_DO_STEP_STATUS, &mut string),
+        }
+    }
+}
+
+/// Calls that are refused in every state by this FMU's capability flags, whatever the table says.
+fn unsupported(call: Call) -> bool {
+    matches!(
+        call,
+        Call::GetDirectionalDerivative
+            | Call::SetRealInputDerivatives
+            | Call::GetRealOutputDerivatives
+    )
+}
+
+/// Calls that answer fmi2Discard where allowed (status kinds this FMU does not have).
+fn discards(call: Call) -> bool {
+    matches!(
+        call,
+        Call::GetStatus | Call::GetIntegerStatus | Call::GetStringStatus
+    )
+}
+
+#[test]
+fn every_state_and_call_of_the_table() {
+    let mut checked = 0;
+    for state in State::ALL {
+        for call in Call::ALL {
+            if call == Call::FreeInstance {
+                continue;
+            }
+            let f = in_state(state);
+            let status = make_call(&f, call);
+            let msgs = f.log.take();
+            let illegal = msgs
+                .iter()
+                .any(|m| m.text.contains("illegal call sequence"));
+            if !call.allowed_in(state) {
+                assert_eq!(
+                    status,
+                    Fmi2Status::Error,
+                    "{call:?} in {state:?} must be refused"
+                );
+                if state != State::Fatal {
+                    assert!(
+                        illegal,
+                        "{call:?} in {state:?}: no 'illegal call sequence' logged: {msgs:?}"
+                    );
+                }
+            } else if unsupported(call) {
+                assert_eq!(status, Fmi2Status::Error, "{call:?} in {state:?}");
+                assert!(
+                    msgs.iter().any(|m| m.text.contains("not supported")),
+                    "{msgs:?}"
+                );
+            } else if discards(call) {
+                assert_eq!(status, Fmi2Status::Discard, "{call:?} in {state:?}");
+                assert!(!msgs.is_empty(), "Discard without a logged reason");
+            } else {
+                assert_eq!(status, Fmi2Status::Ok, "{call:?} in {state:?}: {msgs:?}");
+                assert!(!illegal);
+            }
+            // The instance keeps answering: reset works from anywhere but the fatal state.
+            // SAFETY: live instance.
+            let reset = unsafe { fmi2Reset(f.c) };
+            assert_eq!(
+                reset == Fmi2Status::Ok,
+                state != State::Fatal,
+                "{call:?} in {state:?}"
+            );
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, State::ALL.len() * (Call::ALL.len() - 1));
+}
+
+#[test]
+fn free_instance_is_legal_in_every_state_and_null_is_a_no_op() {
+    for state in State::ALL {
+        let f = in_state(state);
+        // SAFETY: frees the live instance once; the Fmu is forgotten so Drop does not free again.
+        unsafe { fmi2FreeInstance(f.c) };
+        std::mem::forget(f);
+    }
+    // SAFETY: null is explicitly allowed.
+    unsafe { fmi2FreeInstance(null_mut()) };
+}
+
+#[test]
+fn instantiate_refuses_wrong_guid_type_name_and_callbacks() {
+    assert!(Fmu::with_guid("{another}").is_none());
+    let log = Recorder::default();
+    let f = callbacks(&log);
+    // SAFETY: valid or null pointers only.
+    unsafe {
+        assert!(
+            fmi2Instantiate(
+                c"x".as_ptr(),
+                FMI2_CO_SIMULATION,
+                c"{wrong}".as_ptr(),
+                null(),
+                &f,
+                0,
+                0
+            )
+            .is_null()
+        );
+        assert!(log.any("wrong GUID"), "GUID mismatch must be logged");
+        assert!(
+            fmi2Instantiate(
+                c"x".as_ptr(),
+                FMI2_MODEL_EXCHANGE,
+                c"{toy-guid}".as_ptr(),
+                null(),
+                &f,
+                0,
+                0
+            )
+            .is_null()
+        );
+        assert!(log.any("only Co-Simulation"));
+        assert!(
+            fmi2Instantiate(
+                null(),
+                FMI2_CO_SIMULATION,
+                c"{toy-guid}".as_ptr(),
+                null(),
+                &f,
+                0,
+                0
+            )
+            .is_null()
+        );
+        assert!(
+            fmi2Instantiate(
+                c"".as_ptr(),
+                FMI2_CO_SIMULATION,
+                c"{toy-guid}".as_ptr(),
+                null(),
+                &f,
+                0,
+                0
+            )
+            .is_null()
+        );
+        assert!(
+            fmi2Instantiate(c"x".as_ptr(), FMI2_CO_SIMULATION, null(), null(), &f, 0, 0).is_null()
+        );
+        assert!(
+            fmi2Instantiate(
+                c"x".as_ptr(),
+                FMI2_CO_SIMULATION,
+                c"{toy-guid}".as_ptr(),
+                null(),
+                null(),
+                0,
+                0
+            )
+            .is_null()
+        );
+        // A null resource location is fine: this model reads no resources.
+        let c = fmi2Instantiate(
+            c"x".as_ptr(),
+            FMI2_CO_SIMULATION,
+            c"{toy-guid}".as_ptr(),
+            null(),
+            &f,
+            0,
+            0,
+        );
+        assert!(!c.is_null());
+        fmi2FreeInstance(c);
+    }
+    // SAFETY: both return static NUL-terminated strings.
+    unsafe {
+        assert_eq!(std::ffi::CStr::from_ptr(fmi2GetVersion()), c"2.0");
+        assert_eq!(std::ffi::CStr::from_ptr(fmi2GetTypesPlatform()), c"default");
+    }
+}
+
+#[test]
+fn setup_experiment_comes_before_initialization() {
+    let f = Fmu::new();
+    // SAFETY: live instance.
+    assert_eq!(
+        unsafe { fmi2EnterInitializationMode(f.c) },
+        Fmi2Status::Error
+    );
+    assert!(f.log.any("fmi2SetupExperiment must be called first"));
+    let g = Fmu::new();
+    // SAFETY: live instance.
+    assert_eq!(
+        unsafe { fmi2SetupExperiment(g.c, 0, 0.0, 5.0, 1, 1.0) },
+        Fmi2Status::Error
+    );
+    assert!(g.log.any("not before startTime"));
+}
+
+#[test]
+fn null_pointers_and_empty_calls() {
+    let f = in_state(State::StepComplete);
+    // SAFETY: live instance; null pointers are what is tested.
+    unsafe {
+        assert_eq!(
+            fmi2GetReal(f.c, null(), 0, null_mut()),
+            Fmi2Status::Ok,
+            "nvr = 0 needs no arrays"
+        );
+        assert_eq!(fmi2SetReal(f.c, null(), 0, null()), Fmi2Status::Ok);
+        assert_eq!(fmi2GetReal(f.c, null(), 1, null_mut()), Fmi2Status::Error);
+        assert!(f.log.any("is NULL"));
+        let mut s = null_mut();
+        assert_eq!(fmi2GetFMUstate(null_mut(), &mut s), Fmi2Status::Error);
+        assert_eq!(fmi2DoStep(null_mut(), 0.0, 1.0, 0), Fmi2Status::Error);
+    }
+}
+
+#[test]
+fn a_panic_in_the_model_becomes_an_error_and_reset_recovers() {
+    let f = in_state(State::StepComplete);
+    assert_eq!(f.set(U.0, 666.0), Fmi2Status::Ok);
+    assert_eq!(f.step(0.0, 0.1), Fmi2Status::Error);
+    assert!(f.log.any("panic"), "the panic must be logged");
+    assert_eq!(
+        f.step(0.0, 0.1),
+        Fmi2Status::Error,
+        "error state refuses DoStep"
+    );
+    // SAFETY: live instance.
+    assert_eq!(unsafe { fmi2Reset(f.c) }, Fmi2Status::Ok);
+    f.init();
+    assert_eq!(f.set(U.0, 2.0), Fmi2Status::Ok);
+    assert_eq!(f.step(0.0, 0.5), Fmi2Status::Ok);
+    assert_eq!(f.get(Y.0), (Fmi2Status::Ok, 1.0));
+}
+
+#[test]
+fn values_set_in_initialization_mode_and_rules_per_variable() {
+    let f = Fmu::new();
+    assert_eq!(f.setup(), Fmi2Status::Ok);
+    // SAFETY: live instance.
+    unsafe { assert_eq!(fmi2EnterInitializationMode(f.c), Fmi2Status::Ok) };
+    assert_eq!(f.set(K.0, 3.0), Fmi2Status::Ok);
+    // SAFETY: live instance.
+    unsafe { assert_eq!(fmi2ExitInitializationMode(f.c), Fmi2Status::Ok) };
+    assert_eq!(f.get(K.0), (Fmi2Status::Ok, 3.0));
+    assert_eq!(
+        f.set(K.0, 4.0),
+        Fmi2Status::Error,
+        "a fixed parameter cannot change after init"
+    );
+    assert!(f.log.any("cannot set \"k\""));
+
+    let g = Fmu::new();
+    assert_eq!(
+        g.set(Y.0, 1.0),
+        Fmi2Status::Error,
+        "a calculated output cannot be set"
+    );
+    let h = Fmu::new();
+    assert_eq!(h.setup(), Fmi2Status::Ok);
+    // SAFETY: live instance.
+    unsafe { assert_eq!(fmi2EnterInitializationMode(h.c), Fmi2Status::Ok) };
+    assert_eq!(h.set(K.0, -1.0), Fmi2Status::Ok);
+    // SAFETY: live instance.
+    unsafe { assert_eq!(fmi2ExitInitializationMode(h.c), Fmi2Status::Error) };
+    assert!(h.log.any("k = -1 violates k > 0"));
+}
+
+#[test]
+fn refused_set_writes_nothing() {
+    let f = in_state(State::StepComplete);
+    let before = f.snapshot();
+    let vrs = [U.0, K.0];
+    let vals = [5.0, 9.0];
+    // SAFETY: live instance, two-element arrays.
+    assert_eq!(
+        unsafe { fmi2SetReal(f.c, vrs.as_ptr(), 2, vals.as_ptr()) },
+        Fmi2Status::Error
+    );
+    assert!(f.log.any("cannot set \"k\""));
+    let after = f.snapshot();
+    // SAFETY: both are snapshots this model made and are still allocated.
+    let (b, a) = unsafe {
+        (
+            &*(before as *const Snapshot<Toy>),
+            &*(after as *const Snapshot<Toy>),
+        )
+    };
+    assert_eq!(b.core().vars, a.core().vars, "u must not have been written");
+    assert_eq!(b.core().model.y, a.core().model.y);
+    assert_eq!(a.core().state, State::Error);
+    f.free_state(before);
+    f.free_state(after);
+}
+
+#[test]
+fn do_step_checks_time_and_step_size() {
+    let f = in_state(State::StepComplete);
+    assert_eq!(f.set(U.0, 1.0), Fmi2Status::Ok);
+    assert_eq!(f.step(0.0, 0.1), Fmi2Status::Ok);
+    // Masters compute t_n = n·h; tiny drift is accepted.
+    assert_eq!(f.step(0.1 + 1e-15, 0.1), Fmi2Status::Ok);
+    let good = f.snapshot();
+    for (t, h, why) in [
+        (0.2, 0.0, "positive"),
+        (0.2, -0.1, "positive"),
+        (0.2, f64::NAN, "positive"),
+        (0.3, 0.1, "does not continue"),
+        (0.2, 10.0, "after stopTime"),
+    ] {
+        // SAFETY: live instance and state.
+        unsafe { assert_eq!(fmi2SetFMUstate(f.c, good), Fmi2Status::Ok) };
+        assert_eq!(f.step(t, h), Fmi2Status::Error, "t {t} h {h}");
+        assert!(f.log.any(why), "{why}");
+    }
+    // SAFETY: live instance and state.
+    unsafe { assert_eq!(fmi2SetFMUstate(f.c, good), Fmi2Status::Ok) };
+    let mut last = 0.0;
+    // SAFETY: live instance.
+    assert_eq!(
+        unsafe { fmi2GetRealStatus(f.c, FMI2_LAST_SUCCESSFUL_TIME, &mut last) },
+        Fmi2Status::Ok
+    );
+    assert!((last - 0.2).abs() < 1e-12);
+    f.free_state(good);
+}
+
+#[test]
+fn fmu_state_round_trip_is_bit_identical() {
+    let f = in_state(State::StepComplete);
+    assert_eq!(f.set(U.0, 0.7), Fmi2Status::Ok);
+    for k in 0..5 {
+        assert_eq!(f.step(k as f64 * 0.1, 0.1), Fmi2Status::Ok);
+    }
+    let s = f.snapshot();
+    let blob = f.serialize(s);
+    let run = |f: &Fmu| -> Vec<u64> {
+        (5..10)
+            .map(|k| {
+                assert_eq!(f.step(k as f64 * 0.1, 0.1), Fmi2Status::Ok);
+                f.get(Y.0).1.to_bits()
+            })
+            .collect()
+    };
+    let first = run(&f);
+    // SAFETY: live instance and state.
+    unsafe { assert_eq!(fmi2SetFMUstate(f.c, s), Fmi2Status::Ok) };
+    assert_eq!(run(&f), first, "after fmi2SetFMUstate");
+
+    // Into a second instance through the serialized form.
+    let g = Fmu::new();
+    let mut t: Fmi2FmuState = null_mut();
+    // SAFETY: live instance; blob of the given size.
+    unsafe {
+        assert_eq!(
+            fmi2DeSerializeFMUstate(g.c, blob.as_ptr() as *const Fmi2Byte, blob.len(), &mut t),
+            Fmi2Status::Ok
+        );
+        assert_eq!(fmi2SetFMUstate(g.c, t), Fmi2Status::Ok);
+    }
+    assert_eq!(
+        run(&g),
+        first,
+        "after deserialization into another instance"
+    );
+    // Reusing an existing state overwrites it in place.
+    let mut reuse = t;
+    // SAFETY: live instance and a state it made.
+    unsafe { assert_eq!(fmi2GetFMUstate(g.c, &mut reuse), Fmi2Status::Ok) };
+    assert_eq!(reuse, t);
+    g.free_state(t);
+    f.free_state(s);
+}
+
+#[test]
+fn corrupted_serialized_states_are_refused() {
+    let f = in_state(State::StepComplete);
+    let s = f.snapshot();
+    let blob = f.serialize(s);
+    let mut out: Fmi2FmuState = null_mut();
+    let mut flipped = blob.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x40;
+    let cases: Vec<(Vec<u8>, &str)> = vec![
+        (blob[..blob.len() - 1].to_vec(), "checksum"),
+        (flipped, "checksum"),
+        (vec![0u8; 3], "too short"),
+        (
+            b"NOTASTATEATALL-NOTASTATEATALL-NOTASTATEATALL".to_vec(),
+            "bad magic",
+        ),
+    ];
+    for (bad, why) in cases {
+        let g = Fmu::new();
+        // SAFETY: live instance; buffer of the given size.
+        let st = unsafe {
+            fmi2DeSerializeFMUstate(g.c, bad.as_ptr() as *const Fmi2Byte, bad.len(), &mut out)
+        };
+        assert_eq!(st, Fmi2Status::Error, "{why}");
+        assert!(out.is_null());
+        assert!(g.log.any(why), "{why}: {:?}", g.log.take());
+    }
+    f.free_state(s);
+}
+
+#[test]
+fn logging_filters_categories_and_escapes() {
+    let f = in_state(State::StepComplete);
+    // SAFETY: live instance, valid category arrays.
+    unsafe {
+        let unknown = c"logNonsense".as_ptr();
+        assert_eq!(fmi2SetDebugLogging(f.c, 1, 1, &unknown), Fmi2Status::Error);
+        assert!(f.log.any("unknown log category"));
+        fmi2Reset(f.c);
+        assert_eq!(fmi2SetDebugLogging(f.c, 0, 0, null()), Fmi2Status::Ok);
+        f.log.take();
+        assert_eq!(f.step(0.0, 1.0), Fmi2Status::Error);
+        assert!(
+            f.log.take().is_empty(),
+            "all categories off: nothing may be sent"
+        );
+        assert_eq!(
+            fmi2SetDebugLogging(f.c, 1, 1, null()),
+            Fmi2Status::Error,
+            "categories NULL with n > 0"
+        );
+    }
+    let g = in_state(State::StepComplete);
+    assert_eq!(g.step(0.0, 0.0), Fmi2Status::Error);
+    let msgs = g.log.take();
+    assert!(
+        msgs.iter().all(|m| m.category == "logStatusError"
+            && m.status == Fmi2Status::Error as c_int
+            && m.instance == "toy"),
+        "{msgs:?}"
+    );
+}
+
+#[test]
+fn instances_are_independent() {
+    let a = in_state(State::StepComplete);
+    let b = in_state(State::StepComplete);
+    assert_eq!(a.set(U.0, 1.0), Fmi2Status::Ok);
+    assert_eq!(b.set(U.0, -1.0), Fmi2Status::Ok);
+    assert_eq!(a.step(0.0, 1.0), Fmi2Status::Ok);
+    assert_eq!(b.step(0.0, 1.0), Fmi2Status::Ok);
+    assert_eq!(a.get(Y.0).1, 1.0);
+    assert_eq!(b.get(Y.0).1, -1.0);
+}
