@@ -131,7 +131,16 @@ class FMUInstance:
         _LOG_BY_NAME[self.instance_name] = self
         self._callbacks = _make_callbacks(self._env)
         self._freed = False
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        try:
+            self.slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        except Exception:
+            _LOG_BY_ENV.pop(self._env, None)
+            _LOG_BY_NAME.pop(self.instance_name, None)
+            try:
+                self.slave.freeLibrary()
+            finally:
+                shutil.rmtree(self._tmp, ignore_errors=True)
+            raise
         self.component = self.slave.component
         # raw entry points
         dll = self.slave.dll
@@ -416,3 +425,139 @@ def write_csv(rec: dict, path, columns=reference.CSV_COLUMNS):
     data = np.column_stack([rec[c] for c in columns])
     np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="",
                fmt="%.17g")
+
+
+# ---------------------------------------------------------------------------
+# archive checks
+# ---------------------------------------------------------------------------
+
+FMI2_CS_EXPORTS = frozenset("""
+fmi2CancelStep fmi2DeSerializeFMUstate fmi2DoStep fmi2EnterInitializationMode
+fmi2ExitInitializationMode fmi2FreeFMUstate fmi2FreeInstance fmi2GetBoolean
+fmi2GetBooleanStatus fmi2GetDirectionalDerivative fmi2GetFMUstate fmi2GetInteger
+fmi2GetIntegerStatus fmi2GetReal fmi2GetRealOutputDerivatives fmi2GetRealStatus
+fmi2GetStatus fmi2GetString fmi2GetStringStatus fmi2GetTypesPlatform fmi2GetVersion
+fmi2Instantiate fmi2Reset fmi2SerializeFMUstate fmi2SerializedFMUstateSize
+fmi2SetBoolean fmi2SetDebugLogging fmi2SetFMUstate fmi2SetInteger fmi2SetReal
+fmi2SetRealInputDerivatives fmi2SetString fmi2SetupExperiment fmi2Terminate
+""".split())
+assert len(FMI2_CS_EXPORTS) == 34
+
+
+def exported_symbols(fmu_path, model_identifier: str) -> dict[str, str]:
+    """{symbol: nm type} of `nm -D --defined-only` on binaries/linux64/<id>.so."""
+    import subprocess
+    import zipfile
+
+    member = f"binaries/linux64/{model_identifier}.so"
+    with tempfile.TemporaryDirectory() as tmp:
+        with zipfile.ZipFile(fmu_path) as z:
+            names = z.namelist()
+            if member not in names:
+                raise FileNotFoundError(f"{member} not in {fmu_path}: {names}")
+            z.extract(member, tmp)
+        so = os.path.join(tmp, member)
+        nm = shutil.which("nm")
+        if nm is None:
+            raise RuntimeError("`nm` (binutils) is needed for the export check")
+        out = subprocess.run([nm, "-D", "--defined-only", so], check=True,
+                             capture_output=True, text=True).stdout
+    syms = {}
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) >= 3:
+            syms[parts[2].split("@")[0]] = parts[1]
+    return syms
+
+
+# ---------------------------------------------------------------------------
+# open-loop replays of the controller (FMU and reference)
+# ---------------------------------------------------------------------------
+
+REPLAY_IN = ("x", "x_dot", "theta", "theta_dot", "p_d")
+
+
+def replay_controller(fmu_path, params, U: np.ndarray, ts: np.ndarray, hs: np.ndarray,
+                      instance_name: str = "replay") -> np.ndarray:
+    """Drive the controller FMU with inputs U[k] = (x, x_dot, theta, theta_dot, p_d)
+    and doStep(ts[k], hs[k]); returns the outputs (F, phi_d_hat, d_hat, w, e)
+    read after each step. Row 0 is also set in Initialization Mode."""
+    U = np.ascontiguousarray(U, dtype=float)
+    n = len(U)
+    out = np.zeros((n, len(CTRL_OUT)))
+    inst = FMUInstance(fmu_path, instance_name=instance_name)
+    try:
+        inst.initialize(_as_dict(params), dict(zip(REPLAY_IN, U[0])), start=float(ts[0]))
+        vin = inst.vr_array(REPLAY_IN)
+        vout = inst.vr_array(CTRL_OUT)
+        a_in, a_out = ctypes.addressof(vin), ctypes.addressof(vout)
+        comp = inst.component
+        get, set_, step = inst._raw_get, inst._raw_set, inst._raw_step
+        ub, ob = U.ctypes.data, out.ctypes.data
+        ni, no = len(REPLAY_IN), len(CTRL_OUT)
+        for k in range(n):
+            st = set_(comp, a_in, ni, ub + 8 * ni * k)
+            if st > 1:
+                raise FMUError(f"fmi2SetReal failed at k={k}: {inst.messages(1)[-3:]}")
+            st = step(comp, float(ts[k]), float(hs[k]), 1)
+            if st > 1:
+                raise FMUError(f"fmi2DoStep failed at k={k}: {inst.messages(1)[-3:]}")
+            st = get(comp, a_out, no, ob + 8 * no * k)
+            if st > 1:
+                raise FMUError(f"fmi2GetReal failed at k={k}: {inst.messages(1)[-3:]}")
+        return out
+    finally:
+        inst.close()
+
+
+def replay_reference(params, U: np.ndarray, hs: np.ndarray) -> np.ndarray:
+    """reference.Controller stepped with the same inputs and step sizes."""
+    c = reference.Controller(params)
+    out = np.zeros((len(U), len(CTRL_OUT)))
+    for k in range(len(U)):
+        o = c.step(*(float(v) for v in U[k]), float(hs[k]))
+        out[k] = (o.F, o.phi_d_hat, o.d_hat, o.w, o.e)
+    return out
+
+
+def inputs_from_record(rec: dict, p_d: float) -> np.ndarray:
+    return np.column_stack([rec["x"], rec["x_dot"], rec["theta"], rec["theta_dot"],
+                            np.full(len(rec["t"]), p_d)])
+
+
+def drive_plant(fmu_path, params, F_steps, h: float, d_ext: float | None = None,
+                instance_name: str = "plant", stop_time: float | None = None) -> np.ndarray:
+    """Drive the plant FMU with F_steps[k] over [k h, (k+1) h]; returns the
+    outputs (x, x_dot, theta, theta_dot, d, phi_d) at t_k, k = 0..N."""
+    F = np.ascontiguousarray(F_steps, dtype=float)
+    n = len(F)
+    out = np.zeros((n + 1, len(PLANT_OUT)))
+    inst = FMUInstance(fmu_path, instance_name=instance_name)
+    try:
+        inputs = {"F": float(F[0]) if n else 0.0}
+        if d_ext is not None:
+            inputs["d_ext"] = d_ext
+        inst.initialize(_as_dict(params), inputs, stop=stop_time)
+        vo = inst.vr_array(PLANT_OUT)
+        vi = inst.vr_array(("F",))
+        a_o, a_i = ctypes.addressof(vo), ctypes.addressof(vi)
+        comp = inst.component
+        get, set_, step = inst._raw_get, inst._raw_set, inst._raw_step
+        ob, fb = out.ctypes.data, F.ctypes.data
+        no = len(PLANT_OUT)
+        for k in range(n + 1):
+            st = get(comp, a_o, no, ob + 8 * no * k)
+            if st > 1:
+                raise FMUError(f"fmi2GetReal failed at k={k}: {inst.messages(1)[-3:]}")
+            if k == n:
+                break
+            st = set_(comp, a_i, 1, fb + 8 * k)
+            if st > 1:
+                raise FMUError(f"fmi2SetReal failed at k={k}: {inst.messages(1)[-3:]}")
+            st = step(comp, k * h, h, 1)
+            if st > 1:
+                raise FMUError(f"fmi2DoStep failed at k={k} (t={k * h}): "
+                               f"{inst.messages(1)[-3:]}")
+        return out
+    finally:
+        inst.close()

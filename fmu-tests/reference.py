@@ -65,7 +65,7 @@ class ControllerParams:
     edc_lambda: float = 1.8
     pscdc_kp: float = 1.8
     pscdc_kd: float = 1000.0
-    theta_limit: float = 1.3963  # 80 deg, as declared in interface.md
+    theta_limit: float = math.radians(80.0)  # interface.md: 1.3963 (80 deg)
 
     def exponents(self):
         """(a1, a2, a3, a4) of the control law (40)."""

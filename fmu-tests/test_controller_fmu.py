@@ -1,0 +1,313 @@
+"""CraneController.fmu against interface.md, fmi2-cs.md and reference.py."""
+
+from __future__ import annotations
+
+import math
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+import reference as R
+from cosim import (CTRL_OUT, FMI2_CS_EXPORTS, FMUInstance, exported_symbols,
+                   inputs_from_record, replay_controller, replay_reference)
+from metrics import REPORT
+
+H = 1e-3
+
+INTERFACE_REALS = {
+    # name: (causality, variability, start or None)
+    "x": ("input", "continuous", 0.0),
+    "x_dot": ("input", "continuous", 0.0),
+    "theta": ("input", "continuous", 0.0),
+    "theta_dot": ("input", "continuous", 0.0),
+    "p_d": ("input", "continuous", 15.0),
+    "F": ("output", "discrete", None),
+    "phi_d_hat": ("output", "discrete", None),
+    "d_hat": ("output", "discrete", None),
+    "w": ("local", "discrete", None),
+    "e": ("local", "discrete", None),
+    "M": ("parameter", "fixed", 24.0), "m": ("parameter", "fixed", 12.0),
+    "l": ("parameter", "fixed", 2.0), "g": ("parameter", "fixed", 9.8),
+    "kappa": ("parameter", "fixed", 3.0), "k1": ("parameter", "fixed", 1.0),
+    "k2": ("parameter", "fixed", 3.0), "k3": ("parameter", "fixed", 3.4),
+    "k4": ("parameter", "fixed", 1.7), "alpha": ("parameter", "fixed", 0.9),
+    "rho_d": ("parameter", "fixed", 0.01), "k_d": ("parameter", "fixed", 1.0),
+    "c1d": ("parameter", "fixed", 2.0), "c2d": ("parameter", "fixed", 2.0),
+    "a1d": ("parameter", "fixed", 30.0), "a2d": ("parameter", "fixed", 0.5),
+    "edc_kp": ("parameter", "fixed", 0.3), "edc_kd": ("parameter", "fixed", 3.2),
+    "edc_kE": ("parameter", "fixed", 1.4), "edc_lambda": ("parameter", "fixed", 1.8),
+    "pscdc_kp": ("parameter", "fixed", 1.8), "pscdc_kd": ("parameter", "fixed", 1000.0),
+    "theta_limit": ("parameter", "fixed", 1.3963),
+}
+INTERFACE_INTEGERS = {"law": 1, "exponent_rule": 1}
+
+
+# ---------------------------------------------------------------------------
+# archive, model description, exports
+# ---------------------------------------------------------------------------
+
+
+def test_validate_fmu(controller_fmu):
+    assert validate_fmu(str(controller_fmu)) == []
+
+
+def test_exports_exactly_the_34_functions(controller_fmu):
+    syms = exported_symbols(controller_fmu, "CraneController")
+    fmi2_T = {s for s, t in syms.items() if s.startswith("fmi2") and t == "T"}
+    fmi2_any = {s for s in syms if s.startswith("fmi2")}
+    assert fmi2_T == FMI2_CS_EXPORTS, (
+        f"missing: {sorted(FMI2_CS_EXPORTS - fmi2_T)}, extra: {sorted(fmi2_T - FMI2_CS_EXPORTS)}")
+    assert fmi2_any == fmi2_T, f"fmi2 symbols not of type T: {sorted(fmi2_any - fmi2_T)}"
+
+
+def test_interface(controller_fmu):
+    from fmpy import read_model_description
+    md = read_model_description(str(controller_fmu))
+    assert md.fmiVersion == "2.0"
+    assert md.modelExchange is None
+    cs = md.coSimulation
+    assert cs.modelIdentifier == "CraneController"
+    assert cs.canHandleVariableCommunicationStepSize
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert cs.canNotUseMemoryManagementFunctions
+    de = md.defaultExperiment
+    assert float(de.startTime) == 0.0 and float(de.stopTime) == 20.0
+    assert float(de.stepSize) == 0.001
+    v = {sv.name: sv for sv in md.modelVariables}
+    for name, (caus, var, start) in INTERFACE_REALS.items():
+        assert name in v, name
+        sv = v[name]
+        assert sv.type == "Real", name
+        assert sv.causality == caus, (name, sv.causality)
+        assert sv.variability == var, (name, sv.variability)
+        if start is not None:
+            assert float(sv.start) == pytest.approx(start, abs=1e-4), name
+    for name, start in INTERFACE_INTEGERS.items():
+        sv = v[name]
+        assert sv.type == "Integer" and sv.causality == "parameter"
+        assert int(sv.start) == start
+    for name in ("F", "phi_d_hat", "d_hat"):
+        assert v[name].initial in (None, "calculated")
+    with zipfile.ZipFile(controller_fmu) as z:
+        assert "documentation/index.html" in z.namelist()
+
+
+def test_wrong_guid_fails_cleanly(controller_fmu):
+    with pytest.raises(Exception, match="instantiate"):
+        FMUInstance(controller_fmu, guid="{00000000-0000-0000-0000-000000000000}")
+
+
+# ---------------------------------------------------------------------------
+# replays against the reference
+# ---------------------------------------------------------------------------
+
+_rec_cache: dict = {}
+
+
+def _trajectory(scenario, law, rule):
+    key = (scenario, law, rule)
+    if key not in _rec_cache:
+        cp, pp, p_d = R.scenario_params(scenario, law, rule)
+        rec = R.closed_loop(cp, pp, H, 20.0, p_d)
+        _rec_cache[key] = (cp, rec, p_d)
+    return _rec_cache[key]
+
+
+def _assert_match(got, want, label, rtol=1e-12, floor=1e-12):
+    """|got - want| <= rtol |want| + floor max|want| (elementwise)."""
+    got = np.asarray(got)
+    want = np.asarray(want)
+    scale = max(np.max(np.abs(want)), 1e-300)
+    err = np.abs(got - want)
+    bound = rtol * np.abs(want) + floor * scale
+    bad = np.flatnonzero(err > bound)
+    rel = np.max(err / np.maximum(np.abs(want), floor * scale))
+    REPORT.setdefault("controller FMU vs reference replays (max relative error)", []).append(
+        f"{label:<34} {rel:.2e}")
+    assert bad.size == 0, (f"{label}: {bad.size} mismatches, first at k={bad[0]}: "
+                           f"FMU {got[bad[0]]!r} reference {want[bad[0]]!r}")
+
+
+REPLAYS = [("G1", R.LAW_DOBC, R.RULE_PUBLISHED), ("G1", R.LAW_DOBC, R.RULE_THEORY),
+           ("G2.2", R.LAW_DOBC, R.RULE_PUBLISHED)]
+
+
+@pytest.mark.parametrize("scenario,law,rule", REPLAYS,
+                         ids=["G1-published", "G1-theory", "G2.2-published"])
+def test_replay_matches_reference(controller_fmu, scenario, law, rule):
+    cp, rec, p_d = _trajectory(scenario, law, rule)
+    U = inputs_from_record(rec, p_d)
+    n = len(U)
+    ts = np.arange(n) * H
+    hs = np.full(n, H)
+    got = replay_controller(controller_fmu, cp, U, ts, hs)
+    want = replay_reference(cp, U, hs)
+    # the reference loop itself recorded the same outputs
+    np.testing.assert_array_equal(want[:, 0], rec["F"])
+    tag = f"{scenario} rule {rule}"
+    for i, name in enumerate(("F", "phi_d_hat", "d_hat")):
+        _assert_match(got[:, i], want[:, i], f"{tag} {name}")
+    # locals: w in the same way; e is a difference of nearly equal numbers
+    _assert_match(got[:, 3], want[:, 3], f"{tag} w", rtol=1e-10, floor=1e-12)
+    assert np.max(np.abs(got[:, 4] - want[:, 4])) < 1e-12
+
+
+@pytest.mark.parametrize("law", [R.LAW_EDC, R.LAW_PSCDC], ids=["EDC", "PSCDC"])
+def test_replay_comparison_laws(controller_fmu, law):
+    cp, rec, p_d = _trajectory("G1", law, R.RULE_PUBLISHED)
+    U = inputs_from_record(rec, p_d)
+    n = len(U)
+    got = replay_controller(controller_fmu, cp, U, np.arange(n) * H, np.full(n, H))
+    want = replay_reference(cp, U, np.full(n, H))
+    _assert_match(got[:, 0], want[:, 0], f"G1 law {law} F")
+
+
+def test_variable_step_sizes(controller_fmu):
+    """h alternating 1e-3 / 2e-3 over the G1 trajectory (inputs taken at the
+    step start times, which are all on the 1 ms grid)."""
+    cp, rec, p_d = _trajectory("G1", R.LAW_DOBC, R.RULE_PUBLISHED)
+    idx, hs = [], []
+    j = 0
+    while j < len(rec["t"]) - 2:
+        idx.append(j)
+        step = 1 if len(idx) % 2 else 2
+        hs.append(step * H)
+        j += step
+    idx = np.array(idx)
+    hs = np.array(hs)
+    U = inputs_from_record(rec, p_d)[idx]
+    ts = idx * H
+    got = replay_controller(controller_fmu, cp, U, ts, hs)
+    want = replay_reference(cp, U, hs)
+    for i, name in enumerate(("F", "phi_d_hat", "d_hat")):
+        _assert_match(got[:, i], want[:, i], f"G1 variable h {name}")
+
+
+# ---------------------------------------------------------------------------
+# initialization mode, errors
+# ---------------------------------------------------------------------------
+
+INIT_INPUTS = dict(x=0.3, x_dot=0.1, theta=0.05, theta_dot=0.02, p_d=12.0)
+
+
+@pytest.mark.parametrize("law,rule", [(1, 1), (1, 2), (2, 1), (3, 1)],
+                         ids=["DOBC-theory", "DOBC-published", "EDC", "PSCDC"])
+def test_outputs_after_exit_initialization(controller_fmu, law, rule):
+    cp = R.ControllerParams(law=law, exponent_rule=rule, m=16.0)
+    with FMUInstance(controller_fmu, instance_name="init") as inst:
+        inst.initialize(R.params_dict(cp), INIT_INPUTS)
+        got = dict(zip(CTRL_OUT, inst.get_reals(CTRL_OUT)))
+    ref = R.Controller(cp).output(**INIT_INPUTS)
+    assert got["F"] == pytest.approx(ref.F, rel=1e-12, abs=1e-12)
+    if law == R.LAW_DOBC:
+        assert got["phi_d_hat"] == 0.0
+        assert got["d_hat"] == 0.0
+        assert got["e"] == 0.0
+        assert got["w"] == pytest.approx(ref.w, rel=1e-12, abs=1e-15)
+
+
+def test_defaults_are_the_interface_defaults(controller_fmu):
+    """Without any parameter set, the FMU behaves as reference defaults
+    (law 1, exponent_rule 1 = theory, M 24, m 12, ...)."""
+    with FMUInstance(controller_fmu, instance_name="defaults") as inst:
+        inst.initialize({}, INIT_INPUTS)
+        F0 = inst.get_reals(["F"])[0]
+        inst.do_step(0.0, H)
+        F1 = inst.get_reals(["F"])[0]
+        inst.set(dict(x=0.31, theta=0.051))
+        inst.do_step(H, H)
+        F2 = inst.get_reals(["F"])[0]
+    c = R.Controller(R.ControllerParams())
+    r0 = c.output(**INIT_INPUTS).F
+    r1 = c.step(**INIT_INPUTS, h=H).F
+    r2 = c.step(**{**INIT_INPUTS, "x": 0.31, "theta": 0.051}, h=H).F
+    np.testing.assert_allclose([F0, F1, F2], [r0, r1, r2], rtol=1e-12)
+
+
+@pytest.mark.parametrize("name,value", [("k2", -1.0), ("alpha", 1.5), ("a2d", 1.0),
+                                        ("alpha", 0.0), ("c1d", 0.0), ("a1d", 0.5),
+                                        ("kappa", -3.0), ("rho_d", 0.0)])
+def test_invalid_parameter_rejected(controller_fmu, name, value):
+    inst = FMUInstance(controller_fmu, instance_name=f"bad_{name}")
+    try:
+        inst.setup(0.0, 20.0)
+        inst.enter_init()
+        stage = "fmi2SetReal"
+        with pytest.raises(FMICallException):
+            inst.set({name: value})
+            stage = "fmi2ExitInitializationMode"
+            inst.exit_init()
+        assert stage == "fmi2ExitInitializationMode", (
+            f"{name}={value} was refused by fmi2SetReal already (the brief expects "
+            f"fmi2ExitInitializationMode to refuse it); log: {inst.messages()}")
+        msgs = inst.messages(min_status=3)
+        assert any(name in m for m in msgs), f"no Error message names {name!r}: {inst.log}"
+    finally:
+        inst.free()
+
+
+@pytest.mark.parametrize("bad", [dict(theta=1.4), dict(theta=-1.45), dict(theta=math.nan),
+                                 dict(x=math.inf), dict(theta_dot=math.nan)],
+                         ids=["theta>limit", "theta<-limit", "theta-nan", "x-inf",
+                              "theta_dot-nan"])
+def test_bad_input_step_fails_with_message(controller_fmu, bad):
+    inst = FMUInstance(controller_fmu, instance_name="badinput")
+    try:
+        inst.initialize({}, INIT_INPUTS)
+        inst.do_step(0.0, H)
+        inst.do_step(H, H)
+        n_before = len(inst.log)
+        with pytest.raises(FMICallException):
+            inst.set(bad)
+            inst.do_step(2 * H, H)
+        new = [m for s, _, m in inst.log[n_before:] if s >= 3]
+        assert new, f"no Error message logged for {bad}: {inst.log}"
+    finally:
+        inst.free()
+
+
+def test_theta_limit_parameter(controller_fmu):
+    """theta just below a lowered limit works, at the limit it is refused."""
+    with FMUInstance(controller_fmu, instance_name="limit") as inst:
+        inst.initialize({"theta_limit": 0.5}, dict(INIT_INPUTS, theta=0.49))
+        inst.do_step(0.0, H)
+        inst.set({"theta": 0.5})
+        with pytest.raises(FMICallException):
+            inst.do_step(H, H)
+
+
+def test_fmu_state_roundtrip(controller_fmu):
+    """get/set and serialize/deserialize FMUstate restore the observer states."""
+    cp, rec, p_d = _trajectory("G1", R.LAW_DOBC, R.RULE_PUBLISHED)
+    U = inputs_from_record(rec, p_d)
+    names = ("x", "x_dot", "theta", "theta_dot", "p_d")
+    with FMUInstance(controller_fmu, instance_name="state") as inst:
+        inst.initialize(R.params_dict(cp), dict(zip(names, U[0])))
+        for k in range(3000):
+            inst.set(dict(zip(names, U[k])))
+            inst.do_step(k * H, H)
+        s = inst.slave.getFMUstate()
+        blob = inst.slave.serializeFMUstate(s)
+
+        def run_on():
+            out = []
+            for k in range(3000, 3500):
+                inst.set(dict(zip(names, U[k])))
+                inst.do_step(k * H, H)
+                out.append(inst.get_reals(CTRL_OUT[:3]))
+            return np.array(out)
+
+        a = run_on()
+        inst.slave.setFMUstate(s)
+        b = run_on()
+        s2 = inst.slave.deSerializeFMUstate(blob)
+        inst.slave.setFMUstate(s2)
+        c = run_on()
+        inst.slave.freeFMUstate(s)
+        inst.slave.freeFMUstate(s2)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a, c)
+    np.testing.assert_allclose(a[:, 0], rec["F"][3000:3500], rtol=1e-12, atol=1e-10)

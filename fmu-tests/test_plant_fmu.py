@@ -1,0 +1,223 @@
+"""CranePlant.fmu against interface.md, fmi2-cs.md and reference.py's ODE
+integrated with solve_ivp DOP853 (rtol = atol = 1e-12)."""
+
+from __future__ import annotations
+
+import math
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+import reference as R
+from cosim import FMI2_CS_EXPORTS, PLANT_OUT, FMUInstance, drive_plant, exported_symbols
+from metrics import REPORT
+
+INTERFACE_REALS = {
+    "F": ("input", "continuous", 0.0),
+    "d_ext": ("input", "continuous", 0.0),
+    "x": ("output", "continuous", None),
+    "x_dot": ("output", "continuous", None),
+    "theta": ("output", "continuous", None),
+    "theta_dot": ("output", "continuous", None),
+    "d": ("output", "continuous", None),
+    "phi_d": ("output", "continuous", None),
+    "M": ("parameter", "fixed", 24.0), "m": ("parameter", "fixed", 12.0),
+    "l": ("parameter", "fixed", 2.0), "g": ("parameter", "fixed", 9.8),
+    "x0": ("parameter", "fixed", 0.0), "x_dot0": ("parameter", "fixed", 0.0),
+    "theta0": ("parameter", "fixed", 0.0), "theta_dot0": ("parameter", "fixed", 0.0),
+    "b_x": ("parameter", "fixed", 0.0), "F_c": ("parameter", "fixed", 0.0),
+    "rtol": ("parameter", "fixed", 1e-9),
+}
+
+
+def test_validate_fmu(plant_fmu):
+    assert validate_fmu(str(plant_fmu)) == []
+
+
+def test_exports_exactly_the_34_functions(plant_fmu):
+    syms = exported_symbols(plant_fmu, "CranePlant")
+    fmi2_T = {s for s, t in syms.items() if s.startswith("fmi2") and t == "T"}
+    fmi2_any = {s for s in syms if s.startswith("fmi2")}
+    assert fmi2_T == FMI2_CS_EXPORTS, (
+        f"missing: {sorted(FMI2_CS_EXPORTS - fmi2_T)}, extra: {sorted(fmi2_T - FMI2_CS_EXPORTS)}")
+    assert fmi2_any == fmi2_T, f"fmi2 symbols not of type T: {sorted(fmi2_any - fmi2_T)}"
+
+
+def test_interface(plant_fmu, controller_fmu):
+    md = read_model_description(str(plant_fmu))
+    assert md.fmiVersion == "2.0" and md.modelExchange is None
+    cs = md.coSimulation
+    assert cs.modelIdentifier == "CranePlant"
+    assert cs.canHandleVariableCommunicationStepSize
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert cs.canNotUseMemoryManagementFunctions
+    de = md.defaultExperiment
+    assert float(de.startTime) == 0.0 and float(de.stopTime) == 20.0
+    assert float(de.stepSize) == 0.001
+    v = {sv.name: sv for sv in md.modelVariables}
+    for name, (caus, var, start) in INTERFACE_REALS.items():
+        assert name in v, name
+        sv = v[name]
+        assert sv.type == "Real", name
+        assert sv.causality == caus, (name, sv.causality)
+        assert sv.variability == var, (name, sv.variability)
+        if start is not None:
+            assert float(sv.start) == pytest.approx(start, rel=1e-12, abs=1e-15), name
+    sv = v["disturbance"]
+    assert sv.type == "Integer" and sv.causality == "parameter" and int(sv.start) == 0
+    with zipfile.ZipFile(plant_fmu) as z:
+        assert "documentation/index.html" in z.namelist()
+    assert read_model_description(str(controller_fmu)).guid != md.guid
+
+
+# ---------------------------------------------------------------------------
+# against the independent integrator
+# ---------------------------------------------------------------------------
+
+H_RANDOM = 0.01
+T_RANDOM = 20.0
+
+
+def _random_force(seed=20200, t_end=T_RANDOM, h=H_RANDOM, hold=0.5, amp=50.0):
+    rng = np.random.default_rng(seed)
+    n = int(round(t_end / h))
+    per = int(round(hold / h))
+    blocks = rng.uniform(-amp, amp, size=n // per + 1)
+    return np.repeat(blocks, per)[:n]
+
+
+def _expected_d(profile, t_after, d_ext=0.0):
+    """Profile at the FMU's time after a step. Near a breakpoint the FMU's
+    t_k + h may sit an ulp on either side of k h, so there the values just
+    left and just right of the breakpoint are accepted too."""
+    exact = np.array([R.disturbance(profile, t) for t in t_after]) + d_ext
+    left = np.array([R.disturbance(profile, t - 1e-9) for t in t_after]) + d_ext
+    right = np.array([R.disturbance(profile, t + 1e-9) for t in t_after]) + d_ext
+    near = np.zeros(len(t_after), bool)
+    for b in R.breakpoints(profile):
+        near |= np.abs(t_after - b) < 1e-9
+    return exact, left, right, near
+
+
+def _check_d(d_fmu, profile, t, d_ext=0.0):
+    exact, left, right, near = _expected_d(profile, t, d_ext)
+
+    def close(a, b):
+        return np.isclose(a, b, rtol=0, atol=1e-10)
+
+    ok = close(d_fmu, exact) | (near & (close(d_fmu, left) | close(d_fmu, right)))
+    bad = np.flatnonzero(~ok)
+    assert bad.size == 0, (f"d mismatch at t={t[bad[0]]}: FMU {d_fmu[bad[0]]!r}, "
+                           f"reference {exact[bad[0]]!r}")
+
+
+@pytest.mark.parametrize("profile", [0, 1, 2, 3], ids=["none", "G1", "G2.1", "G2.2"])
+def test_random_force_vs_dop853(plant_fmu, profile):
+    F = _random_force()
+    pp = R.PlantParams(m=12.0 if profile <= 1 else 16.0, disturbance=profile)
+    out = drive_plant(plant_fmu, R.params_dict(pp), F, H_RANDOM)
+    Y = R.ivp_simulate(F, H_RANDOM, pp)
+    t = np.arange(len(out)) * H_RANDOM
+    ex = np.max(np.abs(out[:, 0] - Y[:, 0]))
+    eth = np.max(np.abs(out[:, 2] - Y[:, 2]))
+    exd = np.max(np.abs(out[:, 1] - Y[:, 1]))
+    ethd = np.max(np.abs(out[:, 3] - Y[:, 3]))
+    REPORT.setdefault("plant FMU vs DOP853, random force, h = 10 ms, 20 s", []).append(
+        f"disturbance {profile}: max|dx| {ex:.2e} m  max|dx'| {exd:.2e}  "
+        f"max|dtheta| {eth:.2e} rad  max|dtheta'| {ethd:.2e}")
+    assert ex < 1e-6, f"max |x err| {ex:.3e}"
+    assert eth < 1e-7, f"max |theta err| {eth:.3e}"
+    # d and phi_d outputs
+    _check_d(out[:, 4], profile, t)
+    th = out[:, 2]
+    phi = -out[:, 4] * np.cos(th) / ((pp.M + pp.m * np.sin(th) ** 2) * pp.l)
+    np.testing.assert_allclose(out[:, 5], phi, rtol=1e-12, atol=1e-15)
+    d_ref, _, _, near = _expected_d(profile, t)
+    phi_ref = np.array([R.phi_d_true(d, th_, pp.M, pp.m, pp.l) for d, th_ in zip(d_ref, Y[:, 2])])
+    assert np.all((np.abs(out[:, 5] - phi_ref) < 1e-9) | near)
+
+
+def test_step_size_independence(plant_fmu):
+    """Constant F = 10 N with the G2.2 profile: the state at t = 5 s does not
+    depend on the communication step size."""
+    pp = R.PlantParams(m=16.0, disturbance=3)
+    states = {}
+    for h in (1e-4, 1e-3, 1e-2, 0.1):
+        n = int(round(5.0 / h))
+        out = drive_plant(plant_fmu, R.params_dict(pp), np.full(n, 10.0), h)
+        states[h] = out[-1, :4]
+    ref = R.ivp_step([0, 0, 0, 0], 10.0, 0.0, 5.0, pp)
+    lines = [f"h={h:g}: max|state - DOP853| {np.max(np.abs(s - ref)):.2e}" for h, s in
+             states.items()]
+    REPORT["plant FMU step-size independence (F = 10 N, G2.2, t = 5 s)"] = lines
+    base = states[1e-3]
+    for h, s in states.items():
+        assert np.max(np.abs(s - base)) < 1e-7, (h, s, base)
+        assert np.max(np.abs(s - np.array(ref))) < 1e-7, (h, s, ref)
+
+
+def test_initial_state_parameters(plant_fmu):
+    pp = R.PlantParams(x0=1.0, x_dot0=0.2, theta0=0.1, theta_dot0=-0.1, disturbance=1)
+    h = 0.01
+    F = np.zeros(100)
+    out = drive_plant(plant_fmu, R.params_dict(pp), F, h)
+    np.testing.assert_array_equal(out[0, :4], [1.0, 0.2, 0.1, -0.1])
+    assert out[0, 4] == pytest.approx(R.disturbance(1, 0.0), abs=1e-15)
+    assert out[0, 5] == pytest.approx(R.phi_d_true(out[0, 4], 0.1, 24, 12, 2), abs=1e-15)
+    Y = R.ivp_simulate(F, h, pp)
+    assert np.max(np.abs(out[:, :4] - Y)) < 1e-7
+
+
+def test_d_ext_adds_to_profile(plant_fmu):
+    pp = R.PlantParams(m=16.0, disturbance=2)
+    h = 0.01
+    F = _random_force(seed=7, t_end=5.0)
+    out = drive_plant(plant_fmu, R.params_dict(pp), F, h, d_ext=3.0)
+    Y = R.ivp_simulate(F + 3.0, h, pp)
+    t = np.arange(len(out)) * h
+    _check_d(out[:, 4], 2, t, d_ext=3.0)
+    assert np.max(np.abs(out[:, 0] - Y[:, 0])) < 1e-6
+    assert np.max(np.abs(out[:, 2] - Y[:, 2])) < 1e-7
+
+
+def test_friction(plant_fmu):
+    pp = R.PlantParams(b_x=2.0, F_c=3.0, disturbance=1)
+    h = 0.01
+    F = _random_force(seed=11, t_end=10.0)
+    out = drive_plant(plant_fmu, R.params_dict(pp), F, h)
+    Y = R.ivp_simulate(F, h, pp)
+    assert np.max(np.abs(out[:, 0] - Y[:, 0])) < 1e-6
+    assert np.max(np.abs(out[:, 2] - Y[:, 2])) < 1e-7
+
+
+def test_fmu_state_roundtrip(plant_fmu):
+    pp = R.PlantParams(m=16.0, disturbance=3)
+    h = 0.01
+    with FMUInstance(plant_fmu, instance_name="pstate") as inst:
+        inst.initialize(R.params_dict(pp), {"F": 5.0})
+        for k in range(150):
+            inst.do_step(k * h, h)
+        s = inst.slave.getFMUstate()
+        blob = inst.slave.serializeFMUstate(s)
+
+        def run_on():
+            rows = []
+            for k in range(150, 300):
+                inst.set({"F": 5.0 + math.sin(k)})
+                inst.do_step(k * h, h)
+                rows.append(inst.get_reals(PLANT_OUT))
+            return np.array(rows)
+
+        a = run_on()
+        inst.slave.setFMUstate(s)
+        b = run_on()
+        s2 = inst.slave.deSerializeFMUstate(blob)
+        inst.slave.setFMUstate(s2)
+        c = run_on()
+        inst.slave.freeFMUstate(s)
+        inst.slave.freeFMUstate(s2)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a, c)
