@@ -11,6 +11,8 @@ pub mod info;
 pub mod instance;
 pub mod logger;
 pub mod state;
+#[cfg(feature = "testing")]
+pub mod testing;
 pub mod types;
 pub mod uri;
 pub mod variables;

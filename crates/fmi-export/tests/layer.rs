@@ -1,12 +1,10 @@
 //! The export layer through its C functions, with a small model that integrates its input
 //! (y' = k·u), panics when u = 666 and fails fatally when u = -666.
 
-mod common;
-
 use std::ffi::{CString, c_int};
 use std::ptr::{null, null_mut};
 
-use common::{Recorder, callbacks};
+use fmi_export::testing::{Recorder, callbacks};
 use fmi_export::types::*;
 use fmi_export::{
     Call, Causality, Initial, IntegerRef, Logger, Model, ModelInfo, RealRef, Reject, Snapshot,

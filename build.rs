@@ -1,0 +1,146 @@
+//! Builds the FMU cdylibs and packs them, with their model descriptions and documentation, into
+//! `target/fmu/<modelIdentifier>.fmu`.
+//!
+//! The cdylibs are built by a nested `cargo build --release` with its own target directory, so
+//! it never waits on the lock of the build that runs this script, and always in release mode:
+//! an FMU is a deliverable, whatever profile the outer build uses.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The FMUs of this workspace: (modelIdentifier, package that builds its cdylib).
+const FMUS: &[(&str, &str)] = &[
+    ("CraneController", "crane-controller-fmu"),
+    ("CranePlant", "crane-plant-fmu"),
+];
+
+/// Inputs of the nested build and of the packing; any change repacks.
+const WATCHED: &[&str] = &[
+    "crates/crane-model",
+    "crates/fmi-export",
+    "crates/fmi-md",
+    "crates/controller-fmu",
+    "crates/plant-fmu",
+    "modelDescription",
+    "Cargo.lock",
+];
+
+fn main() {
+    if let Err(e) = run() {
+        // A build script reports failure by panicking; the message is what the user sees.
+        panic!("packing the FMUs failed: {e}");
+    }
+}
+
+fn run() -> Result<(), String> {
+    let root = PathBuf::from(env("CARGO_MANIFEST_DIR")?);
+    for w in WATCHED {
+        println!("cargo:rerun-if-changed={}", root.join(w).display());
+    }
+    let target = target_dir()?;
+    let fmu_dir = target.join("fmu");
+    println!("cargo:rustc-env=CRANE_FMU_DIR={}", fmu_dir.display());
+
+    let build_dir = target.join("fmu-build");
+    build_cdylibs(&root, &build_dir)?;
+    for (id, package) in FMUS {
+        let lib = build_dir
+            .join("release")
+            .join(format!("lib{}.so", package.replace('-', "_")));
+        pack(&root, id, &lib, &fmu_dir.join(format!("{id}.fmu")))?;
+    }
+    Ok(())
+}
+
+fn env(name: &str) -> Result<String, String> {
+    std::env::var(name).map_err(|_| format!("cargo did not set {name}"))
+}
+
+/// The outer build's target directory: `OUT_DIR` is `<target>/<profile>/build/<pkg>-<hash>/out`.
+fn target_dir() -> Result<PathBuf, String> {
+    let out = PathBuf::from(env("OUT_DIR")?);
+    out.ancestors()
+        .nth(4)
+        .map(Path::to_path_buf)
+        .ok_or_else(|| format!("unexpected OUT_DIR layout: {}", out.display()))
+}
+
+fn build_cdylibs(root: &Path, build_dir: &Path) -> Result<(), String> {
+    let cargo = env("CARGO")?;
+    let mut cmd = Command::new(cargo);
+    cmd.current_dir(root)
+        .args(["build", "--release", "--target-dir"])
+        .arg(build_dir);
+    for (_, package) in FMUS {
+        cmd.args(["-p", package]);
+    }
+    // The outer cargo exports its own configuration to build scripts; the nested build must
+    // not inherit it (profile, target dir, jobserver, wrappers, flags meant for another crate).
+    for (key, _) in std::env::vars_os() {
+        let key = key.to_string_lossy();
+        if (key.starts_with("CARGO_") && key != "CARGO_HOME")
+            || matches!(
+                key.as_ref(),
+                "RUSTFLAGS"
+                    | "RUSTC_WRAPPER"
+                    | "RUSTC_WORKSPACE_WRAPPER"
+                    | "RUSTDOCFLAGS"
+                    | "TARGET"
+                    | "HOST"
+                    | "OUT_DIR"
+                    | "PROFILE"
+                    | "OPT_LEVEL"
+                    | "DEBUG"
+                    | "NUM_JOBS"
+                    | "RUSTC"
+                    | "RUSTDOC"
+                    | "MAKEFLAGS"
+                    | "MFLAGS"
+            )
+        {
+            cmd.env_remove(key.as_ref());
+        }
+    }
+    let status = cmd
+        .status()
+        .map_err(|e| format!("cannot run cargo for the FMU libraries: {e}"))?;
+    if !status.success() {
+        return Err(format!(
+            "cargo build of the FMU libraries failed ({status})"
+        ));
+    }
+    Ok(())
+}
+
+fn pack(root: &Path, id: &str, lib: &Path, out: &Path) -> Result<(), String> {
+    let xml_path = root.join("modelDescription").join(format!("{id}.xml"));
+    let md = fmi_md::load(&xml_path).map_err(|e| e.to_string())?;
+    let xml = std::fs::read(&xml_path).map_err(|e| format!("{}: {e}", xml_path.display()))?;
+    let template_path = root
+        .join("modelDescription")
+        .join("documentation")
+        .join(format!("{id}.html"));
+    let template = std::fs::read_to_string(&template_path)
+        .map_err(|e| format!("{}: {e}", template_path.display()))?;
+    let html = fmi_md::docs::render(&template, &md)
+        .map_err(|e| format!("{}: {e}", template_path.display()))?;
+    let so = std::fs::read(lib).map_err(|e| format!("{}: {e}", lib.display()))?;
+    let entries = [
+        fmi_md::pack::Entry {
+            path: "modelDescription.xml".into(),
+            contents: &xml,
+            mode: 0o644,
+        },
+        fmi_md::pack::Entry {
+            path: format!("binaries/linux64/{id}.so"),
+            contents: &so,
+            mode: 0o755,
+        },
+        fmi_md::pack::Entry {
+            path: "documentation/index.html".into(),
+            contents: html.as_bytes(),
+            mode: 0o644,
+        },
+    ];
+    fmi_md::pack::write_archive(out, &entries).map_err(|e| e.to_string())
+}

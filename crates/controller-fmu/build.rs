@@ -1,0 +1,6 @@
+//! Generates the variable table from `modelDescription/CraneController.xml`, the single source of truth
+//! for value references, names, causality and start values.
+
+fn main() {
+    fmi_md::build_script::generate_variable_table(env!("CARGO_MANIFEST_DIR"), "CraneController");
+}

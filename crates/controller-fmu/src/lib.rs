@@ -1,0 +1,160 @@
+//! CraneController: the sampled-data DOBC anti-sway controller of Wu, Xu & He (2020) as an
+//! FMI 2.0 Co-Simulation FMU, with the EDC and PSCDC comparison laws selectable by `law`.
+//!
+//! One `fmi2DoStep(t_k, h)` samples the inputs once, outputs the force F_k computed from them
+//! (held by the master over the step) and advances the observer and integral states by
+//! explicit Euler over h (`../shared/spec/controller.md` §5). The step size is the sample
+//! period: any h > 0 is accepted.
+
+use crane_model::controller::{
+    ControlOutput, Controller, ControllerParams, ControllerState, ExponentRule, Law, Measurement,
+};
+use fmi_export::{Logger, Model, ModelInfo, Reject, Variables};
+use serde::{Deserialize, Serialize};
+
+/// The variable table generated from `modelDescription/CraneController.xml`.
+pub mod md {
+    include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
+}
+use md::vr;
+
+/// The model behind the FMU: the validated law (fixed after initialization) and its states.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CraneController {
+    controller: Option<Controller>,
+    state: ControllerState,
+}
+
+fn parameters(vars: &Variables, log: &mut Logger) -> Result<ControllerParams, Reject> {
+    let law = Law::try_from(vars.integer(vr::law));
+    let rule = ExponentRule::try_from(vars.integer(vr::exponent_rule));
+    let (law, exponent_rule) = match (law, rule) {
+        (Ok(l), Ok(r)) => (l, r),
+        (Err(e), _) | (_, Err(e)) => return Err(log.error(format_args!("invalid parameter: {e}"))),
+    };
+    Ok(ControllerParams {
+        law,
+        exponent_rule,
+        trolley_mass: vars.real(vr::M),
+        payload_mass: vars.real(vr::m),
+        cable_length: vars.real(vr::l),
+        gravity: vars.real(vr::g),
+        kappa: vars.real(vr::kappa),
+        k1: vars.real(vr::k1),
+        k2: vars.real(vr::k2),
+        k3: vars.real(vr::k3),
+        k4: vars.real(vr::k4),
+        alpha: vars.real(vr::alpha),
+        rho_d: vars.real(vr::rho_d),
+        k_d: vars.real(vr::k_d),
+        c1d: vars.real(vr::c1d),
+        c2d: vars.real(vr::c2d),
+        a1d: vars.real(vr::a1d),
+        a2d: vars.real(vr::a2d),
+        edc_kp: vars.real(vr::edc_kp),
+        edc_kd: vars.real(vr::edc_kd),
+        edc_ke: vars.real(vr::edc_kE),
+        edc_lambda: vars.real(vr::edc_lambda),
+        pscdc_kp: vars.real(vr::pscdc_kp),
+        pscdc_kd: vars.real(vr::pscdc_kd),
+        theta_limit: vars.real(vr::theta_limit),
+    })
+}
+
+fn validated(vars: &Variables, log: &mut Logger) -> Result<Controller, Reject> {
+    let params = parameters(vars, log)?;
+    Controller::new(params).map_err(|e| log.error(format_args!("invalid parameter: {e}")))
+}
+
+fn measurement(vars: &Variables) -> Measurement {
+    Measurement {
+        x: vars.real(vr::x),
+        x_dot: vars.real(vr::x_dot),
+        theta: vars.real(vr::theta),
+        theta_dot: vars.real(vr::theta_dot),
+        p_d: vars.real(vr::p_d),
+    }
+}
+
+fn write_outputs(vars: &mut Variables, out: &ControlOutput) {
+    vars.set_real(vr::F, out.force);
+    vars.set_real(vr::phi_d_hat, out.phi_d_hat);
+    vars.set_real(vr::d_hat, out.d_hat);
+    vars.set_real(vr::w, out.w);
+    vars.set_real(vr::e, out.e);
+}
+
+impl Model for CraneController {
+    fn info() -> &'static ModelInfo {
+        &md::MODEL_INFO
+    }
+
+    fn new() -> Self {
+        CraneController {
+            controller: None,
+            state: ControllerState::default(),
+        }
+    }
+
+    fn calculate_outputs(
+        &mut self,
+        vars: &mut Variables,
+        _t: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let controller = validated(vars, log)?;
+        let out = controller
+            .output(&ControllerState::default(), &measurement(vars))
+            .map_err(|e| log.error(format_args!("initial output: {e}")))?;
+        write_outputs(vars, &out);
+        Ok(())
+    }
+
+    fn exit_initialization(
+        &mut self,
+        vars: &mut Variables,
+        _t: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let controller = validated(vars, log)?;
+        let state = ControllerState::default();
+        let out = controller
+            .output(&state, &measurement(vars))
+            .map_err(|e| log.error(format_args!("fmi2ExitInitializationMode: {e}")))?;
+        write_outputs(vars, &out);
+        let p = controller.params();
+        let a = controller.exponents();
+        log.event(format_args!(
+            "law {:?}, exponent_rule {:?} (mu exponents a1..a4 = {:.4}, {:.4}, {:.4}, {:.4}), M {} kg, m {} kg, l {} m, g {} m/s2",
+            p.law, p.exponent_rule, a[0], a[1], a[2], a[3], p.trolley_mass, p.payload_mass, p.cable_length, p.gravity
+        ));
+        self.controller = Some(controller);
+        self.state = state;
+        Ok(())
+    }
+
+    fn do_step(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        h: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let Some(controller) = &self.controller else {
+            return Err(log.error(format_args!(
+                "fmi2DoStep: the controller was not initialized"
+            )));
+        };
+        let out = controller
+            .step(&mut self.state, &measurement(vars), h)
+            .map_err(|e| {
+                log.error(format_args!(
+                    "fmi2DoStep at t = {t} s: {e}; nothing was changed"
+                ))
+            })?;
+        write_outputs(vars, &out);
+        Ok(())
+    }
+}
+
+fmi_export::export_fmi2_cs!(crate::CraneController);

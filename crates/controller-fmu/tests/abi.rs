@@ -1,0 +1,237 @@
+//! The controller FMU through the FMI functions, in process.
+
+use crane_controller_fmu::CraneController;
+use crane_controller_fmu::md::vr;
+use crane_model::controller::{
+    Controller, ControllerParams, ControllerState, ExponentRule, Measurement,
+};
+use fmi_export::State;
+use fmi_export::testing::Driver;
+use fmi_export::types::Fmi2Status;
+
+type Ctrl = Driver<CraneController>;
+
+const INPUTS: [u32; 4] = [vr::x.0, vr::x_dot.0, vr::theta.0, vr::theta_dot.0];
+const OUTPUTS: [u32; 5] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0, vr::w.0, vr::e.0];
+
+/// A smooth, swinging measurement trajectory (not a closed loop, just varied inputs).
+fn measured(t: f64) -> [f64; 4] {
+    [
+        2.0 * t + 0.3 * t.sin(),
+        2.0 + 0.3 * t.cos(),
+        0.12 * (1.7 * t).sin(),
+        0.204 * (1.7 * t).cos(),
+    ]
+}
+
+fn outputs(c: &Ctrl) -> [f64; 5] {
+    let mut out = [0.0; 5];
+    assert_eq!(c.get_reals(&OUTPUTS, &mut out), Fmi2Status::Ok);
+    out
+}
+
+fn run(c: &Ctrl, from: usize, to: usize, h: f64) -> Vec<[u64; 5]> {
+    (from..to)
+        .map(|k| {
+            let t = k as f64 * h;
+            assert_eq!(c.set_reals(&INPUTS, &measured(t)), Fmi2Status::Ok);
+            assert_eq!(c.step(t, h), Fmi2Status::Ok, "{:?}", c.log.take());
+            outputs(c).map(f64::to_bits)
+        })
+        .collect()
+}
+
+fn published() -> Ctrl {
+    let c = Ctrl::new();
+    let st = c.initialize(|c| {
+        assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
+    });
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
+    c
+}
+
+#[test]
+fn wrong_guid_is_refused() {
+    assert!(Ctrl::with_guid("{00000000-0000-0000-0000-000000000000}").is_none());
+}
+
+#[test]
+fn outputs_follow_the_model_crate_step_by_step() {
+    let c = published();
+    let params = ControllerParams {
+        exponent_rule: ExponentRule::Published,
+        ..ControllerParams::default()
+    };
+    let law = Controller::new(params).unwrap();
+    let mut state = ControllerState::default();
+    let h = 1e-3;
+    for k in 0..2000 {
+        let t = k as f64 * h;
+        let m = measured(t);
+        c.set_reals(&INPUTS, &m);
+        assert_eq!(c.step(t, h), Fmi2Status::Ok);
+        let meas = Measurement {
+            x: m[0],
+            x_dot: m[1],
+            theta: m[2],
+            theta_dot: m[3],
+            p_d: 15.0,
+        };
+        let want = law.step(&mut state, &meas, h).unwrap();
+        let got = outputs(&c);
+        assert_eq!(
+            got,
+            [want.force, want.phi_d_hat, want.d_hat, want.w, want.e],
+            "step {k}"
+        );
+    }
+}
+
+#[test]
+fn outputs_after_initialization_reflect_init_mode_inputs() {
+    let c = Ctrl::new();
+    let st = c.initialize(|c| {
+        assert_eq!(
+            c.set_reals(&[vr::theta.0, vr::x.0, vr::p_d.0], &[0.1, 1.0, 5.0]),
+            Fmi2Status::Ok
+        );
+        // Reading in Initialization Mode computes from what was set so far.
+        let law = Controller::new(ControllerParams::default()).unwrap();
+        let m = Measurement {
+            x: 1.0,
+            theta: 0.1,
+            p_d: 5.0,
+            ..Measurement::default()
+        };
+        assert_eq!(
+            c.real(vr::F.0),
+            law.output(&ControllerState::default(), &m).unwrap().force
+        );
+    });
+    assert_eq!(st, Fmi2Status::Ok);
+    let law = Controller::new(ControllerParams::default()).unwrap();
+    let m = Measurement {
+        x: 1.0,
+        theta: 0.1,
+        p_d: 5.0,
+        ..Measurement::default()
+    };
+    let want = law.output(&ControllerState::default(), &m).unwrap();
+    assert_eq!(c.real(vr::F.0), want.force);
+    assert!(want.force.abs() > 1.0, "a non-trivial initial force");
+}
+
+#[test]
+fn invalid_parameters_are_refused_with_their_name() {
+    let cases: [(&str, u32, f64); 6] = [
+        ("k2", vr::k2.0, -1.0),
+        ("alpha", vr::alpha.0, 1.5),
+        ("a2d", vr::a2d.0, 1.0),
+        ("M", vr::M.0, 0.0),
+        ("theta_limit", vr::theta_limit.0, 2.0),
+        ("k1", vr::k1.0, 100.0), // breaks k4 k3 k2 > k2² + k4² k1
+    ];
+    for (name, r, v) in cases {
+        let c = Ctrl::new();
+        let st = c.initialize(|c| assert_eq!(c.set_reals(&[r], &[v]), Fmi2Status::Ok));
+        assert_eq!(st, Fmi2Status::Error, "{name} = {v}");
+        assert!(
+            c.log.any(&format!("parameter {name} = ")),
+            "{name}: {:?}",
+            c.log.take()
+        );
+    }
+    for (name, r, v) in [
+        ("law", vr::law.0, 4),
+        ("exponent_rule", vr::exponent_rule.0, 0),
+    ] {
+        let c = Ctrl::new();
+        let st = c.initialize(|c| assert_eq!(c.set_integers(&[r], &[v]), Fmi2Status::Ok));
+        assert_eq!(st, Fmi2Status::Error);
+        assert!(
+            c.log.any(&format!("{name} = {v} is not valid")),
+            "{:?}",
+            c.log.take()
+        );
+    }
+}
+
+#[test]
+fn bad_step_input_is_refused_and_changes_nothing() {
+    for (what, bad) in [
+        ("theta_limit", [0.0, 0.0, 1.45, 0.0]),
+        ("not finite", [f64::NAN, 0.0, 0.0, 0.0]),
+        ("not finite", [0.0, f64::INFINITY, 0.0, 0.0]),
+    ] {
+        let c = published();
+        run(&c, 0, 50, 1e-3);
+        let before = c.snapshot();
+        c.set_reals(&INPUTS, &bad);
+        assert_eq!(c.step(0.05, 1e-3), Fmi2Status::Error);
+        assert!(c.log.any(what), "{what}: {:?}", c.log.take());
+        let after = c.snapshot();
+        let (b, a) = (Ctrl::peek(&before).core(), Ctrl::peek(&after).core());
+        assert_eq!(a.state, State::Error);
+        assert_eq!(
+            debug_text(&b.model),
+            debug_text(&a.model),
+            "the model state must be untouched"
+        );
+        // Restoring the saved state makes the instance usable again, as if nothing happened.
+        assert_eq!(c.restore(before), Fmi2Status::Ok);
+        let resumed = run(&c, 50, 60, 1e-3);
+        let clean = published();
+        run(&clean, 0, 50, 1e-3);
+        assert_eq!(resumed, run(&clean, 50, 60, 1e-3));
+        c.free_state(before);
+        c.free_state(after);
+    }
+}
+
+fn debug_text(m: &CraneController) -> String {
+    format!("{m:?}")
+}
+
+#[test]
+fn fmu_state_round_trip_continues_bit_identically() {
+    let h = 1e-3;
+    let c = published();
+    run(&c, 0, 500, h);
+    let s = c.snapshot();
+    let blob = c.serialize(s);
+    let first = run(&c, 500, 1000, h);
+    assert_eq!(c.restore(s), Fmi2Status::Ok);
+    assert_eq!(run(&c, 500, 1000, h), first, "after fmi2SetFMUstate");
+
+    let other = Ctrl::new();
+    let (st, t) = other.deserialize(&blob);
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", other.log.take());
+    assert_eq!(other.restore(t), Fmi2Status::Ok);
+    assert_eq!(
+        run(&other, 500, 1000, h),
+        first,
+        "after serialize/deserialize into another instance"
+    );
+    other.free_state(t);
+    c.free_state(s);
+}
+
+#[test]
+fn variable_step_sizes_and_time_continuity() {
+    let c = published();
+    let mut t = 0.0;
+    for k in 0..100 {
+        let h = if k % 2 == 0 { 1e-3 } else { 2e-3 };
+        c.set_reals(&INPUTS, &measured(t));
+        assert_eq!(c.step(t, h), Fmi2Status::Ok);
+        t += h;
+    }
+    assert_eq!(c.step(t + 0.01, 1e-3), Fmi2Status::Error);
+    assert!(c.log.any("does not continue"));
+}
+
+#[test]
+fn no_string_variables_but_empty_calls_succeed() {
+    let c = published();
+    assert_eq!(c.get_no_strings(), Fmi2Status::Ok);
+}

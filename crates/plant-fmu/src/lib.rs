@@ -1,0 +1,188 @@
+//! CranePlant: the 2-D overhead crane (exact nonlinear dynamics (1)-(2), optional trolley
+//! friction) with the paper's disturbance profiles, as an FMI 2.0 Co-Simulation FMU.
+//!
+//! `fmi2DoStep` holds `F` and `d_ext` over the step, evaluates the profile d(t) continuously and
+//! integrates with an adaptive Dormand-Prince 5(4) method to `rtol`, landing exactly on the
+//! profile's breakpoints and on the communication point. The integrator's step-size memory is
+//! part of the FMU state, so a rolled-back step repeats bit for bit.
+
+use crane_model::disturbance::Profile;
+use crane_model::integrator::{Dopri5, advance_plant};
+use crane_model::plant::{PlantParams, phi_d};
+use fmi_export::{Logger, Model, ModelInfo, Reject, Variables};
+use serde::{Deserialize, Serialize};
+
+/// The variable table generated from `modelDescription/CranePlant.xml`.
+pub mod md {
+    include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
+}
+use md::vr;
+
+/// Largest accepted relative tolerance: looser would no longer be "exact" dynamics.
+const RTOL_MAX: f64 = 1e-3;
+
+/// Everything fixed at initialization.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+struct Setup {
+    params: PlantParams,
+    profile: Profile,
+}
+
+/// The model behind the FMU.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CranePlant {
+    setup: Option<Setup>,
+    /// x, x_dot, theta, theta_dot.
+    state: [f64; 4],
+    integrator: Dopri5,
+}
+
+fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5), Reject> {
+    let params = PlantParams {
+        trolley_mass: vars.real(vr::M),
+        payload_mass: vars.real(vr::m),
+        cable_length: vars.real(vr::l),
+        gravity: vars.real(vr::g),
+        viscous_friction: vars.real(vr::b_x),
+        coulomb_friction: vars.real(vr::F_c),
+        ..PlantParams::default()
+    };
+    params
+        .validate()
+        .map_err(|e| log.error(format_args!("invalid parameter: {e}")))?;
+    let profile = Profile::try_from(vars.integer(vr::disturbance))
+        .map_err(|e| log.error(format_args!("invalid parameter: {e}")))?;
+    let rtol = vars.real(vr::rtol);
+    if !(rtol > 0.0 && rtol <= RTOL_MAX) {
+        return Err(log.error(format_args!(
+            "invalid parameter: rtol = {rtol} violates 0 < rtol <= {RTOL_MAX}"
+        )));
+    }
+    let state = [
+        vars.real(vr::x0),
+        vars.real(vr::x_dot0),
+        vars.real(vr::theta0),
+        vars.real(vr::theta_dot0),
+    ];
+    for (name, v) in ["x0", "x_dot0", "theta0", "theta_dot0"].iter().zip(state) {
+        if !v.is_finite() {
+            return Err(log.error(format_args!(
+                "invalid parameter: {name} = {v} is not finite"
+            )));
+        }
+    }
+    if state[2].abs() >= std::f64::consts::FRAC_PI_2 {
+        return Err(log.error(format_args!(
+            "invalid parameter: theta0 = {} violates |theta0| < pi/2 (the payload hangs below the trolley)",
+            state[2]
+        )));
+    }
+    // Absolute tolerance equal to rtol: the states are of order 0.01..10 in SI units.
+    Ok((Setup { params, profile }, state, Dopri5::new(rtol, rtol)))
+}
+
+fn write_outputs(vars: &mut Variables, setup: &Setup, state: &[f64; 4], t: f64) {
+    let d = setup.profile.value(t) + vars.real(vr::d_ext);
+    vars.set_real(vr::x, state[0]);
+    vars.set_real(vr::x_dot, state[1]);
+    vars.set_real(vr::theta, state[2]);
+    vars.set_real(vr::theta_dot, state[3]);
+    vars.set_real(vr::d, d);
+    vars.set_real(vr::phi_d, phi_d(&setup.params, state[2], d));
+}
+
+impl Model for CranePlant {
+    fn info() -> &'static ModelInfo {
+        &md::MODEL_INFO
+    }
+
+    fn new() -> Self {
+        CranePlant {
+            setup: None,
+            state: [0.0; 4],
+            integrator: Dopri5::default(),
+        }
+    }
+
+    fn calculate_outputs(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let (setup, state, _) = setup(vars, log)?;
+        write_outputs(vars, &setup, &state, t);
+        Ok(())
+    }
+
+    fn exit_initialization(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let (setup, state, integrator) = setup(vars, log)?;
+        log.event(format_args!(
+            "crane M {} kg, m {} kg, l {} m, g {} m/s2, disturbance {:?}, friction b_x {} N.s/m F_c {} N, rtol {}",
+            setup.params.trolley_mass,
+            setup.params.payload_mass,
+            setup.params.cable_length,
+            setup.params.gravity,
+            setup.profile,
+            setup.params.viscous_friction,
+            setup.params.coulomb_friction,
+            integrator.rtol
+        ));
+        write_outputs(vars, &setup, &state, t);
+        self.setup = Some(setup);
+        self.state = state;
+        self.integrator = integrator;
+        Ok(())
+    }
+
+    fn do_step(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        h: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let Some(setup) = self.setup else {
+            return Err(log.error(format_args!("fmi2DoStep: the plant was not initialized")));
+        };
+        let (force, d_ext) = (vars.real(vr::F), vars.real(vr::d_ext));
+        if !force.is_finite() || !d_ext.is_finite() {
+            return Err(log.error(format_args!(
+                "fmi2DoStep at t = {t} s: input F = {force} or d_ext = {d_ext} is not finite; nothing was changed"
+            )));
+        }
+        let mut integrator = self.integrator;
+        let next = advance_plant(
+            &setup.params,
+            setup.profile,
+            d_ext,
+            force,
+            &mut integrator,
+            t,
+            self.state,
+            t + h,
+        )
+        .map_err(|e| {
+            log.error(format_args!(
+                "fmi2DoStep from t = {t} s over h = {h} s: {e}; nothing was changed"
+            ))
+        })?;
+        if next[2].abs() >= std::f64::consts::FRAC_PI_2 {
+            return Err(log.error(format_args!(
+                "fmi2DoStep from t = {t} s: the swing angle reached {} rad, beyond 90 degrees; nothing was changed",
+                next[2]
+            )));
+        }
+        self.state = next;
+        self.integrator = integrator;
+        write_outputs(vars, &setup, &next, t + h);
+        Ok(())
+    }
+}
+
+fmi_export::export_fmi2_cs!(crate::CranePlant);
