@@ -6,6 +6,7 @@ FAIL (not skip) when an FMU is missing: build them with `cargo build --release`.
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -16,7 +17,8 @@ if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))
 
 REPO_ROOT = HERE.parent
-FMU_DIR = REPO_ROOT / "target" / "fmu"
+# target/fmu of this checkout (CRANE_FMU_DIR overrides, e.g. for an installed build)
+FMU_DIR = Path(os.environ.get("CRANE_FMU_DIR", REPO_ROOT / "target" / "fmu"))
 
 from metrics import REPORT  # noqa: E402  (tables printed at the end of the run)
 

@@ -37,6 +37,13 @@ venv_works() {
     rm -rf "$tmp"; return 1
 }
 
+# a venv made by another interpreter version is rebuilt
+if [ -x "$venv/bin/python" ]; then
+    vv="$("$venv/bin/python" -c 'import sys; print(sys.version)' 2>/dev/null || true)"
+    pv="$("$py" -c 'import sys; print(sys.version)')"
+    [ "$vv" = "$pv" ] || rm -rf "$venv"
+fi
+
 if [ ! -x "$venv/bin/python" ] || [ ! -x "$venv/bin/pip" ]; then
     if ! venv_works; then
         # Debian's python3 splits venv/ensurepip into python3-venv (python3.X-venv).
