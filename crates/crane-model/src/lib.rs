@@ -1,0 +1,14 @@
+//! Model core of the crane project: the 2-D overhead crane plant, the paper's disturbance
+//! profiles, an allocation-free Dormand–Prince 5(4) integrator, the sampled-data DOBC law of
+//! Wu, Xu & He (2020) with its two comparison laws, and the closed-loop harness and metrics
+//! that check them against the paper's Table 1.
+//!
+//! The FMU crates wrap these types; nothing here knows about FMI. Equations follow
+//! `shared/spec/controller.md` (section numbers in the docs refer to it).
+
+pub mod disturbance;
+pub mod error;
+pub mod integrator;
+pub mod plant;
+
+pub use error::{ParamError, SelectorError};
