@@ -6,6 +6,7 @@
 //! The FMU crates wrap these types; nothing here knows about FMI. Equations follow
 //! `shared/spec/controller.md` (section numbers in the docs refer to it).
 
+pub mod controller;
 pub mod disturbance;
 pub mod error;
 pub mod integrator;
