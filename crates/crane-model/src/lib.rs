@@ -6,10 +6,13 @@
 //! The FMU crates wrap these types; nothing here knows about FMI. Equations follow
 //! `shared/spec/controller.md` (section numbers in the docs refer to it).
 
+pub mod closed_loop;
 pub mod controller;
 pub mod disturbance;
 pub mod error;
 pub mod integrator;
+pub mod metrics;
 pub mod plant;
+pub mod scenario;
 
 pub use error::{ParamError, SelectorError};
