@@ -3,7 +3,9 @@
 //!
 //! `fmi2DoStep` holds `F` and `d_ext` over the step, evaluates the profile d(t) continuously and
 //! integrates with an adaptive Dormand-Prince 5(4) method to `rtol`, landing exactly on the
-//! profile's breakpoints and on the communication point. The integrator's step-size memory is
+//! profile's breakpoints and on the communication point. With `disturbance_hold = 1` the
+//! profile is instead sampled at the start of each step and held, as the paper's tables were
+//! made. The integrator's step-size memory is
 //! part of the FMU state, so a rolled-back step repeats bit for bit.
 
 use crane_model::disturbance::Profile;
@@ -26,6 +28,8 @@ const RTOL_MAX: f64 = 1e-3;
 struct Setup {
     params: PlantParams,
     profile: Profile,
+    /// Sample d(t) at the start of each step and hold it, instead of following it in time.
+    hold: bool,
 }
 
 /// The model behind the FMU.
@@ -52,6 +56,15 @@ fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5)
         .map_err(|e| log.error(format_args!("invalid parameter: {e}")))?;
     let profile = Profile::try_from(vars.integer(vr::disturbance))
         .map_err(|e| log.error(format_args!("invalid parameter: {e}")))?;
+    let hold = match vars.integer(vr::disturbance_hold) {
+        0 => false,
+        1 => true,
+        other => {
+            return Err(log.error(format_args!(
+                "invalid parameter: disturbance_hold = {other} is not valid (valid values: 0..=1)"
+            )));
+        }
+    };
     let rtol = vars.real(vr::rtol);
     if !(rtol > 0.0 && rtol <= RTOL_MAX) {
         return Err(log.error(format_args!(
@@ -78,7 +91,15 @@ fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5)
         )));
     }
     // Absolute tolerance equal to rtol: the states are of order 0.01..10 in SI units.
-    Ok((Setup { params, profile }, state, Dopri5::new(rtol, rtol)))
+    Ok((
+        Setup {
+            params,
+            profile,
+            hold,
+        },
+        state,
+        Dopri5::new(rtol, rtol),
+    ))
 }
 
 fn write_outputs(vars: &mut Variables, setup: &Setup, state: &[f64; 4], t: f64) {
@@ -157,10 +178,16 @@ impl Model for CranePlant {
             )));
         }
         let mut integrator = self.integrator;
+        // Held: the profile's value at t acts as a constant extra force over the step.
+        let (profile, extra) = if setup.hold {
+            (Profile::None, d_ext + setup.profile.value(t))
+        } else {
+            (setup.profile, d_ext)
+        };
         let next = advance_plant(
             &setup.params,
-            setup.profile,
-            d_ext,
+            profile,
+            extra,
             force,
             &mut integrator,
             t,

@@ -137,3 +137,32 @@ fn bad_parameters_and_inputs_are_refused() {
     assert_eq!(p.step(0.0, 0.01), Fmi2Status::Error);
     assert!(p.log.any("not finite"));
 }
+
+#[test]
+fn held_disturbance_is_the_sampled_profile_as_a_constant_force() {
+    // Held G1 over 0.5 s steps equals no profile with d_ext = the profile at each step start.
+    let held = Plant::new();
+    assert_eq!(
+        held.initialize(|p| {
+            p.set_integers(&[vr::disturbance.0, vr::disturbance_hold.0], &[1, 1]);
+        }),
+        Fmi2Status::Ok
+    );
+    let manual = plant(0, 0.0);
+    let g1 = |t: f64| 5.0 * (0.4 * std::f64::consts::PI * t).sin();
+    for k in 0..10 {
+        let t = k as f64 * 0.5;
+        held.set_reals(&[vr::F.0], &[3.0]);
+        manual.set_reals(&[vr::F.0, vr::d_ext.0], &[3.0, g1(t)]);
+        assert_eq!(held.step(t, 0.5), Fmi2Status::Ok);
+        assert_eq!(manual.step(t, 0.5), Fmi2Status::Ok);
+        assert_eq!(state(&held), state(&manual), "step {k}");
+    }
+    let continuous = plant(1, 0.0);
+    run(&continuous, 3.0, 0.5, 5.0);
+    assert_ne!(
+        state(&continuous),
+        state(&held),
+        "holding must change the result"
+    );
+}
