@@ -178,7 +178,7 @@ fn bad_step_input_is_refused_and_changes_nothing() {
             "the model state must be untouched"
         );
         // Restoring the saved state makes the instance usable again, as if nothing happened.
-        assert_eq!(c.restore(before), Fmi2Status::Ok);
+        assert_eq!(c.restore(&before), Fmi2Status::Ok);
         let resumed = run(&c, 50, 60, 1e-3);
         let clean = published();
         run(&clean, 0, 50, 1e-3);
@@ -198,15 +198,16 @@ fn fmu_state_round_trip_continues_bit_identically() {
     let c = published();
     run(&c, 0, 500, h);
     let s = c.snapshot();
-    let blob = c.serialize(s);
+    let blob = c.serialize(&s);
     let first = run(&c, 500, 1000, h);
-    assert_eq!(c.restore(s), Fmi2Status::Ok);
+    assert_eq!(c.restore(&s), Fmi2Status::Ok);
     assert_eq!(run(&c, 500, 1000, h), first, "after fmi2SetFMUstate");
 
     let other = Ctrl::new();
     let (st, t) = other.deserialize(&blob);
     assert_eq!(st, Fmi2Status::Ok, "{:?}", other.log.take());
-    assert_eq!(other.restore(t), Fmi2Status::Ok);
+    let t = t.expect("a state");
+    assert_eq!(other.restore(&t), Fmi2Status::Ok);
     assert_eq!(
         run(&other, 500, 1000, h),
         first,

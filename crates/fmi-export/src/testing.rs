@@ -92,6 +92,18 @@ pub fn callbacks(recorder: &Recorder) -> Fmi2CallbackFunctions {
     }
 }
 
+/// An FMU state made by a [`Driver`]; only the driver's own calls make one, so every handle
+/// passed back to the FMU is a real state of this model.
+#[derive(Debug, PartialEq, Eq)]
+pub struct FmuState(Fmi2FmuState);
+
+impl FmuState {
+    /// The raw pointer, for calls the driver does not wrap.
+    pub fn as_ptr(&self) -> Fmi2FmuState {
+        self.0
+    }
+}
+
 /// One instance of `M` with its own recorder; freed on drop.
 pub struct Driver<M: Model> {
     pub c: Fmi2Component,
@@ -211,30 +223,32 @@ impl<M: Model> Driver<M> {
     }
 
     /// fmi2GetFMUstate into a new state.
-    pub fn snapshot(&self) -> Fmi2FmuState {
+    pub fn snapshot(&self) -> FmuState {
         let mut s: Fmi2FmuState = null_mut();
         // SAFETY: live instance, out-pointer to a null state.
         assert_eq!(
             unsafe { ffi::get_fmu_state::<M>(self.c, &mut s) },
             Fmi2Status::Ok
         );
-        s
+        FmuState(s)
     }
 
     /// fmi2SetFMUstate.
-    pub fn restore(&self, s: Fmi2FmuState) -> Fmi2Status {
-        // SAFETY: live instance and a state of this model.
-        unsafe { ffi::set_fmu_state::<M>(self.c, s) }
+    pub fn restore(&self, s: &FmuState) -> Fmi2Status {
+        // SAFETY: live instance and a state of this model (FmuState is only made here).
+        unsafe { ffi::set_fmu_state::<M>(self.c, s.0) }
     }
 
     /// The captured core of a state this model made, for comparisons.
-    pub fn peek(s: &Fmi2FmuState) -> &Snapshot<M> {
-        // SAFETY: the caller passes a live state made by this model's fmi2GetFMUstate.
-        unsafe { &*(*s as *const Snapshot<M>) }
+    pub fn peek(s: &FmuState) -> &Snapshot<M> {
+        // SAFETY: an FmuState is only made from this model's fmi2GetFMUstate or
+        // fmi2DeSerializeFMUstate and lives until free_state consumes it.
+        unsafe { &*(s.0 as *const Snapshot<M>) }
     }
 
     /// fmi2SerializedFMUstateSize + fmi2SerializeFMUstate.
-    pub fn serialize(&self, s: Fmi2FmuState) -> Vec<u8> {
+    pub fn serialize(&self, s: &FmuState) -> Vec<u8> {
+        let s = s.0;
         let mut size = 0usize;
         // SAFETY: live instance and state; buffer of the reported size.
         unsafe {
@@ -252,7 +266,7 @@ impl<M: Model> Driver<M> {
     }
 
     /// fmi2DeSerializeFMUstate into a new state.
-    pub fn deserialize(&self, blob: &[u8]) -> (Fmi2Status, Fmi2FmuState) {
+    pub fn deserialize(&self, blob: &[u8]) -> (Fmi2Status, Option<FmuState>) {
         let mut s: Fmi2FmuState = null_mut();
         // SAFETY: live instance; buffer of the given size.
         let st = unsafe {
@@ -263,14 +277,15 @@ impl<M: Model> Driver<M> {
                 &mut s,
             )
         };
-        (st, s)
+        (st, (!s.is_null()).then_some(FmuState(s)))
     }
 
     /// fmi2FreeFMUstate.
-    pub fn free_state(&self, mut s: Fmi2FmuState) {
-        // SAFETY: live instance and a state it made.
+    pub fn free_state(&self, s: FmuState) {
+        let mut p = s.0;
+        // SAFETY: live instance and a state of this model, consumed here.
         assert_eq!(
-            unsafe { ffi::free_fmu_state::<M>(self.c, &mut s) },
+            unsafe { ffi::free_fmu_state::<M>(self.c, &mut p) },
             Fmi2Status::Ok
         );
     }

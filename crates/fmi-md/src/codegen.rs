@@ -20,6 +20,8 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
         s,
         "/// Variable table and identity of this FMU, read from its modelDescription.xml."
     );
+    // Literals are the XML's numbers, printed to round-trip; they are not meant as constants.
+    let _ = writeln!(s, "#[allow(clippy::approx_constant, clippy::excessive_precision)]");
     let _ = writeln!(
         s,
         "pub static MODEL_INFO: ::fmi_export::ModelInfo = ::fmi_export::ModelInfo {{"

@@ -79,7 +79,7 @@ fn rollback_repeats_a_step_bit_identically() {
     let p = plant(3, 0.0);
     run(&p, 20.0, 0.05, 1.95);
     let s = p.snapshot();
-    let blob = p.serialize(s);
+    let blob = p.serialize(&s);
     let once: Vec<u64> = (39..60)
         .flat_map(|k| {
             p.set_reals(&[vr::F.0], &[-15.0]);
@@ -87,17 +87,11 @@ fn rollback_repeats_a_step_bit_identically() {
             state(&p).map(f64::to_bits)
         })
         .collect();
-    for source in ["state", "blob"] {
-        let q = Plant::new();
-        let restored = match source {
-            "state" => s,
-            _ => {
-                let (st, t) = q.deserialize(&blob);
-                assert_eq!(st, Fmi2Status::Ok);
-                t
-            }
-        };
-        let target = if source == "state" { &p } else { &q };
+    let q = Plant::new();
+    let (st, from_blob) = q.deserialize(&blob);
+    assert_eq!(st, Fmi2Status::Ok);
+    let from_blob = from_blob.expect("a state");
+    for (source, target, restored) in [("state", &p, &s), ("blob", &q, &from_blob)] {
         assert_eq!(target.restore(restored), Fmi2Status::Ok);
         let again: Vec<u64> = (39..60)
             .flat_map(|k| {
@@ -107,10 +101,8 @@ fn rollback_repeats_a_step_bit_identically() {
             })
             .collect();
         assert_eq!(again, once, "from the {source}");
-        if source == "blob" {
-            q.free_state(restored);
-        }
     }
+    q.free_state(from_blob);
     p.free_state(s);
 }
 
