@@ -324,38 +324,53 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), Reject> {
-        let info = M::info().reals;
-        let state = self.core.state;
-        check_all_settable(&mut self.logger, "fmi2SetReal", info, state, vrs)?;
-        let store = self.core.vars.reals_mut();
-        for (vr, v) in vrs.iter().zip(values) {
-            store[*vr as usize] = *v;
-        }
-        self.core.outputs_dirty = true;
+        let (core, log) = (&mut self.core, &mut self.logger);
+        let store = core.vars.reals_mut();
+        set(
+            log,
+            "fmi2SetReal",
+            M::info().reals,
+            core.state,
+            store,
+            vrs,
+            values,
+            |v| v,
+        )?;
+        core.outputs_dirty = true;
         Ok(())
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), Reject> {
-        let info = M::info().integers;
-        let state = self.core.state;
-        check_all_settable(&mut self.logger, "fmi2SetInteger", info, state, vrs)?;
-        let store = self.core.vars.integers_mut();
-        for (vr, v) in vrs.iter().zip(values) {
-            store[*vr as usize] = *v;
-        }
-        self.core.outputs_dirty = true;
+        let (core, log) = (&mut self.core, &mut self.logger);
+        let store = core.vars.integers_mut();
+        set(
+            log,
+            "fmi2SetInteger",
+            M::info().integers,
+            core.state,
+            store,
+            vrs,
+            values,
+            |v| v,
+        )?;
+        core.outputs_dirty = true;
         Ok(())
     }
 
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), Reject> {
-        let info = M::info().booleans;
-        let state = self.core.state;
-        check_all_settable(&mut self.logger, "fmi2SetBoolean", info, state, vrs)?;
-        let store = self.core.vars.booleans_mut();
-        for (vr, v) in vrs.iter().zip(values) {
-            store[*vr as usize] = *v != 0;
-        }
-        self.core.outputs_dirty = true;
+        let (core, log) = (&mut self.core, &mut self.logger);
+        let store = core.vars.booleans_mut();
+        set(
+            log,
+            "fmi2SetBoolean",
+            M::info().booleans,
+            core.state,
+            store,
+            vrs,
+            values,
+            |v| v != 0,
+        )?;
+        core.outputs_dirty = true;
         Ok(())
     }
 
@@ -626,7 +641,26 @@ fn get<T: Copy, O>(
     Ok(())
 }
 
-/// Checks every reference before anything is written, so a refused call changes nothing.
+/// Writes `values` after checking every reference, so a refused call changes nothing.
+#[allow(clippy::too_many_arguments)]
+fn set<T, I: Copy, V>(
+    log: &mut Logger,
+    call: &str,
+    info: &[crate::info::VariableInfo<T>],
+    state: State,
+    store: &mut [V],
+    vrs: &[u32],
+    values: &[I],
+    convert: impl Fn(I) -> V,
+) -> Result<(), Reject> {
+    check_all_settable(log, call, info, state, vrs)?;
+    for (vr, v) in vrs.iter().zip(values) {
+        store[*vr as usize] = convert(*v);
+    }
+    Ok(())
+}
+
+/// Checks every reference before anything is written.
 fn check_all_settable<T>(
     log: &mut Logger,
     call: &str,

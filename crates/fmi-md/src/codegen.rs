@@ -5,7 +5,7 @@
 
 use std::fmt::Write;
 
-use crate::{Causality, CheckedDescription, Initial, Value, VarType, Variability, Variable};
+use crate::{CheckedDescription, Value, VarType, Variable};
 
 /// Rust source: `pub static MODEL_INFO: ::fmi_export::ModelInfo` and a `pub mod vr` with one
 /// typed constant per variable, named exactly like the variable.
@@ -21,7 +21,10 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
         "/// Variable table and identity of this FMU, read from its modelDescription.xml."
     );
     // Literals are the XML's numbers, printed to round-trip; they are not meant as constants.
-    let _ = writeln!(s, "#[allow(clippy::approx_constant, clippy::excessive_precision)]");
+    let _ = writeln!(
+        s,
+        "#[allow(clippy::approx_constant, clippy::excessive_precision)]"
+    );
     let _ = writeln!(
         s,
         "pub static MODEL_INFO: ::fmi_export::ModelInfo = ::fmi_export::ModelInfo {{"
@@ -70,29 +73,13 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
 }
 
 fn variable_info(v: &Variable) -> String {
-    let causality = match v.causality {
-        Causality::Parameter => "Parameter",
-        Causality::CalculatedParameter => "CalculatedParameter",
-        Causality::Input => "Input",
-        Causality::Output => "Output",
-        Causality::Local => "Local",
-        Causality::Independent => "Independent",
-    };
-    let variability = match v.variability {
-        Variability::Constant => "Constant",
-        Variability::Fixed => "Fixed",
-        Variability::Tunable => "Tunable",
-        Variability::Discrete => "Discrete",
-        Variability::Continuous => "Continuous",
-    };
     let initial = match v.initial {
         None => "None".to_string(),
-        Some(Initial::Exact) => "Some(::fmi_export::Initial::Exact)".to_string(),
-        Some(Initial::Approx) => "Some(::fmi_export::Initial::Approx)".to_string(),
-        Some(Initial::Calculated) => "Some(::fmi_export::Initial::Calculated)".to_string(),
+        Some(i) => format!("Some(::fmi_export::Initial::{i:?})"),
     };
+    let (causality, variability) = (v.causality, v.variability);
     format!(
-        "::fmi_export::VariableInfo {{ name: {:?}, causality: ::fmi_export::Causality::{causality}, variability: ::fmi_export::Variability::{variability}, initial: {initial}, start: {}, min: {}, max: {} }}",
+        "::fmi_export::VariableInfo {{ name: {:?}, causality: ::fmi_export::Causality::{causality:?}, variability: ::fmi_export::Variability::{variability:?}, initial: {initial}, start: {}, min: {}, max: {} }}",
         v.name,
         literal(v.start),
         literal(v.min),

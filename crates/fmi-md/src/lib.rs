@@ -36,34 +36,8 @@ impl VarType {
     }
 }
 
-/// FMI 2.0 causality.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Causality {
-    Parameter,
-    CalculatedParameter,
-    Input,
-    Output,
-    Local,
-    Independent,
-}
-
-/// FMI 2.0 variability.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Variability {
-    Constant,
-    Fixed,
-    Tunable,
-    Discrete,
-    Continuous,
-}
-
-/// FMI 2.0 `initial`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Initial {
-    Exact,
-    Approx,
-    Calculated,
-}
+// The enums are the export layer's, so the generated table and the checks cannot disagree.
+pub use fmi_export::{Causality, Initial, Variability};
 
 /// A start (or min/max) value, parsed for its type.
 #[derive(Debug, Clone, Copy, PartialEq)]
