@@ -405,18 +405,26 @@ def run_closed_loop(controller_params, plant_params, h: float = 1e-3,
 
 def run_scenario(name: str, law: int = reference.LAW_DOBC,
                  exponent_rule: int = reference.RULE_PUBLISHED, h: float = 1e-3,
-                 t_end: float = 20.0, coupling: str = "gauss-seidel", **kw):
-    """A paper scenario through the FMUs; returns (record, p_d)."""
-    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule)
+                 t_end: float = 20.0, coupling: str = "gauss-seidel",
+                 disturbance_hold: int = 0, **kw):
+    """A paper scenario through the FMUs; returns (record, p_d).
+
+    disturbance_hold is passed to the plant FMU's parameter of that name:
+    0 = d(t) continuous (the FMU default), 1 = d(t_k) held over each step
+    (what reproduces the spec's "equations" rows and the paper's Table 1)."""
+    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule, disturbance_hold)
     rec = run_closed_loop(cp, pp, h, t_end, coupling, p_d=p_d, **kw)
     return rec, p_d
 
 
 def reference_scenario(name: str, law: int = reference.LAW_DOBC,
                        exponent_rule: int = reference.RULE_PUBLISHED, h: float = 1e-3,
-                       t_end: float = 20.0, coupling: str = "gauss-seidel", **kw):
-    """The same scenario with the pure-Python reference loop; (record, p_d)."""
-    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule)
+                       t_end: float = 20.0, coupling: str = "gauss-seidel",
+                       disturbance_hold: int = 0, **kw):
+    """The same scenario with the pure-Python reference loop; (record, p_d).
+    disturbance_hold as in :func:`run_scenario` (the reference plant holds d
+    exactly like the plant FMU)."""
+    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule, disturbance_hold)
     rec = reference.closed_loop(cp, pp, h, t_end, p_d, coupling=coupling, **kw)
     return rec, p_d
 

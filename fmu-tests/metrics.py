@@ -58,7 +58,10 @@ def format_metrics(m: dict) -> str:
 # reference tables (controller.md section 7)
 # ---------------------------------------------------------------------------
 
-# "equations" rows at h = 1 ms, DOBC with exponent_rule = published
+# "equations" rows at h = 1 ms, DOBC with exponent_rule = published. All cells,
+# G2.2's included, are reproduced with the plant's disturbance_hold = 1 (d(t_k)
+# held over each step); with d(t) continuous G2.2 gives theta_res 0.2222 and
+# phi_err_max 0.22548 (outside SPEC_TOL_PHI_G22).
 SPEC_EQUATIONS = {
     "G1": dict(tr=8.67, theta_max=15.06, theta_res=0.383, e_max=0.036, F_max=70.48,
                phi_err_max=0.0028),

@@ -11,7 +11,10 @@ Written from ``shared/spec/controller.md`` only (no Rust code was read):
   profiles, the true ``phi_d``; integrated either with scipy ``solve_ivp``
   DOP853 (rtol = atol = 1e-12, restarted at every communication point and at
   every disturbance breakpoint) or with a fast plain-float RK4
-  (:class:`FastPlant`) for long closed-loop runs.
+  (:class:`FastPlant`) for long closed-loop runs. ``disturbance_hold`` = 1
+  samples the profile at the start of each communication step and holds it
+  over the step (like the plant FMU's parameter of that name, and like a
+  Simulink discrete source); 0 (default) follows d(t) continuously.
 * :func:`closed_loop` -- the Gauss-Seidel ZOH loop of section 5 with the
   reference controller and the reference plant, recording the same signals as
   ``cosim.run_closed_loop``.
@@ -93,12 +96,15 @@ class PlantParams:
     theta0: float = 0.0
     theta_dot0: float = 0.0
     disturbance: int = DIST_NONE
+    # 0: d(t) evaluated continuously in time; 1: d = profile(t_k) held over
+    # [t_k, t_k + h] (the plant FMU's Integer parameter of the same name)
+    disturbance_hold: int = 0
     b_x: float = 0.0
     F_c: float = 0.0
 
 
 CONTROLLER_INTEGER_PARAMS = ("law", "exponent_rule")
-PLANT_INTEGER_PARAMS = ("disturbance",)
+PLANT_INTEGER_PARAMS = ("disturbance", "disturbance_hold")
 
 
 def controller_params(**kw) -> ControllerParams:
@@ -370,6 +376,13 @@ def plant_rhs(y, F, d, p: PlantParams):
     return (xd, xdd, thd, thdd)
 
 
+def _hold(p: PlantParams) -> bool:
+    """True if the profile is sampled at each step start and held (checked)."""
+    if p.disturbance_hold not in (0, 1):
+        raise ValueError(f"disturbance_hold = {p.disturbance_hold!r} is not 0 or 1")
+    return p.disturbance_hold == 1
+
+
 def _pieces(profile: int, t0: float, t1: float):
     """Split [t0, t1] at the profile's breakpoints strictly inside."""
     tol = 1e-12 * max(1.0, abs(t1))
@@ -383,10 +396,20 @@ def _pieces(profile: int, t0: float, t1: float):
 
 def ivp_step(y, F, t0, t1, p: PlantParams, rtol=1e-12, atol=1e-12):
     """Integrate the plant over [t0, t1] with F held, scipy DOP853,
-    restarting at disturbance breakpoints. Returns the state at t1."""
+    restarting at disturbance breakpoints. Returns the state at t1.
+
+    With p.disturbance_hold = 1 the disturbance is d(t0), constant over the
+    whole interval (one smooth piece, no breakpoint restarts)."""
     from scipy.integrate import solve_ivp
 
     y = list(y)
+    if _hold(p):
+        d0 = disturbance(p.disturbance, t0)
+        sol = solve_ivp(lambda t, yy: plant_rhs(yy, F, d0, p), (t0, t1), y,
+                        method="DOP853", rtol=rtol, atol=atol)
+        if not sol.success:
+            raise RuntimeError(sol.message)
+        return [float(v) for v in sol.y[:, -1]]
     for a, b in _pieces(p.disturbance, t0, t1):
         br = _branch(p.disturbance, 0.5 * (a + b))
         prof = p.disturbance
@@ -402,7 +425,8 @@ def ivp_step(y, F, t0, t1, p: PlantParams, rtol=1e-12, atol=1e-12):
 
 
 def ivp_simulate(F_steps, h, p: PlantParams, rtol=1e-12, atol=1e-12):
-    """Plant driven by a ZOH force sequence F_steps[k] on [k h, (k+1) h].
+    """Plant driven by a ZOH force sequence F_steps[k] on [k h, (k+1) h]
+    (and, with p.disturbance_hold = 1, d held at d(k h) over the same step).
 
     Returns an array (N+1, 4) of states at t_k = k h (solve_ivp DOP853
     restarted at every communication point and breakpoint)."""
@@ -418,7 +442,8 @@ def ivp_simulate(F_steps, h, p: PlantParams, rtol=1e-12, atol=1e-12):
 
 class FastPlant:
     """Classic RK4 in plain floats, ``n_sub`` substeps of at most ``dt_max``
-    per communication step, restarted at the disturbance breakpoints.
+    per communication step, restarted at the disturbance breakpoints
+    (with p.disturbance_hold = 1: d = d(t0) over the whole step instead).
 
     With the default dt_max = 5e-4 s (2 substeps per 1 ms step) it agrees with
     DOP853 (rtol = atol = 1e-12) to about 4e-13 m in x and 1e-14 rad in theta
@@ -437,6 +462,13 @@ class FastPlant:
         sin, cos, tanh = math.sin, math.cos, math.tanh
         dform = _d_formula
         x, xd, th, thd = self.y
+        if _hold(p):
+            # the profile sampled at t0 acts as a constant extra force (one piece)
+            d0 = disturbance(prof, t0)
+            prof = DIST_NONE
+
+            def dform(_prof, _br, _t):
+                return d0
 
         for a, b in _pieces(prof, t0, t1):
             br = _branch(prof, 0.5 * (a + b))
@@ -515,7 +547,11 @@ def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
     at t_k (F_k, held over [t_k, t_k + h]). The last row (t_N = t_end) also
     has controller outputs (the controller is stepped once more at t_N; the
     plant is not). coupling "jacobi" feeds the plant over [t_k, t_k + h] with
-    the F computed at t_{k-1} (at k = 0 the initialization output)."""
+    the F computed at t_{k-1} (at k = 0 the initialization output).
+
+    plant.disturbance_hold selects how d acts within a step (0: d(t)
+    continuous; 1: d(t_k) held over [t_k, t_k + h]); the recorded d and phi_d
+    are d(t_k) and phi_d(t_k) either way, as the plant FMU reports them."""
     if coupling not in ("gauss-seidel", "jacobi"):
         raise ValueError(coupling)
     jacobi = coupling == "jacobi"
@@ -576,12 +612,18 @@ SCENARIOS = {
 }
 
 
-def scenario_params(name: str, law=LAW_DOBC, exponent_rule=RULE_PUBLISHED):
-    """(controller params, plant params, p_d) of a paper scenario."""
+def scenario_params(name: str, law=LAW_DOBC, exponent_rule=RULE_PUBLISHED,
+                    disturbance_hold: int = 0):
+    """(controller params, plant params, p_d) of a paper scenario.
+
+    disturbance_hold = 1 samples d at each step start and holds it: that is
+    what reproduces the spec's "equations" rows and the paper's Table 1
+    (G2.2 theta_res 0.218 / phi_err_max 0.2234); 0 keeps d(t) continuous."""
     sc = SCENARIOS[name]
     cp = ControllerParams(law=law, exponent_rule=exponent_rule, M=24.0, m=sc.m,
                           l=2.0, g=9.8)
-    pp = PlantParams(M=24.0, m=sc.m, l=2.0, g=9.8, disturbance=sc.disturbance)
+    pp = PlantParams(M=24.0, m=sc.m, l=2.0, g=9.8, disturbance=sc.disturbance,
+                     disturbance_hold=int(disturbance_hold))
     return cp, pp, sc.p_d
 
 

@@ -1,5 +1,17 @@
 """FMPy co-simulation of CraneController + CranePlant (Gauss-Seidel, section 5)
-against controller.md section 7, the paper's Table 1 and the pure-Python loop."""
+against controller.md section 7, the paper's Table 1 and the pure-Python loop.
+
+Disturbance hold: the spec's G2.2 "equations" row (theta_res 0.218,
+phi_err_max 0.2234) and the paper's G2.2 theta_res (0.21 +- 0.01) are
+reproduced only when the plant samples d at the start of each 1 ms step and
+holds it over the step (CranePlant parameter disturbance_hold = 1, like a
+Simulink discrete source); with d(t) continuous (disturbance_hold = 0, the
+default) G2.2 gives theta_res 0.2222 and phi_err_max 0.22548. So every
+comparison with the spec's rows and the paper's cells runs with hold = 1 and
+must pass as stated. The continuous runs are tested too: the same bounds pass
+except those two G2.2 cells, where test_g22_continuous_vs_held asserts what
+continuous d gives instead, against the pure-Python loop.
+"""
 
 from __future__ import annotations
 
@@ -7,11 +19,13 @@ import math
 
 import pytest
 
-import reference as R
 from cosim import reference_scenario, run_scenario
 from metrics import (PAPER_TABLE1, REPORT, SPEC_EDC_G1, SPEC_EQUATIONS, SPEC_PSCDC_G1,
                      SPEC_THEORY_G1, SPEC_TOL, SPEC_TOL_PHI_G22, diff_row, metrics,
                      table_header, table_row)
+
+HELD, CONTINUOUS = 1, 0
+HOLDS = [pytest.param(HELD, id="hold1"), pytest.param(CONTINUOUS, id="hold0")]
 
 RUNS = {
     # key: (scenario, law, rule, h)
@@ -27,25 +41,29 @@ RUNS = {
 
 
 class Runs:
+    """FMU and reference runs by (key, coupling, disturbance_hold), computed once."""
+
     def __init__(self, controller_fmu, plant_fmu):
         self.c, self.p = controller_fmu, plant_fmu
         self.fmu: dict = {}
         self.ref: dict = {}
 
-    def __call__(self, key, coupling="gauss-seidel"):
-        k = (key, coupling)
+    def __call__(self, key, coupling="gauss-seidel", hold=HELD):
+        k = (key, coupling, hold)
         if k not in self.fmu:
             sc, law, rule, h = RUNS[key]
             rec, p_d = run_scenario(sc, law, rule, h=h, coupling=coupling,
+                                    disturbance_hold=hold,
                                     controller_fmu=self.c, plant_fmu=self.p)
             self.fmu[k] = (rec, p_d, metrics(rec, p_d), metrics(rec, p_d, t_from_phi=1.0))
         return self.fmu[k]
 
-    def reference(self, key, coupling="gauss-seidel"):
-        k = (key, coupling)
+    def reference(self, key, coupling="gauss-seidel", hold=HELD):
+        k = (key, coupling, hold)
         if k not in self.ref:
             sc, law, rule, h = RUNS[key]
-            rec, p_d = reference_scenario(sc, law, rule, h=h, coupling=coupling)
+            rec, p_d = reference_scenario(sc, law, rule, h=h, coupling=coupling,
+                                          disturbance_hold=hold)
             self.ref[k] = (rec, p_d, metrics(rec, p_d))
         return self.ref[k]
 
@@ -54,50 +72,58 @@ class Runs:
 def runs(controller_fmu, plant_fmu):
     r = Runs(controller_fmu, plant_fmu)
     yield r
-    lines = [table_header(label_width=30)]
-    for key in RUNS:
-        if (key, "gauss-seidel") not in r.fmu:
-            continue
-        m = r.fmu[(key, "gauss-seidel")][2]
-        lines.append(table_row(f"{key} FMU", m, label_width=30))
-        if key in SPEC_EQUATIONS:
-            lines.append(table_row(f"{key} spec equations", SPEC_EQUATIONS[key], label_width=30))
-        if key in PAPER_TABLE1:
-            lines.append(table_row(f"{key} paper", PAPER_TABLE1[key], label_width=30))
-            lines.append(diff_row("  FMU - paper", m, PAPER_TABLE1[key], label_width=30))
-    REPORT["FMU closed loop (FMPy, Gauss-Seidel)"] = lines
+    for hold, what in ((HELD, "d held over each step: reproduces the spec and the paper"),
+                       (CONTINUOUS, "d continuous")):
+        lines = [table_header(label_width=30)]
+        for key in RUNS:
+            if (key, "gauss-seidel", hold) not in r.fmu:
+                continue
+            m = r.fmu[(key, "gauss-seidel", hold)][2]
+            lines.append(table_row(f"{key} FMU", m, label_width=30))
+            if key in SPEC_EQUATIONS:
+                lines.append(table_row(f"{key} spec equations", SPEC_EQUATIONS[key],
+                                       label_width=30))
+            if key in PAPER_TABLE1:
+                lines.append(table_row(f"{key} paper", PAPER_TABLE1[key], label_width=30))
+                lines.append(diff_row("  FMU - paper", m, PAPER_TABLE1[key], label_width=30))
+            other = (key, "gauss-seidel", HELD)
+            if hold == CONTINUOUS and other in r.fmu:
+                lines.append(diff_row("  continuous - held", m, r.fmu[other][2],
+                                      label_width=30))
+        REPORT[f"FMU closed loop (FMPy, Gauss-Seidel), disturbance_hold = {hold} ({what})"] = \
+            lines
 
 
 # ---------------------------------------------------------------------------
 # the spec's "equations" rows and other numbers (same bounds as test_reference)
 # ---------------------------------------------------------------------------
 
-G22_PHI_REASON = (
-    "spec disagreement (see test_reference.py): exact plant + estimate used for F_k give "
-    "0.2255, outside 0.2234 +- 0.002")
-
+# hold = 1: every cell as stated; hold = 0: every cell but G2.2 phi_err_max
+# (see test_g22_continuous_vs_held).
 _cases = []
-for _sc in ("G1", "G2.1", "G2.2"):
-    for _m in ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max"):
-        marks = ()
-        if _sc == "G2.2" and _m == "phi_err_max":
-            marks = (pytest.mark.xfail(strict=True, reason=G22_PHI_REASON),)
-        _cases.append(pytest.param(_sc, _m, id=f"{_sc}-{_m}", marks=marks))
+for _hold in (HELD, CONTINUOUS):
+    for _sc in ("G1", "G2.1", "G2.2"):
+        for _m in ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max"):
+            if (_hold, _sc, _m) == (CONTINUOUS, "G2.2", "phi_err_max"):
+                continue
+            _cases.append(pytest.param(_hold, _sc, _m, id=f"hold{_hold}-{_sc}-{_m}"))
 
 
-@pytest.mark.parametrize("scenario,metric", _cases)
-def test_equations_rows(runs, scenario, metric):
-    m = runs(scenario)[2]
+@pytest.mark.parametrize("hold,scenario,metric", _cases)
+def test_equations_rows(runs, hold, scenario, metric):
+    m = runs(scenario, hold=hold)[2]
     tol = SPEC_TOL_PHI_G22 if (scenario, metric) == ("G2.2", "phi_err_max") else SPEC_TOL[metric]
     want = SPEC_EQUATIONS[scenario][metric]
-    assert abs(m[metric] - want) <= tol, f"{scenario} {metric}: got {m[metric]:.5f}, spec {want}"
+    assert abs(m[metric] - want) <= tol, (
+        f"{scenario} hold {hold} {metric}: got {m[metric]:.5f}, spec {want} +- {tol}")
 
 
+@pytest.mark.parametrize("hold", HOLDS)
 @pytest.mark.parametrize("key,spec", [("G1 theory", SPEC_THEORY_G1), ("EDC G1", SPEC_EDC_G1),
                                       ("PSCDC G1", SPEC_PSCDC_G1)],
                          ids=["theory", "EDC", "PSCDC"])
-def test_other_laws(runs, key, spec):
-    m = runs(key)[2]
+def test_other_laws(runs, key, spec, hold):
+    m = runs(key, hold=hold)[2]
     for name, (want, tol) in spec.items():
         assert abs(m[name] - want) <= tol, f"{key} {name}: got {m[name]:.4f}, spec {want} +- {tol}"
 
@@ -106,25 +132,49 @@ def test_other_laws(runs, key, spec):
 # the paper's own cells
 # ---------------------------------------------------------------------------
 
-G22_THRES_REASON = (
-    "spec/paper disagreement (reported): the exactly integrated plant gives G2.2 theta_res "
-    "0.2222 deg, paper 0.21 (+-0.01 -> <= 0.22); the spec's own 'equations' value is 0.218")
-
+# hold = 1: every cell; hold = 0: every cell but G2.2 theta_res (0.2222 against
+# 0.21 +- 0.01, see test_g22_continuous_vs_held).
 _paper = []
-for _sc in ("G1", "G2.1", "G2.2"):
-    for _m, _tol in (("tr", 0.06), ("theta_max", 0.06), ("F_max", 0.06), ("theta_res", 0.01)):
-        marks = ()
-        if (_sc, _m) == ("G2.2", "theta_res"):
-            marks = (pytest.mark.xfail(strict=True, reason=G22_THRES_REASON),)
-        _paper.append(pytest.param(_sc, _m, _tol, id=f"{_sc}-{_m}", marks=marks))
-_paper.append(pytest.param("G1", "e_max", 0.005, id="G1-e_max"))
+for _hold in (HELD, CONTINUOUS):
+    for _sc in ("G1", "G2.1", "G2.2"):
+        for _m, _tol in (("tr", 0.06), ("theta_max", 0.06), ("F_max", 0.06),
+                         ("theta_res", 0.01)):
+            if (_hold, _sc, _m) == (CONTINUOUS, "G2.2", "theta_res"):
+                continue
+            _paper.append(pytest.param(_hold, _sc, _m, _tol, id=f"hold{_hold}-{_sc}-{_m}"))
+    _paper.append(pytest.param(_hold, "G1", "e_max", 0.005, id=f"hold{_hold}-G1-e_max"))
 
 
-@pytest.mark.parametrize("scenario,metric,tol", _paper)
-def test_paper_table1_cells(runs, scenario, metric, tol):
-    m = runs(scenario)[2]
+@pytest.mark.parametrize("hold,scenario,metric,tol", _paper)
+def test_paper_table1_cells(runs, hold, scenario, metric, tol):
+    m = runs(scenario, hold=hold)[2]
     want = PAPER_TABLE1[scenario][metric]
-    assert abs(m[metric] - want) <= tol, f"{scenario} {metric}: got {m[metric]:.4f}, paper {want}"
+    assert abs(m[metric] - want) <= tol, (
+        f"{scenario} hold {hold} {metric}: got {m[metric]:.4f}, paper {want} +- {tol}")
+
+
+def test_g22_continuous_vs_held(runs):
+    """The two G2.2 cells that only the held disturbance reproduces. With d
+    continuous the FMU loop gives theta_res 0.2222 (paper 0.21 +- 0.01) and
+    phi_err_max 0.22548 (spec 0.2234 +- 0.002); held: 0.2179 and 0.22444. The
+    FMU's values are checked against the pure-Python loop run independently
+    with the same hold setting, and the found values are checked on that."""
+    fc, fh = runs("G2.2", hold=CONTINUOUS)[2], runs("G2.2", hold=HELD)[2]
+    rc, rh = runs.reference("G2.2", hold=CONTINUOUS)[2], runs.reference("G2.2", hold=HELD)[2]
+    for name in ("theta_res", "phi_err_max"):
+        # FMU loop = reference loop, for each setting and for the change
+        assert abs(fc[name] - rc[name]) <= 1e-6 * abs(rc[name]), name
+        assert abs(fh[name] - rh[name]) <= 1e-6 * abs(rh[name]), name
+        assert abs((fc[name] - fh[name]) - (rc[name] - rh[name])) <= 1e-6 * abs(rc[name]), name
+    # what the reference loop found (independently of the FMUs)
+    assert abs(rc["theta_res"] - 0.2222) <= 0.001, rc["theta_res"]
+    assert abs(rc["phi_err_max"] - 0.22548) <= 0.0002, rc["phi_err_max"]
+    # continuous d: larger, and outside the two bounds that held d meets
+    assert 0.003 <= fc["theta_res"] - fh["theta_res"] <= 0.006
+    assert 0.0006 <= fc["phi_err_max"] - fh["phi_err_max"] <= 0.0015
+    paper, spec = PAPER_TABLE1["G2.2"]["theta_res"], SPEC_EQUATIONS["G2.2"]["phi_err_max"]
+    assert abs(fh["theta_res"] - paper) <= 0.01 < abs(fc["theta_res"] - paper)
+    assert abs(fh["phi_err_max"] - spec) <= SPEC_TOL_PHI_G22 < abs(fc["phi_err_max"] - spec)
 
 
 # ---------------------------------------------------------------------------
@@ -132,23 +182,26 @@ def test_paper_table1_cells(runs, scenario, metric, tol):
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("hold", HOLDS)
 @pytest.mark.parametrize("key,bound", [("G1", 0.004), ("G2.1", 0.004), ("G1 h=2ms", 0.008),
                                        ("G2.1 h=2ms", 0.008)])
-def test_observer_error_after_1s(runs, key, bound):
-    m1 = runs(key)[3]
+def test_observer_error_after_1s(runs, key, bound, hold):
+    m1 = runs(key, hold=hold)[3]
     assert m1["phi_err_max"] < bound, m1["phi_err_max"]
 
 
-def test_dobc_beats_comparison_laws(runs):
-    d = runs("G1")[2]
+@pytest.mark.parametrize("hold", HOLDS)
+def test_dobc_beats_comparison_laws(runs, hold):
+    d = runs("G1", hold=hold)[2]
     for key in ("EDC G1", "PSCDC G1"):
-        o = runs(key)[2]
+        o = runs(key, hold=hold)[2]
         assert d["theta_res"] < o["theta_res"], key
         assert d["e_max"] < o["e_max"], key
 
 
-def test_h_2ms_close_to_1ms(runs):
-    a, b = runs("G1")[2], runs("G1 h=2ms")[2]
+@pytest.mark.parametrize("hold", HOLDS)
+def test_h_2ms_close_to_1ms(runs, hold):
+    a, b = runs("G1", hold=hold)[2], runs("G1 h=2ms", hold=hold)[2]
     assert abs(a["tr"] - b["tr"]) <= 0.05
     assert abs(a["theta_max"] - b["theta_max"]) <= 0.05
     assert abs(a["F_max"] - b["F_max"]) <= 0.3
@@ -158,35 +211,39 @@ def test_h_2ms_close_to_1ms(runs):
 # FMU loop == pure-Python loop
 # ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("key", list(RUNS))
-def test_fmu_loop_equals_reference_loop(runs, key):
-    m = runs(key)[2]
-    r = runs.reference(key)[2]
-    lines = REPORT.setdefault("FMU loop vs pure-Python loop: max relative metric difference", [])
-    worst = 0.0
+def _assert_same_metrics(m, r, what):
     for name, v in r.items():
         if math.isnan(v):
-            assert math.isnan(m[name]), name
-            continue
-        rel = abs(m[name] - v) / max(abs(v), 1e-300)
-        worst = max(worst, rel)
-    lines.append(f"{key:<12} {worst:.2e}")
-    for name, v in r.items():
-        if not math.isnan(v):
-            assert abs(m[name] - v) <= 1e-6 * abs(v), f"{name}: FMU {m[name]!r} reference {v!r}"
+            assert math.isnan(m[name]), f"{what} {name}"
+        else:
+            assert abs(m[name] - v) <= 1e-6 * abs(v), (
+                f"{what} {name}: FMU {m[name]!r} reference {v!r}")
 
 
-def test_jacobi_fmu_loop_equals_reference(runs):
-    m = runs("G1", "jacobi")[2]
-    r = runs.reference("G1", "jacobi")[2]
-    for name, v in r.items():
-        assert abs(m[name] - v) <= 1e-6 * abs(v), f"{name}: FMU {m[name]!r} reference {v!r}"
+@pytest.mark.parametrize("hold", HOLDS)
+@pytest.mark.parametrize("key", list(RUNS))
+def test_fmu_loop_equals_reference_loop(runs, key, hold):
+    m = runs(key, hold=hold)[2]
+    r = runs.reference(key, hold=hold)[2]
+    lines = REPORT.setdefault("FMU loop vs pure-Python loop: max relative metric difference", [])
+    worst = max((abs(m[n] - v) / max(abs(v), 1e-300) for n, v in r.items()
+                 if not math.isnan(v)), default=0.0)
+    lines.append(f"{key:<12} hold {hold}  {worst:.2e}")
+    _assert_same_metrics(m, r, f"{key} hold {hold}")
+
+
+@pytest.mark.parametrize("hold", HOLDS)
+def test_jacobi_fmu_loop_equals_reference(runs, hold):
+    m = runs("G1", "jacobi", hold)[2]
+    r = runs.reference("G1", "jacobi", hold)[2]
+    _assert_same_metrics(m, r, f"jacobi hold {hold}")
 
 
 def test_fmu_loop_speed(controller_fmu, plant_fmu):
     import time
     t0 = time.perf_counter()
-    run_scenario("G1", 1, 2, h=1e-3, controller_fmu=controller_fmu, plant_fmu=plant_fmu)
+    run_scenario("G1", 1, 2, h=1e-3, disturbance_hold=HELD, controller_fmu=controller_fmu,
+                 plant_fmu=plant_fmu)
     dt = time.perf_counter() - t0
     REPORT.setdefault("timing", []).append(f"one 20 s / 1 ms FMU closed loop: {dt:.2f} s")
     assert dt < 10.0

@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import math
 import zipfile
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 import reference as R
@@ -68,6 +70,9 @@ def test_interface(plant_fmu, controller_fmu):
             assert float(sv.start) == pytest.approx(start, rel=1e-12, abs=1e-15), name
     sv = v["disturbance"]
     assert sv.type == "Integer" and sv.causality == "parameter" and int(sv.start) == 0
+    sv = v["disturbance_hold"]
+    assert sv.type == "Integer" and sv.causality == "parameter" and sv.variability == "fixed"
+    assert int(sv.start) == 0 and int(sv.min) == 0 and int(sv.max) == 1
     with zipfile.ZipFile(plant_fmu) as z:
         assert "documentation/index.html" in z.namelist()
     assert read_model_description(str(controller_fmu)).guid != md.guid
@@ -138,6 +143,60 @@ def test_random_force_vs_dop853(plant_fmu, profile):
     d_ref, _, _, near = _expected_d(profile, t)
     phi_ref = np.array([R.phi_d_true(d, th_, pp.M, pp.m, pp.l) for d, th_ in zip(d_ref, Y[:, 2])])
     assert np.all((np.abs(out[:, 5] - phi_ref) < 1e-9) | near)
+
+
+@pytest.mark.parametrize("profile", [0, 1, 2, 3], ids=["none", "G1", "G2.1", "G2.2"])
+def test_random_force_vs_dop853_held(plant_fmu, profile):
+    """disturbance_hold = 1: the FMU holds d = profile(t_k) (+ d_ext) over each
+    step [t_k, t_k + h]; the reference plant does the same (reference.ivp_step).
+    Same force and bounds as the continuous test above. The outputs d and phi_d
+    are still the profile's value at the communication point."""
+    F = _random_force()
+    pp = R.PlantParams(m=12.0 if profile <= 1 else 16.0, disturbance=profile,
+                       disturbance_hold=1)
+    out = drive_plant(plant_fmu, R.params_dict(pp), F, H_RANDOM)
+    Y = R.ivp_simulate(F, H_RANDOM, pp)
+    t = np.arange(len(out)) * H_RANDOM
+    ex = np.max(np.abs(out[:, 0] - Y[:, 0]))
+    eth = np.max(np.abs(out[:, 2] - Y[:, 2]))
+    exd = np.max(np.abs(out[:, 1] - Y[:, 1]))
+    ethd = np.max(np.abs(out[:, 3] - Y[:, 3]))
+    REPORT.setdefault("plant FMU vs DOP853, random force, h = 10 ms, 20 s, disturbance_hold = 1",
+                      []).append(
+        f"disturbance {profile}: max|dx| {ex:.2e} m  max|dx'| {exd:.2e}  "
+        f"max|dtheta| {eth:.2e} rad  max|dtheta'| {ethd:.2e}")
+    assert ex < 1e-6, f"max |x err| {ex:.3e}"
+    assert eth < 1e-7, f"max |theta err| {eth:.3e}"
+    _check_d(out[:, 4], profile, t)
+    th = out[:, 2]
+    phi = -out[:, 4] * np.cos(th) / ((pp.M + pp.m * np.sin(th) ** 2) * pp.l)
+    np.testing.assert_allclose(out[:, 5], phi, rtol=1e-12, atol=1e-15)
+    if profile != 0:
+        # holding is not a no-op: the continuous plant ends elsewhere
+        cont = drive_plant(plant_fmu, R.params_dict(replace(pp, disturbance_hold=0)), F,
+                           H_RANDOM)
+        assert np.max(np.abs(cont[:, 0] - out[:, 0])) > 1e3 * max(ex, 1e-9)
+
+
+def test_held_d_ext_adds_to_profile(plant_fmu):
+    pp = R.PlantParams(m=16.0, disturbance=3, disturbance_hold=1)
+    h = 0.01
+    F = _random_force(seed=7, t_end=14.0)
+    out = drive_plant(plant_fmu, R.params_dict(pp), F, h, d_ext=3.0)
+    Y = R.ivp_simulate(F + 3.0, h, pp)
+    _check_d(out[:, 4], 3, np.arange(len(out)) * h, d_ext=3.0)
+    assert np.max(np.abs(out[:, 0] - Y[:, 0])) < 1e-6
+    assert np.max(np.abs(out[:, 2] - Y[:, 2])) < 1e-7
+
+
+def test_disturbance_hold_out_of_range_is_an_error(plant_fmu):
+    with FMUInstance(plant_fmu, instance_name="badhold") as inst:
+        inst.setup()
+        inst.enter_init()
+        inst.set({"disturbance": 1, "disturbance_hold": 2})
+        with pytest.raises(FMICallException):
+            inst.exit_init()
+        assert any("disturbance_hold" in m for m in inst.messages(3))
 
 
 def test_step_size_independence(plant_fmu):

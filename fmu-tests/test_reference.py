@@ -7,6 +7,16 @@
   (rtol = atol = 1e-12) to < 1e-11 m / 1e-12 rad over 20 s;
 * the plant ODE conserves momentum and energy without force, matches (1)-(2);
 * unit checks of the controller algorithm of section 5.
+
+Disturbance hold (found while reproducing G2.2): the spec's G2.2 "equations"
+row (theta_res 0.218, phi_err_max 0.2234) and the paper's G2.2 theta_res
+(0.21) are reproduced only when the plant samples d at the start of each 1 ms
+step and holds it (plant parameter disturbance_hold = 1, like a Simulink
+discrete source). With d(t) continuous (disturbance_hold = 0, the plant FMU's
+default) G2.2 gives theta_res 0.2222 and phi_err_max 0.22548; every other cell
+is the same either way to the spec's resolution. So the tests against the
+spec's rows run with hold = 1, and the continuous runs are checked too: the
+same bounds except G2.2 phi_err_max, where the found difference is asserted.
 """
 
 from __future__ import annotations
@@ -17,10 +27,13 @@ import numpy as np
 import pytest
 
 import reference as R
-from metrics import (REPORT, SPEC_EDC_G1, SPEC_EQUATIONS, SPEC_PSCDC_G1, SPEC_THEORY_G1,
-                     SPEC_TOL, SPEC_TOL_PHI_G22, diff_row, metrics, table_header, table_row)
+from metrics import (PAPER_TABLE1, REPORT, SPEC_EDC_G1, SPEC_EQUATIONS, SPEC_PSCDC_G1,
+                     SPEC_THEORY_G1, SPEC_TOL, SPEC_TOL_PHI_G22, diff_row, metrics,
+                     table_header, table_row)
 
 H = 1e-3
+HELD, CONTINUOUS = 1, 0
+HOLD_NAME = {HELD: "d held", CONTINUOUS: "d continuous"}
 
 # ---------------------------------------------------------------------------
 # the runs, shared by the tests of this module
@@ -38,13 +51,14 @@ RUNS = {
 _cache: dict = {}
 
 
-def run(key: str):
-    if key not in _cache:
+def run(key: str, hold: int = HELD):
+    """(record, p_d, metrics) of RUNS[key] with disturbance_hold = hold."""
+    if (key, hold) not in _cache:
         sc, law, rule = RUNS[key]
-        cp, pp, p_d = R.scenario_params(sc, law, rule)
+        cp, pp, p_d = R.scenario_params(sc, law, rule, disturbance_hold=hold)
         rec = R.closed_loop(cp, pp, H, 20.0, p_d)
-        _cache[key] = (rec, p_d, metrics(rec, p_d))
-    return _cache[key]
+        _cache[(key, hold)] = (rec, p_d, metrics(rec, p_d))
+    return _cache[(key, hold)]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -52,72 +66,108 @@ def _report():
     yield
     if not _cache:
         return
-    lines = [table_header()]
-    for key in RUNS:
-        if key not in _cache:
-            continue
-        m = _cache[key][2]
-        lines.append(table_row(f"{key} reference", m))
-        if key in SPEC_EQUATIONS:
-            lines.append(table_row(f"{key} spec equations", SPEC_EQUATIONS[key]))
-            lines.append(diff_row("  difference", m, SPEC_EQUATIONS[key]))
-    extra = []
-    for key in ("G1", "G1 theory", "EDC G1", "PSCDC G1"):
-        if key in _cache:
-            m = _cache[key][2]
-            extra.append(f"{key:<10} tr_strict {m['tr_strict']:.3f}")
-    REPORT["reference closed loop, h = 1 ms (controller.md section 7)"] = lines + extra
+    for hold in (HELD, CONTINUOUS):
+        lines = [table_header(label_width=30)]
+        for key in RUNS:
+            if (key, hold) not in _cache:
+                continue
+            m = _cache[(key, hold)][2]
+            lines.append(table_row(f"{key} reference", m, label_width=30))
+            if key in SPEC_EQUATIONS:
+                lines.append(table_row(f"{key} spec equations", SPEC_EQUATIONS[key],
+                                       label_width=30))
+                lines.append(diff_row("  difference", m, SPEC_EQUATIONS[key], label_width=30))
+            if hold == CONTINUOUS and (key, HELD) in _cache:
+                lines.append(diff_row("  continuous - held", m, _cache[(key, HELD)][2],
+                                      label_width=30))
+        for key in ("G1", "G1 theory", "EDC G1", "PSCDC G1"):
+            if (key, hold) in _cache:
+                m = _cache[(key, hold)][2]
+                lines.append(f"{key:<10} tr_strict {m['tr_strict']:.3f}")
+        REPORT[f"reference closed loop, h = 1 ms, disturbance_hold = {hold} "
+               f"({HOLD_NAME[hold]}; controller.md section 7)"] = lines
 
 
 # ---------------------------------------------------------------------------
 # section-7 numbers
 # ---------------------------------------------------------------------------
 
-G22_PHI_REASON = (
-    "spec disagreement (reported): with phi_d_hat = the estimate used for F_k and "
-    "phi_d(t_k) from the exactly integrated plant, G2.2 gives phi_err_max = 0.22548 "
-    "(max at t = 12.001 s, right after the d jump at 12 s; phi_d_hat(12) = 21 x 0.00101), "
-    "outside 0.2234 +- 0.002. The spec value is reproduced (0.22343, theta_res 0.2179) when the "
-    "plant holds d(t_k) over each step and phi_d_hat is the post-update estimate.")
-
+# With d held (hold = 1) every cell of the spec's "equations" rows must pass as
+# stated. With d continuous (hold = 0) so must every cell except G2.2
+# phi_err_max (0.22548, outside 0.2234 +- 0.002), which is checked against the
+# held run by test_g22_continuous_differs_from_held instead.
 _cases = []
-for _sc in ("G1", "G2.1", "G2.2"):
-    for _m in ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max"):
-        marks = ()
-        if _sc == "G2.2" and _m == "phi_err_max":
-            marks = (pytest.mark.xfail(strict=True, reason=G22_PHI_REASON),)
-        _cases.append(pytest.param(_sc, _m, id=f"{_sc}-{_m}", marks=marks))
+for _hold in (HELD, CONTINUOUS):
+    for _sc in ("G1", "G2.1", "G2.2"):
+        for _m in ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max"):
+            if (_hold, _sc, _m) == (CONTINUOUS, "G2.2", "phi_err_max"):
+                continue
+            _cases.append(pytest.param(_hold, _sc, _m, id=f"hold{_hold}-{_sc}-{_m}"))
 
 
-@pytest.mark.parametrize("scenario,metric", _cases)
-def test_equations_rows(scenario, metric):
-    _, _, m = run(scenario)
+@pytest.mark.parametrize("hold,scenario,metric", _cases)
+def test_equations_rows(hold, scenario, metric):
+    _, _, m = run(scenario, hold)
     tol = SPEC_TOL[metric]
     if scenario == "G2.2" and metric == "phi_err_max":
         tol = SPEC_TOL_PHI_G22
     want = SPEC_EQUATIONS[scenario][metric]
-    assert abs(m[metric] - want) <= tol, f"{scenario} {metric}: got {m[metric]:.5f}, spec {want}"
+    assert abs(m[metric] - want) <= tol, (
+        f"{scenario} ({HOLD_NAME[hold]}) {metric}: got {m[metric]:.5f}, spec {want} +- {tol}")
 
 
+def test_g22_continuous_differs_from_held():
+    """What holding d changes: only G2.2's theta_res and phi_err_max move by more
+    than a quarter of the spec's tolerance. Continuous d gives theta_res 0.2222
+    (0.0043 above the held 0.2179, and outside the paper's 0.21 +- 0.01) and
+    phi_err_max 0.22548 (0.00104 above the held 0.22444, outside the spec's
+    0.2234 +- 0.002). Values found with this reference loop."""
+    held, cont = run("G2.2", HELD)[2], run("G2.2", CONTINUOUS)[2]
+    spec, paper = SPEC_EQUATIONS["G2.2"], PAPER_TABLE1["G2.2"]
+    # theta_res
+    assert abs(cont["theta_res"] - 0.2222) <= 0.001, cont["theta_res"]
+    assert 0.003 <= cont["theta_res"] - held["theta_res"] <= 0.006
+    assert abs(held["theta_res"] - paper["theta_res"]) <= 0.01
+    assert abs(cont["theta_res"] - paper["theta_res"]) > 0.01
+    # phi_err_max
+    assert abs(cont["phi_err_max"] - 0.22548) <= 0.0002, cont["phi_err_max"]
+    assert 0.0006 <= cont["phi_err_max"] - held["phi_err_max"] <= 0.0015
+    assert abs(held["phi_err_max"] - spec["phi_err_max"]) <= SPEC_TOL_PHI_G22
+    assert abs(cont["phi_err_max"] - spec["phi_err_max"]) > SPEC_TOL_PHI_G22
+
+
+@pytest.mark.parametrize("scenario", ["G1", "G2.1", "G2.2"])
+def test_hold_changes_nothing_else(scenario):
+    held, cont = run(scenario, HELD)[2], run(scenario, CONTINUOUS)[2]
+    for name, tol in SPEC_TOL.items():
+        if scenario == "G2.2" and name in ("theta_res", "phi_err_max"):
+            continue
+        assert abs(cont[name] - held[name]) <= tol / 4, (
+            f"{scenario} {name}: continuous {cont[name]:.5f}, held {held[name]:.5f}")
+
+
+@pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
 @pytest.mark.parametrize("key,spec", [("G1 theory", SPEC_THEORY_G1), ("EDC G1", SPEC_EDC_G1),
                                       ("PSCDC G1", SPEC_PSCDC_G1)],
                          ids=["theory", "EDC", "PSCDC"])
-def test_other_laws(key, spec):
-    _, _, m = run(key)
+def test_other_laws(key, spec, hold):
+    _, _, m = run(key, hold)
     for name, (want, tol) in spec.items():
         assert abs(m[name] - want) <= tol, f"{key} {name}: got {m[name]:.4f}, spec {want} +- {tol}"
 
 
-def test_dobc_beats_comparison_laws():
-    d = run("G1")[2]
+@pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
+def test_dobc_beats_comparison_laws(hold):
+    d = run("G1", hold)[2]
     for key in ("EDC G1", "PSCDC G1"):
-        o = run(key)[2]
+        o = run(key, hold)[2]
         assert d["theta_res"] < o["theta_res"]
         assert d["e_max"] < o["e_max"]
 
 
-def test_recording_alignment():
-    rec, p_d, _ = run("G1")
+@pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
+def test_recording_alignment(hold):
+    rec, p_d, _ = run("G1", hold)
     n = len(rec["t"])
     assert n == 20001
     assert rec["t"][0] == 0.0 and rec["t"][-1] == 20.0
@@ -127,7 +177,7 @@ def test_recording_alignment():
     th = rec["theta"]
     phi_u = -(24.0 + 12.0 * np.sin(th) ** 2) * 2.0 / np.cos(th)
     np.testing.assert_allclose(rec["d_hat"], rec["phi_d_hat"] * phi_u, rtol=1e-14, atol=1e-15)
-    # phi_d is the true disturbance of (6) at t_k
+    # phi_d is the true disturbance of (6) at t_k (held or not, d(t_k) is what acts at t_k)
     d = np.array([R.disturbance(R.DIST_G1, t) for t in rec["t"]])
     np.testing.assert_allclose(rec["d"], d, rtol=0, atol=0)
     np.testing.assert_allclose(rec["phi_d"], -d * np.cos(th) / ((24 + 12 * np.sin(th) ** 2) * 2),
@@ -137,11 +187,12 @@ def test_recording_alignment():
     assert np.all(np.isclose(np.abs(steps), 1.0) | np.isclose(steps, 0.0))
 
 
-def test_jacobi_loop_close_to_gauss_seidel():
-    cp, pp, p_d = R.scenario_params("G1")
+@pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
+def test_jacobi_loop_close_to_gauss_seidel(hold):
+    cp, pp, p_d = R.scenario_params("G1", disturbance_hold=hold)
     rj = R.closed_loop(cp, pp, H, 20.0, p_d, coupling="jacobi")
     mj = metrics(rj, p_d)
-    mg = run("G1")[2]
+    mg = run("G1", hold)[2]
     assert abs(mj["tr"] - mg["tr"]) < 0.01
     assert abs(mj["theta_max"] - mg["theta_max"]) < 0.05
     assert abs(mj["F_max"] - mg["F_max"]) < 0.5
@@ -152,13 +203,14 @@ def test_jacobi_loop_close_to_gauss_seidel():
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
 @pytest.mark.parametrize("scenario", ["G1", "G2.2"])
-def test_fast_plant_matches_dop853(scenario):
+def test_fast_plant_matches_dop853(scenario, hold):
     """The loop's RK4 (2 substeps / 1 ms) vs solve_ivp DOP853 rtol = atol = 1e-12,
     restarted at each communication point and disturbance breakpoint, driven by
-    the closed loop's own force sequence for 20 s."""
-    rec, _, _ = run(scenario)
-    pp = R.scenario_params(scenario)[1]
+    the closed loop's own force sequence for 20 s (d held or continuous in both)."""
+    rec, _, _ = run(scenario, hold)
+    pp = R.scenario_params(scenario, disturbance_hold=hold)[1]
     F = rec["F"][:-1]
     Y = R.ivp_simulate(F, H, pp)
     err_x = np.max(np.abs(Y[:, 0] - rec["x"]))
@@ -166,22 +218,57 @@ def test_fast_plant_matches_dop853(scenario):
     err_xd = np.max(np.abs(Y[:, 1] - rec["x_dot"]))
     err_thd = np.max(np.abs(Y[:, 3] - rec["theta_dot"]))
     REPORT.setdefault("fast RK4 plant vs DOP853 (rtol=atol=1e-12), 20 s, h = 1 ms", []).append(
-        f"{scenario:5} max|dx| {err_x:.2e} m  max|dx'| {err_xd:.2e} m/s  "
+        f"{scenario:5} hold {hold}  max|dx| {err_x:.2e} m  max|dx'| {err_xd:.2e} m/s  "
         f"max|dtheta| {err_th:.2e} rad  max|dtheta'| {err_thd:.2e} rad/s")
     assert err_x < 1e-11 and err_xd < 1e-11
     assert err_th < 1e-12 and err_thd < 1e-11
 
 
-def test_closed_loop_metrics_independent_of_plant_integrator():
-    cp, pp, p_d = R.scenario_params("G2.2")
+@pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
+def test_closed_loop_metrics_independent_of_plant_integrator(hold):
+    cp, pp, p_d = R.scenario_params("G2.2", disturbance_hold=hold)
     rec = R.closed_loop(cp, pp, H, 20.0, p_d, integrator="ivp")
     m_ivp = metrics(rec, p_d)
-    m = run("G2.2")[2]
+    m = run("G2.2", hold)[2]
     for k, v in m.items():
         if math.isnan(v):
             assert math.isnan(m_ivp[k])
         else:
             assert abs(m_ivp[k] - v) <= 1e-9 * max(1.0, abs(v)), k
+
+
+@pytest.mark.parametrize("profile", [1, 2, 3], ids=["G1", "G2.1", "G2.2"])
+def test_held_disturbance_is_a_constant_extra_force(profile):
+    """disturbance_hold = 1: over [t_k, t_k + h] the plant sees d(t_k), i.e. it
+    is the undisturbed plant driven by F + d(t_k) -- exactly what the plant FMU
+    does (Profile::None with d_ext + profile(t_k)). Checked for both plant
+    integrators, with steps that start on G2.2's breakpoints and on t = 20."""
+    h = 0.25
+    held = R.PlantParams(m=16.0, disturbance=profile, disturbance_hold=1)
+    free = R.PlantParams(m=16.0, disturbance=R.DIST_NONE)
+    F = 10.0 * np.sin(np.arange(100))
+    a, b = R.FastPlant(held, dt_max=h / 8), R.FastPlant(free, dt_max=h / 8)
+    for k in range(len(F)):
+        t = k * h
+        a.step(F[k], t, t + h)
+        b.step(F[k] + R.disturbance(profile, t), t, t + h)
+        assert a.y == b.y, k
+    Fs = F[:40]
+    Y_held = R.ivp_simulate(Fs, h, held)
+    Y_free = R.ivp_simulate(Fs + np.array([R.disturbance(profile, k * h)
+                                           for k in range(len(Fs))]), h, free)
+    np.testing.assert_array_equal(Y_held, Y_free)
+    # and it differs from the continuous plant
+    Y_cont = R.ivp_simulate(Fs, h, R.PlantParams(m=16.0, disturbance=profile))
+    assert np.max(np.abs(Y_cont[:, 0] - Y_held[:, 0])) > 1e-4
+
+
+def test_disturbance_hold_must_be_0_or_1():
+    p = R.PlantParams(disturbance=1, disturbance_hold=2)
+    with pytest.raises(ValueError):
+        R.FastPlant(p).step(0.0, 0.0, 1e-3)
+    with pytest.raises(ValueError):
+        R.ivp_step([0, 0, 0, 0], 0.0, 0.0, 1e-3, p)
 
 
 def _energy_momentum(y, p):

@@ -22,6 +22,13 @@ pub struct ClosedLoopConfig {
     pub profile: Profile,
     /// Constant extra disturbance (N) added to the profile.
     pub d_ext: f64,
+    /// Sample the profile at the start of each step, d = profile(t_k) + d_ext, and hold it
+    /// over [t_k, t_{k+1}] (like a Simulink discrete source), exactly as the plant FMU's
+    /// `disturbance_hold = 1` does, instead of following d(t) within the step. The spec's
+    /// G2.2 "equations" row and the paper's G2.2 θres are reproduced only with this; every
+    /// other Table 1 cell is the same either way to the printed digits.
+    #[serde(default)]
+    pub disturbance_hold: bool,
     /// The controller and its model of the crane.
     pub controller: ControllerParams,
     /// Target trolley position pd (m).
@@ -36,7 +43,8 @@ pub struct ClosedLoopConfig {
 
 impl ClosedLoopConfig {
     /// The paper's run for `scenario` (§7): start at rest at 0, controller's payload mass equal
-    /// to the plant's, rtol 1e-10.
+    /// to the plant's, rtol 1e-10, d(t) continuous (`disturbance_hold = false`, the plant
+    /// FMU's default).
     pub fn for_scenario(scenario: Scenario, law: Law, exponent_rule: ExponentRule) -> Self {
         let plant = PlantParams {
             payload_mass: scenario.payload_mass(),
@@ -55,6 +63,7 @@ impl ClosedLoopConfig {
             plant,
             profile: scenario.profile(),
             d_ext: 0.0,
+            disturbance_hold: false,
             controller,
             target: scenario.target(),
             initial_state: PlantState::default(),
@@ -133,7 +142,9 @@ const MAX_STEPS: f64 = 1e10;
 /// Runs the loop of §5 from t = 0 to `t_end` with communication step `h` (t_k = k·h, the last
 /// step shortened if `t_end/h` is not an integer): at each t_k read the plant state, take one
 /// [`Controller::step`], hold F over [t_k, t_{k+1}] and advance the plant with
-/// [`advance_plant`]. `on_sample` sees every t_k with the force applied from it; a final
+/// [`advance_plant`] (with [`ClosedLoopConfig::disturbance_hold`]: [`Profile::None`] and the
+/// constant `d_ext + profile(t_k)`, as the plant FMU does). `on_sample` sees every t_k with
+/// the force applied from it and d(t_k), φd(t_k) either way; a final
 /// sample at t_end carries the force the controller would command there
 /// ([`Controller::output`], not applied). Allocates nothing per step.
 pub fn simulate<C: FnMut(&Sample)>(
@@ -188,10 +199,16 @@ pub fn simulate<C: FnMut(&Sample)>(
             .step(&mut controller_state, &measure(&state), t_next - t)
             .map_err(|error| SimulationError::Input { t, error })?;
         on_sample(&sample_at(t, &state, out.force, out.phi_d_hat));
+        // Held: the profile's value at t_k acts as a constant extra force over the step.
+        let (profile, extra) = if config.disturbance_hold {
+            (Profile::None, config.d_ext + config.profile.value(t))
+        } else {
+            (config.profile, config.d_ext)
+        };
         state = advance_plant(
             &config.plant,
-            config.profile,
-            config.d_ext,
+            profile,
+            extra,
             out.force,
             &mut integrator,
             t,
