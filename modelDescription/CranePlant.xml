@@ -88,7 +88,7 @@
       <Real start="1e-9" min="0" max="0.001"/></ScalarVariable>
     <!-- 20 --><ScalarVariable name="disturbance" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="Disturbance profile d(t): 0 = none, 1 = G1 eq. (60) 5 sin(0.4 pi t), 2 = G2.1 eq. (61) 10 sin(t)/(1 + 0.5 t^2), 3 = G2.2 eq. (62) step, ramp and periodic; all are 0 after t = 20 s">
       <Integer start="0" min="0" max="3"/></ScalarVariable>
-    <!-- 21 --><ScalarVariable name="disturbance_hold" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="How the profile acts within a step: 0 = d(t) evaluated continuously in time (default, the physical plant); 1 = d sampled at the start of each communication step and held over it (zero-order hold, how the paper's Simulink tables were produced)">
+    <!-- 21 --><ScalarVariable name="disturbance_hold" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="How the profile acts within a step: 0 = d(t) evaluated continuously in time (default, the physical plant); 1 = d sampled at the start of each communication step and held over it (zero-order hold, like a discrete source block; this reproduces the paper's Table 1)">
       <Integer start="0" min="0" max="1"/></ScalarVariable>
   </ModelVariables>
 
