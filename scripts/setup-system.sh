@@ -1,9 +1,26 @@
 #!/usr/bin/env bash
 # Installs the Debian packages the build and the tests need, if they are missing.
-# binutils: nm (export checks); python3-venv: the test venv.
+# binutils: nm (export checks); python3-venv: the test venv (setup-python.sh);
+# libclang-dev: the `fmi` importer crate (fmi-sys) generates its bindings with bindgen, which
+#   loads libclang at build time; the root package's binary needs it;
+# gcc: fmi-sys compiles a small C logger shim (cc crate);
+# fonts-dejavu-core: the font the binary draws its PNG figures' labels with.
 set -euo pipefail
 need=()
 command -v nm >/dev/null 2>&1 || need+=(binutils)
+command -v cc >/dev/null 2>&1 || need+=(gcc)
+# bindgen (clang-sys) looks for libclang.so / libclang-<ver>.so in the usual llvm folders.
+have_libclang() {
+    [ -n "${LIBCLANG_PATH:-}" ] && return 0
+    local f
+    for f in /usr/lib/llvm-*/lib/libclang.so /usr/lib/x86_64-linux-gnu/libclang.so \
+             /usr/lib/x86_64-linux-gnu/libclang-*.so; do
+        [ -e "$f" ] && return 0
+    done
+    return 1
+}
+have_libclang || need+=(libclang-dev)
+[ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
 if [ ${#need[@]} -gt 0 ]; then
     if [ "$(id -u)" -ne 0 ]; then
         echo "setup-system.sh: please install: ${need[*]} (sudo apt-get install ${need[*]})" >&2
@@ -11,5 +28,6 @@ if [ ${#need[@]} -gt 0 ]; then
     fi
     export DEBIAN_FRONTEND=noninteractive
     apt-get update -qq >/dev/null
-    apt-get install -y -qq "${need[@]}" >/dev/null
+    apt-get install -y -qq "${need[@]}" >/dev/null 2>&1 \
+        || { echo "setup-system.sh: apt-get install ${need[*]} failed" >&2; exit 1; }
 fi

@@ -1,7 +1,18 @@
 //! crane-dobc-fmu: the disturbance-observer-based anti-sway controller of Wu, Xu & He (2020)
-//! and an overhead-crane plant as FMI 2.0 Co-Simulation FMUs, built and packed by `build.rs`.
+//! and an overhead-crane plant as FMI 2.0 Co-Simulation FMUs, built and packed by `build.rs`,
+//! and a native co-simulation master that runs them through a real FMI importer (the `fmi`
+//! crate): the `paper`, `simulate` and `sweep` commands of the binary.
 
 use std::path::PathBuf;
+
+pub mod capture;
+pub mod cosim;
+pub mod fmu;
+pub mod output;
+pub mod paper;
+pub mod plot;
+pub mod spec;
+pub mod sweep;
 
 /// Folder the build script packs the FMUs into (`<target>/fmu`).
 pub const FMU_DIR: &str = env!("CRANE_FMU_DIR");

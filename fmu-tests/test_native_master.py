@@ -1,0 +1,73 @@
+"""The native master (the root package's binary, `simulate`) against the FMPy loop of
+cosim.py: same FMUs, same Gauss-Seidel order, so every signal must agree to 1e-12
+relative on G1 (published exponents), with the disturbance held (hold 1, the tables)
+and continuous (hold 0, the physical plant).
+
+The binary is target/release/crane-dobc-fmu (built by `cargo build --release`;
+CRANE_NATIVE_MASTER overrides the path). It is given the same FMU files as FMPy.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import reference as R
+from conftest import REPO_ROOT
+from cosim import run_scenario
+
+BINARY = Path(os.environ.get("CRANE_NATIVE_MASTER",
+                             REPO_ROOT / "target" / "release" / "crane-dobc-fmu"))
+RTOL = 1e-12
+
+
+def _binary() -> Path:
+    if not BINARY.is_file():
+        pytest.fail(f"{BINARY} is missing: build it with `cargo build --release` at {REPO_ROOT}",
+                    pytrace=False)
+    return BINARY
+
+
+def _native(tmp_path: Path, controller_fmu, plant_fmu, hold: int) -> dict:
+    name = f"g1_hold{hold}"
+    cmd = [str(_binary()), "simulate", "--scenario", "G1", "--law", "1",
+           "--exponent-rule", "2", "--hold", str(hold), "--h", "0.001", "--t-end", "20",
+           "--controller-fmu", str(controller_fmu), "--plant-fmu", str(plant_fmu),
+           "--out", str(tmp_path), "--name", name, "--no-figures"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, f"{' '.join(cmd)}\n{done.stdout}\n{done.stderr}"
+    path = tmp_path / f"{name}.csv"
+    with open(path, newline="") as f:
+        header = next(csv.reader(f))
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
+    return {c: data[:, i] for i, c in enumerate(header)}
+
+
+@pytest.mark.parametrize("hold", [1, 0])
+def test_native_master_equals_fmpy_loop(tmp_path, controller_fmu, plant_fmu, hold):
+    native = _native(tmp_path, controller_fmu, plant_fmu, hold)
+    rec, p_d = run_scenario("G1", R.LAW_DOBC, R.RULE_PUBLISHED, h=1e-3, t_end=20.0,
+                            disturbance_hold=hold, controller_fmu=controller_fmu,
+                            plant_fmu=plant_fmu)
+    assert p_d == 15.0
+    assert set(native) == set(R.CSV_COLUMNS), sorted(native)
+    assert len(native["t"]) == len(rec["t"]) == 20001
+    for col in R.CSV_COLUMNS:
+        np.testing.assert_allclose(native[col], rec[col], rtol=RTOL, atol=0.0,
+                                   err_msg=f"column {col}, disturbance_hold {hold}")
+    # Not a trivial agreement: the run moves the crane and the disturbance acts.
+    assert native["x"][-1] > 14.9
+    assert np.max(np.abs(native["d"])) > 4.9
+
+
+def test_hold_changes_the_signals(tmp_path, controller_fmu, plant_fmu):
+    """Hold 0 and hold 1 are different plants, so the comparison above tests both."""
+    a = _native(tmp_path, controller_fmu, plant_fmu, 1)
+    b = _native(tmp_path, controller_fmu, plant_fmu, 0)
+    assert not np.array_equal(a["x"], b["x"])
+    assert np.max(np.abs(a["x"] - b["x"])) < 1e-2

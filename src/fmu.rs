@@ -1,0 +1,245 @@
+//! Loading a packed FMU through the rust-fmi importer (`fmi` crate) and addressing its
+//! variables by name, so the command line and scenario files can set any variable the
+//! model description declares.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow, bail};
+use fmi::fmi2::import::Fmi2Import;
+use fmi::fmi2::instance::{Common, InstanceCS};
+use fmi::fmi2::schema::{Causality, ScalarVariableElement};
+use fmi::traits::FmiImport;
+
+/// The FMI type of a variable, which decides the fmi2Set* function used for it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VarType {
+    /// fmi2Real.
+    Real,
+    /// fmi2Integer (also used for Enumeration).
+    Integer,
+    /// fmi2Boolean.
+    Boolean,
+}
+
+/// One variable of the model description, as far as the master needs it.
+#[derive(Clone, Debug)]
+pub struct VarInfo {
+    /// Value reference.
+    pub vr: u32,
+    /// Type.
+    pub ty: VarType,
+    /// Causality as the XML spells it (`parameter`, `input`, `output`, `local`, ...).
+    pub causality: String,
+    /// Start value of a Real variable, if declared.
+    pub start: Option<f64>,
+}
+
+/// A value to set, typed after the variable it goes to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    /// A Real value.
+    Real(f64),
+    /// An Integer value.
+    Integer(i32),
+    /// A Boolean value.
+    Boolean(bool),
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Value::Real(v) => write!(f, "{v}"),
+            Value::Integer(v) => write!(f, "{v}"),
+            Value::Boolean(v) => write!(f, "{v}"),
+        }
+    }
+}
+
+impl Value {
+    /// The value as a number (Booleans as 0/1), for tables and metrics rows.
+    pub fn as_f64(self) -> f64 {
+        match self {
+            Value::Real(v) => v,
+            Value::Integer(v) => f64::from(v),
+            Value::Boolean(v) => f64::from(u8::from(v)),
+        }
+    }
+
+    /// Converts a number to the variable's type; Integers must be whole numbers and Booleans
+    /// 0 or 1, so a typo is an error instead of a silent truncation.
+    pub fn from_f64(ty: VarType, v: f64) -> Result<Value> {
+        match ty {
+            VarType::Real => Ok(Value::Real(v)),
+            VarType::Integer => {
+                if v.fract() == 0.0 && v >= f64::from(i32::MIN) && v <= f64::from(i32::MAX) {
+                    Ok(Value::Integer(v as i32))
+                } else {
+                    bail!("{v} is not an Integer")
+                }
+            }
+            VarType::Boolean => match v {
+                0.0 => Ok(Value::Boolean(false)),
+                1.0 => Ok(Value::Boolean(true)),
+                _ => bail!("{v} is not a Boolean (use 0/1 or false/true)"),
+            },
+        }
+    }
+
+    /// Parses text for a variable of type `ty` (`1.2`, `3`, `true`).
+    pub fn parse(ty: VarType, text: &str) -> Result<Value> {
+        let t = text.trim();
+        match (ty, t) {
+            (VarType::Boolean, "true") => return Ok(Value::Boolean(true)),
+            (VarType::Boolean, "false") => return Ok(Value::Boolean(false)),
+            _ => {}
+        }
+        let v: f64 = t.parse().map_err(|_| anyhow!("`{t}` is not a number"))?;
+        Value::from_f64(ty, v)
+    }
+}
+
+/// A packed FMU, extracted once and shareable between threads; each run instantiates it.
+pub struct Fmu {
+    path: PathBuf,
+    import: Fmi2Import,
+    vars: BTreeMap<String, VarInfo>,
+    model_identifier: String,
+}
+
+impl fmt::Debug for Fmu {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Fmu")
+            .field("path", &self.path)
+            .field("model_identifier", &self.model_identifier)
+            .finish()
+    }
+}
+
+impl Fmu {
+    /// Extracts and reads `path`. A missing file is reported with the command that builds it,
+    /// because that is the usual cause.
+    pub fn load(path: &Path) -> Result<Fmu> {
+        if !path.is_file() {
+            bail!(
+                "FMU not found: {} (build and pack the FMUs with `cargo build --release` in the \
+                 repository root, or pass its path with --controller-fmu / --plant-fmu)",
+                path.display()
+            );
+        }
+        let import: Fmi2Import = fmi::import::from_path(path)
+            .with_context(|| format!("cannot import {} as an FMI 2.0 FMU", path.display()))?;
+        let md = import.model_description();
+        let model_identifier = md
+            .co_simulation
+            .as_ref()
+            .map(|cs| cs.model_identifier.clone())
+            .ok_or_else(|| anyhow!("{} has no Co-Simulation interface", path.display()))?;
+        let mut vars = BTreeMap::new();
+        for v in &md.model_variables.variables {
+            let start = match &v.elem {
+                ScalarVariableElement::Real(r) => r.start,
+                _ => None,
+            };
+            let ty = match v.elem {
+                ScalarVariableElement::Real(_) => VarType::Real,
+                ScalarVariableElement::Integer(_) | ScalarVariableElement::Enumeration => {
+                    VarType::Integer
+                }
+                ScalarVariableElement::Boolean(_) => VarType::Boolean,
+                ScalarVariableElement::String => continue,
+            };
+            let causality = match v.causality {
+                Causality::Parameter => "parameter",
+                Causality::CalculatedParameter => "calculatedParameter",
+                Causality::Input => "input",
+                Causality::Output => "output",
+                Causality::Local => "local",
+                Causality::Independent => "independent",
+            };
+            vars.insert(
+                v.name.clone(),
+                VarInfo {
+                    vr: v.value_reference,
+                    ty,
+                    causality: causality.to_owned(),
+                    start,
+                },
+            );
+        }
+        Ok(Fmu {
+            path: path.to_owned(),
+            import,
+            vars,
+            model_identifier,
+        })
+    }
+
+    /// Where the FMU was loaded from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The modelIdentifier of the Co-Simulation interface.
+    pub fn model_identifier(&self) -> &str {
+        &self.model_identifier
+    }
+
+    /// Names of all variables, sorted.
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.vars.keys().map(String::as_str)
+    }
+
+    /// The variable called `name`, or `None`.
+    pub fn var(&self, name: &str) -> Option<&VarInfo> {
+        self.vars.get(name)
+    }
+
+    /// The variable called `name`; the error lists what exists, so a misspelling is easy to fix.
+    pub fn require(&self, name: &str) -> Result<&VarInfo> {
+        self.vars.get(name).ok_or_else(|| {
+            anyhow!(
+                "{} has no variable `{name}`; it has: {}",
+                self.model_identifier,
+                self.vars.keys().cloned().collect::<Vec<_>>().join(", ")
+            )
+        })
+    }
+
+    /// Value references of Real variables, in the given order.
+    pub fn real_vrs<const N: usize>(&self, names: [&str; N]) -> Result<[u32; N]> {
+        let mut out = [0u32; N];
+        for (o, n) in out.iter_mut().zip(names) {
+            let v = self.require(n)?;
+            if v.ty != VarType::Real {
+                bail!("{}.{n} is not a Real variable", self.model_identifier);
+            }
+            *o = v.vr;
+        }
+        Ok(out)
+    }
+
+    /// A new Co-Simulation instance (logging off: the FMUs still report errors).
+    pub fn instantiate(&self, instance_name: &str) -> Result<InstanceCS> {
+        self.import
+            .instantiate_cs(instance_name, false, false)
+            .with_context(|| {
+                format!(
+                    "fmi2Instantiate of {} ({}) failed",
+                    self.model_identifier,
+                    self.path.display()
+                )
+            })
+    }
+}
+
+/// Sets `value` on `name` of an instance through the fmi2Set* function of its type.
+pub fn set_value(inst: &mut InstanceCS, var: &VarInfo, value: Value) -> Result<(), String> {
+    let r = match value {
+        Value::Real(v) => inst.set_real(&[var.vr], &[v]),
+        Value::Integer(v) => inst.set_integer(&[var.vr], &[v]),
+        Value::Boolean(v) => inst.set_boolean(&[var.vr], &[i32::from(v)]),
+    };
+    r.map(|_| ()).map_err(|e| format!("{e}"))
+}

@@ -1,0 +1,385 @@
+//! `crane-dobc-fmu`: runs the packaged CraneController and CranePlant FMUs in closed loop
+//! through the rust-fmi importer: the paper's Table 1 and figures (`paper`), one run
+//! (`simulate`) or many (`sweep`).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use crane_dobc_fmu::cosim::{Config, Master, Outcome, Row};
+use crane_dobc_fmu::fmu::{Value, VarType};
+use crane_dobc_fmu::output::{create_dir, write_rows};
+use crane_dobc_fmu::paper::{self, TABLE_HOLD};
+use crane_dobc_fmu::plot::{self, Series};
+use crane_dobc_fmu::spec::{Options, RunFile, RunSpec, Setting, Which, parse_scenario};
+use crane_dobc_fmu::sweep::{self, Param};
+use crane_dobc_fmu::{capture, controller_fmu, plant_fmu};
+
+/// Closed-loop co-simulation of the crane FMUs (anti-sway DOBC of Wu, Xu & He 2020) through a
+/// native FMI 2.0 master.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Reproduce Table 1 (simulation part) and Figs. 2-9: DOBC (published and theory
+    /// exponents) on G1, G2.1, G2.2 and EDC, PSCDC on G1, with disturbance_hold = 1.
+    Paper(PaperArgs),
+    /// One closed-loop run from options and/or a scenario file; writes CSV and figures and
+    /// prints the metrics.
+    Simulate(SimulateArgs),
+    /// Many runs over a grid and/or Monte Carlo samples of any parameters, in parallel;
+    /// writes one metrics row per run and a summary.
+    Sweep(SweepArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+struct FmuArgs {
+    /// CraneController.fmu to load [default: the one packed by the build of this binary]
+    #[arg(long, value_name = "FMU")]
+    controller_fmu: Option<PathBuf>,
+    /// CranePlant.fmu to load [default: the one packed by the build of this binary]
+    #[arg(long, value_name = "FMU")]
+    plant_fmu: Option<PathBuf>,
+}
+
+impl FmuArgs {
+    fn load(&self) -> Result<Master> {
+        let c = self.controller_fmu.clone().unwrap_or_else(controller_fmu);
+        let p = self.plant_fmu.clone().unwrap_or_else(plant_fmu);
+        Master::load(&c, &p)
+    }
+}
+
+#[derive(Args, Debug)]
+struct PaperArgs {
+    /// Output folder for the CSV trajectories, figures and table files
+    #[arg(long, default_value = "out/paper")]
+    out: PathBuf,
+    /// Communication step h (s)
+    #[arg(long, default_value_t = 1e-3)]
+    h: f64,
+    #[command(flatten)]
+    fmus: FmuArgs,
+}
+
+/// What one run is; shared by `simulate` and `sweep`. Later sources win: scenario preset,
+/// then the file, then these options, then --set.
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// Scenario file (TOML or JSON, by extension) with any of: scenario, law, exponent_rule,
+    /// disturbance, disturbance_hold, p_d, h, t_end and tables [both], [controller], [plant]
+    #[arg(long, short = 'c', value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Paper scenario preset (payload mass on both FMUs, target p_d, disturbance profile):
+    /// G1, G2.1, G2.2 or none [default: the file's, else G1]
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Control law: 1 = DOBC, 2 = EDC, 3 = PSCDC [default: FMU's, 1]
+    #[arg(long)]
+    law: Option<i32>,
+    /// DOBC exponent rule: 1 = theory (eq. 42), 2 = published (reproduces Table 1) [default:
+    /// FMU's, 1]
+    #[arg(long)]
+    exponent_rule: Option<i32>,
+    /// Plant disturbance profile: 0 none, 1 G1, 2 G2.1, 3 G2.2 [default: the scenario's]
+    #[arg(long)]
+    disturbance: Option<i32>,
+    /// Plant disturbance_hold: 0 = d follows time continuously (the physical plant), 1 = d
+    /// sampled at each step start and held (what the paper's tables need) [default: 0]
+    #[arg(long)]
+    hold: Option<i32>,
+    /// Target trolley position p_d (m) [default: the scenario's]
+    #[arg(long)]
+    pd: Option<f64>,
+    /// Communication step h (s) [default: 0.001]
+    #[arg(long)]
+    h: Option<f64>,
+    /// Stop time (s) [default: 20]
+    #[arg(long)]
+    t_end: Option<f64>,
+    /// Set any parameter or input by name: controller.NAME=V, plant.NAME=V, or NAME=V for
+    /// every FMU that has it (e.g. --set controller.k1=1.2 --set plant.m=20 --set l=3)
+    #[arg(long = "set", short = 's', value_name = "NAME=VALUE")]
+    set: Vec<Setting>,
+    #[command(flatten)]
+    fmus: FmuArgs,
+}
+
+impl RunArgs {
+    fn spec(&self) -> Result<RunSpec> {
+        let file = match &self.config {
+            Some(p) => Some(RunFile::read(p)?),
+            None => None,
+        };
+        let scenario = self
+            .scenario
+            .clone()
+            .or_else(|| file.as_ref().and_then(|f| f.scenario.clone()))
+            .unwrap_or_else(|| "G1".into());
+        let mut spec = RunSpec::for_scenario(parse_scenario(&scenario)?);
+        if let Some(mut f) = file {
+            f.scenario = None;
+            spec.apply_file(&f)?;
+        }
+        spec.apply_options(&Options {
+            law: self.law,
+            exponent_rule: self.exponent_rule,
+            disturbance: self.disturbance,
+            disturbance_hold: self.hold,
+            p_d: self.pd,
+            h: self.h,
+            t_end: self.t_end,
+        });
+        spec.settings.extend(self.set.iter().cloned());
+        Ok(spec)
+    }
+}
+
+#[derive(Args, Debug)]
+struct SimulateArgs {
+    #[command(flatten)]
+    run: RunArgs,
+    /// Output folder
+    #[arg(long, default_value = "out/simulate")]
+    out: PathBuf,
+    /// File stem of the outputs: NAME.csv, NAME.png, NAME_observer.png
+    #[arg(long, default_value = "run")]
+    name: String,
+    /// Write only the CSV (no PNG figures)
+    #[arg(long)]
+    no_figures: bool,
+}
+
+#[derive(Args, Debug)]
+struct SweepArgs {
+    #[command(flatten)]
+    run: RunArgs,
+    /// Grid axis: NAME=START:STOP:COUNT (COUNT values, ends included) or NAME=V1,V2,...;
+    /// repeatable, the runs are the product of all grid axes
+    #[arg(long, value_name = "NAME=RANGE")]
+    grid: Vec<String>,
+    /// Monte Carlo axis: NAME=LO..HI, uniform (whole numbers for Integer variables);
+    /// repeatable
+    #[arg(long, value_name = "NAME=LO..HI")]
+    random: Vec<String>,
+    /// Monte Carlo draws per grid point (used when there is a --random axis)
+    #[arg(long, default_value_t = 100)]
+    samples: usize,
+    /// Seed of the Monte Carlo draws (a run's draws depend only on the seed and its index)
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads [default: one per core]
+    #[arg(long, short = 'j')]
+    jobs: Option<usize>,
+    /// Output folder (runs.csv, summary.txt)
+    #[arg(long, default_value = "out/sweep")]
+    out: PathBuf,
+    /// No progress bar
+    #[arg(long, short = 'q')]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    capture::install();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Paper(a) => cmd_paper(&a),
+        Command::Simulate(a) => cmd_simulate(&a),
+        Command::Sweep(a) => cmd_sweep(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn cmd_paper(a: &PaperArgs) -> Result<()> {
+    let master = a.fmus.load()?;
+    println!(
+        "FMUs: {} and {}",
+        master.controller().path().display(),
+        master.plant().path().display()
+    );
+    let start = Instant::now();
+    let results = paper::run_all(&master, a.h, TABLE_HOLD)?;
+    let wall = start.elapsed();
+    let table = paper::table(&results, a.h, TABLE_HOLD);
+    println!("\n{table}");
+    println!(
+        "{} closed-loop runs of {} steps each in {:.3} s",
+        results.len(),
+        results.first().map_or(0, |r| r.outcome.steps),
+        wall.as_secs_f64()
+    );
+    let files = paper::write_outputs(&a.out, &results, &table)?;
+    println!(
+        "wrote {} files into {} (CSV per run, figN_*.png as in the paper, table1.txt/.csv)",
+        files.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// The value a run sets for `name` on one side, else the FMU's start value.
+fn resolved(cfg: &Config, which: Which, name: &str) -> Option<Value> {
+    let list = match which {
+        Which::Plant => &cfg.plant,
+        _ => &cfg.controller,
+    };
+    list.iter().rev().find(|(n, _)| n == name).map(|(_, v)| *v)
+}
+
+fn describe(cfg: &Config, master: &Master) -> String {
+    let int = |w: Which, n: &str, default: i32| match resolved(cfg, w, n) {
+        Some(v) => v.to_string(),
+        None => format!("{default} (FMU default)"),
+    };
+    let _ = master;
+    format!(
+        "law {}, exponent_rule {}, disturbance {}, disturbance_hold {}, h = {} s, t_end = {} s",
+        int(Which::Controller, "law", 1),
+        int(Which::Controller, "exponent_rule", 1),
+        int(Which::Plant, "disturbance", 0),
+        int(Which::Plant, "disturbance_hold", 0),
+        cfg.h,
+        cfg.t_end
+    )
+}
+
+fn print_metrics(o: &Outcome) {
+    let m = o.metrics;
+    let opt = |v: Option<f64>| v.map_or("never".to_owned(), |t| format!("{t:.3} s"));
+    println!(
+        "metrics (controller.md §7; residuals for t ≥ 10 s), p_d = {} m:",
+        o.target
+    );
+    println!("  tr (x ≥ pd − 2 cm)  {}", opt(m.rise_time));
+    println!("  tr (x ≥ pd)         {}", opt(m.rise_time_strict));
+    println!("  θmax                {:.4} deg", m.theta_max_deg);
+    println!("  θres                {:.4} deg", m.theta_residual_deg);
+    println!("  emax                {:.5} m", m.position_error_max);
+    println!("  Fmax                {:.3} N", m.force_max);
+    println!("  φ̃max                {:.5} 1/s²", m.phi_d_error_max);
+}
+
+fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
+    let master = a.run.fmus.load()?;
+    let cfg = a.run.spec()?.resolve(&master)?;
+    println!("{}", describe(&cfg, &master));
+    let mut rows: Vec<Row> = Vec::with_capacity(cfg.steps().unwrap_or(0) as usize + 1);
+    let start = Instant::now();
+    let outcome = master
+        .run(&cfg, "", |r| rows.push(*r))
+        .map_err(|e| anyhow::anyhow!("the run failed: {e}"))?;
+    let wall = start.elapsed();
+    println!(
+        "{} steps in {:.2} ms (co-simulation loop, both FMUs)",
+        outcome.steps,
+        wall.as_secs_f64() * 1e3
+    );
+    print_metrics(&outcome);
+    create_dir(&a.out)?;
+    let csv = a.out.join(format!("{}.csv", a.name));
+    write_rows(&csv, &rows)?;
+    println!("wrote {}", csv.display());
+    if !a.no_figures {
+        write_figures(&a.out, &a.name, &cfg, &rows, outcome.target)?;
+    }
+    Ok(())
+}
+
+fn write_figures(dir: &Path, name: &str, cfg: &Config, rows: &[Row], target: f64) -> Result<()> {
+    let law = resolved(cfg, Which::Controller, "law").map_or(1.0, Value::as_f64);
+    let label = match law as i32 {
+        2 => "EDC",
+        3 => "PSCDC",
+        _ => "DOBC",
+    };
+    let png = dir.join(format!("{name}.png"));
+    plot::response(
+        &png,
+        &format!("{name}: trolley position, payload swing and control input"),
+        &[Series {
+            label: label.into(),
+            rows,
+        }],
+        target,
+    )
+    .with_context(|| format!("figure {}", png.display()))?;
+    println!("wrote {}", png.display());
+    if law as i32 == 1 {
+        let png = dir.join(format!("{name}_observer.png"));
+        plot::observer(
+            &png,
+            &format!("{name}: disturbance, estimate and estimation error"),
+            rows,
+        )
+        .with_context(|| format!("figure {}", png.display()))?;
+        println!("wrote {}", png.display());
+    }
+    Ok(())
+}
+
+fn cmd_sweep(a: &SweepArgs) -> Result<()> {
+    let master = a.run.fmus.load()?;
+    let base = a.run.spec()?;
+    let mut params: Vec<Param> = Vec::new();
+    for g in &a.grid {
+        params.push(sweep::parse_grid(g)?);
+    }
+    for r in &a.random {
+        params.push(sweep::parse_random(r)?);
+    }
+    if params.is_empty() {
+        bail!("nothing to sweep: give at least one --grid or --random axis");
+    }
+    // Integer variables take whole-number draws; the type is the one of the first FMU that has
+    // the variable as a parameter or input.
+    let integer: Vec<bool> = params
+        .iter()
+        .map(|p| {
+            [master.controller(), master.plant()]
+                .iter()
+                .filter_map(|f| f.var(&p.name))
+                .any(|v| v.ty == VarType::Integer)
+        })
+        .collect();
+    let plan = sweep::plan(&params, &integer, a.samples, a.seed);
+    let threads = a.jobs.unwrap_or_else(rayon::current_num_threads);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
+    let base_cfg = base.resolve(&master)?;
+    println!(
+        "sweep: {} runs over {} on {threads} threads; base: {}",
+        plan.len(),
+        params
+            .iter()
+            .map(Param::column)
+            .collect::<Vec<_>>()
+            .join(", "),
+        describe(&base_cfg, &master)
+    );
+    let (results, wall) = pool.install(|| sweep::run(&master, &base, &params, &plan, a.quiet))?;
+    create_dir(&a.out)?;
+    let runs = a.out.join("runs.csv");
+    std::fs::write(&runs, sweep::runs_csv(&params, &results))
+        .with_context(|| format!("cannot write {}", runs.display()))?;
+    let summary = sweep::summary(&results, wall, threads);
+    let path = a.out.join("summary.txt");
+    std::fs::write(&path, &summary).with_context(|| format!("cannot write {}", path.display()))?;
+    println!("{summary}");
+    println!("wrote {} and {}", runs.display(), path.display());
+    Ok(())
+}

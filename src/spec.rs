@@ -1,0 +1,413 @@
+//! What one closed-loop run is, as the user writes it: a paper scenario preset, a scenario file
+//! (TOML or JSON), command-line options and `--set fmu.name=value` assignments, layered in that
+//! order (later wins), then resolved against the FMUs' model descriptions into a
+//! [`cosim::Config`](crate::cosim::Config) with typed values.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use anyhow::{Context, Result, anyhow, bail};
+use crane_model::scenario::Scenario;
+use serde::Deserialize;
+
+use crate::cosim::{Config, Master};
+use crate::fmu::{Fmu, Value};
+
+/// Which FMU a setting goes to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Which {
+    /// CraneController.
+    Controller,
+    /// CranePlant.
+    Plant,
+    /// Every FMU that has a parameter or input of that name (`m` sets the plant's mass and the
+    /// controller's model of it, so the controller knows the crane as in the paper).
+    Both,
+}
+
+/// One `name=value` assignment, value still as text because its type comes from the FMU.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    /// Target FMU(s).
+    pub which: Which,
+    /// Variable name as in the model description (`pd` is accepted for `p_d`).
+    pub name: String,
+    /// Value text (`1.2`, `3`, `true`).
+    pub value: String,
+}
+
+impl fmt::Display for Setting {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}={}", qualified(self.which, &self.name), self.value)
+    }
+}
+
+/// `controller.k1`, `plant.m` or plain `m`.
+pub fn qualified(which: Which, name: &str) -> String {
+    match which {
+        Which::Controller => format!("controller.{name}"),
+        Which::Plant => format!("plant.{name}"),
+        Which::Both => name.to_owned(),
+    }
+}
+
+/// Splits `controller.k1`, `plant.m`, `m` into the target and the variable name.
+pub fn parse_name(text: &str) -> Result<(Which, String)> {
+    let text = text.trim();
+    let (which, name) = match text.split_once('.') {
+        Some(("controller" | "c", n)) => (Which::Controller, n),
+        Some(("plant" | "p", n)) => (Which::Plant, n),
+        Some((prefix, _)) => bail!(
+            "`{text}`: the prefix must be `controller.` or `plant.` (or none for both), not `{prefix}.`"
+        ),
+        None => (Which::Both, text),
+    };
+    if name.is_empty() {
+        bail!("`{text}`: empty variable name");
+    }
+    let name = if name == "pd" { "p_d" } else { name };
+    Ok((which, name.to_owned()))
+}
+
+impl FromStr for Setting {
+    type Err = anyhow::Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        let (name, value) = s.split_once('=').ok_or_else(|| {
+            anyhow!("`{s}` is not of the form name=value (e.g. controller.k1=1.2)")
+        })?;
+        let (which, name) = parse_name(name)?;
+        Ok(Setting {
+            which,
+            name,
+            value: value.trim().to_owned(),
+        })
+    }
+}
+
+/// Parses a scenario name: `G1`, `G2.1`, `G2.2` (case-insensitive, `G2_1` too) or `none`.
+pub fn parse_scenario(s: &str) -> Result<Option<Scenario>> {
+    match s.to_ascii_uppercase().replace('_', ".").as_str() {
+        "G1" => Ok(Some(Scenario::G1)),
+        "G2.1" | "G21" => Ok(Some(Scenario::G2_1)),
+        "G2.2" | "G22" => Ok(Some(Scenario::G2_2)),
+        "NONE" => Ok(None),
+        _ => bail!("unknown scenario `{s}` (G1, G2.1, G2.2 or none)"),
+    }
+}
+
+/// A scalar in a scenario file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum FileValue {
+    /// true/false.
+    Bool(bool),
+    /// A whole number.
+    Int(i64),
+    /// A number.
+    Float(f64),
+    /// Text, parsed like a command-line value.
+    Text(String),
+}
+
+impl fmt::Display for FileValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FileValue::Bool(b) => write!(f, "{b}"),
+            FileValue::Int(i) => write!(f, "{i}"),
+            FileValue::Float(x) => write!(f, "{x:?}"),
+            FileValue::Text(s) => f.write_str(s),
+        }
+    }
+}
+
+/// A scenario file. Every key is optional; see the README ("## The main job") for an example.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunFile {
+    /// Paper preset: G1, G2.1, G2.2 or none.
+    pub scenario: Option<String>,
+    /// Controller `law`: 1 DOBC, 2 EDC, 3 PSCDC.
+    pub law: Option<i32>,
+    /// Controller `exponent_rule`: 1 theory, 2 published.
+    pub exponent_rule: Option<i32>,
+    /// Plant `disturbance`: 0 none, 1 G1, 2 G2.1, 3 G2.2.
+    pub disturbance: Option<i32>,
+    /// Plant `disturbance_hold`: 0 continuous, 1 sampled and held per step.
+    pub disturbance_hold: Option<i32>,
+    /// Target position (controller input `p_d`).
+    pub p_d: Option<f64>,
+    /// Communication step (s).
+    pub h: Option<f64>,
+    /// Stop time (s).
+    pub t_end: Option<f64>,
+    /// Variables set on both FMUs where they exist (e.g. `m`, `l`).
+    #[serde(default)]
+    pub both: BTreeMap<String, FileValue>,
+    /// Controller variables by name.
+    #[serde(default)]
+    pub controller: BTreeMap<String, FileValue>,
+    /// Plant variables by name.
+    #[serde(default)]
+    pub plant: BTreeMap<String, FileValue>,
+}
+
+impl RunFile {
+    /// Reads a `.toml` or `.json` file (by extension; anything else is tried as TOML).
+    pub fn read(path: &Path) -> Result<RunFile> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read scenario file {}", path.display()))?;
+        let is_json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        if is_json {
+            serde_json::from_str(&text)
+                .with_context(|| format!("{} is not a valid scenario file", path.display()))
+        } else {
+            toml::from_str(&text)
+                .with_context(|| format!("{} is not a valid scenario file", path.display()))
+        }
+    }
+}
+
+/// A run before it meets the FMUs: grid and ordered assignments.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSpec {
+    /// Communication step (s).
+    pub h: f64,
+    /// Stop time (s).
+    pub t_end: f64,
+    /// Assignments in the order given; a later one for the same variable wins.
+    pub settings: Vec<Setting>,
+}
+
+impl Default for RunSpec {
+    /// The paper's grid (1 ms, 20 s) and the FMUs' own defaults.
+    fn default() -> Self {
+        RunSpec {
+            h: 1e-3,
+            t_end: 20.0,
+            settings: Vec::new(),
+        }
+    }
+}
+
+impl RunSpec {
+    /// The paper's scenario (§7): payload mass on both FMUs, target and disturbance profile.
+    /// The other §7 constants (M 24, l 2, g 9.8, the gains) are the FMUs' defaults.
+    pub fn for_scenario(scenario: Option<Scenario>) -> RunSpec {
+        let mut spec = RunSpec::default();
+        spec.apply_scenario(scenario);
+        spec
+    }
+
+    /// Adds the assignments of a paper scenario.
+    pub fn apply_scenario(&mut self, scenario: Option<Scenario>) {
+        if let Some(s) = scenario {
+            self.set(Which::Both, "m", s.payload_mass());
+            self.set(Which::Controller, "p_d", s.target());
+            self.set(Which::Plant, "disturbance", i32::from(s.profile()));
+        }
+    }
+
+    /// Appends an assignment.
+    pub fn set(&mut self, which: Which, name: &str, value: impl fmt::Display) {
+        self.settings.push(Setting {
+            which,
+            name: name.to_owned(),
+            value: value.to_string(),
+        });
+    }
+
+    /// Applies a scenario file on top of what is there.
+    pub fn apply_file(&mut self, file: &RunFile) -> Result<()> {
+        if let Some(s) = &file.scenario {
+            self.apply_scenario(parse_scenario(s)?);
+        }
+        self.apply_options(&Options {
+            law: file.law,
+            exponent_rule: file.exponent_rule,
+            disturbance: file.disturbance,
+            disturbance_hold: file.disturbance_hold,
+            p_d: file.p_d,
+            h: file.h,
+            t_end: file.t_end,
+        });
+        for (which, map) in [
+            (Which::Both, &file.both),
+            (Which::Controller, &file.controller),
+            (Which::Plant, &file.plant),
+        ] {
+            for (name, value) in map {
+                let (_, name) = parse_name(name)?;
+                self.set(which, &name, value);
+            }
+        }
+        Ok(())
+    }
+
+    /// Applies the named options (command line or file).
+    pub fn apply_options(&mut self, o: &Options) {
+        if let Some(v) = o.law {
+            self.set(Which::Controller, "law", v);
+        }
+        if let Some(v) = o.exponent_rule {
+            self.set(Which::Controller, "exponent_rule", v);
+        }
+        if let Some(v) = o.disturbance {
+            self.set(Which::Plant, "disturbance", v);
+        }
+        if let Some(v) = o.disturbance_hold {
+            self.set(Which::Plant, "disturbance_hold", v);
+        }
+        if let Some(v) = o.p_d {
+            self.set(Which::Controller, "p_d", v);
+        }
+        if let Some(h) = o.h {
+            self.h = h;
+        }
+        if let Some(t) = o.t_end {
+            self.t_end = t;
+        }
+    }
+
+    /// Resolves names and types against the FMUs; the last assignment of a variable wins.
+    pub fn resolve(&self, master: &Master) -> Result<Config> {
+        let mut cfg = Config {
+            controller: Vec::new(),
+            plant: Vec::new(),
+            h: self.h,
+            t_end: self.t_end,
+        };
+        for s in &self.settings {
+            let mut found = false;
+            for (which, fmu, list) in [
+                (Which::Controller, master.controller(), &mut cfg.controller),
+                (Which::Plant, master.plant(), &mut cfg.plant),
+            ] {
+                if s.which != which && s.which != Which::Both {
+                    continue;
+                }
+                let settable = |f: &Fmu| {
+                    f.var(&s.name)
+                        .is_some_and(|v| matches!(v.causality.as_str(), "parameter" | "input"))
+                };
+                if s.which == Which::Both && !settable(fmu) {
+                    continue;
+                }
+                let var = fmu.require(&s.name)?;
+                if !matches!(var.causality.as_str(), "parameter" | "input") {
+                    bail!(
+                        "{}: {}.{} is an {} (only parameters and inputs can be set)",
+                        s,
+                        fmu.model_identifier(),
+                        s.name,
+                        var.causality
+                    );
+                }
+                let value = Value::parse(var.ty, &s.value)
+                    .with_context(|| format!("{s}: {}.{}", fmu.model_identifier(), s.name))?;
+                match list.iter_mut().find(|(n, _)| *n == s.name) {
+                    Some(slot) => slot.1 = value,
+                    None => list.push((s.name.clone(), value)),
+                }
+                found = true;
+            }
+            if !found {
+                bail!(
+                    "{s}: neither FMU has a parameter or input `{}` (controller: {}; plant: {})",
+                    s.name,
+                    settable_names(master.controller()),
+                    settable_names(master.plant())
+                );
+            }
+        }
+        master.check(&cfg).map_err(|e| anyhow!(e))?;
+        Ok(cfg)
+    }
+}
+
+fn settable_names(fmu: &Fmu) -> String {
+    fmu.names()
+        .filter(|n| {
+            fmu.var(n)
+                .is_some_and(|v| matches!(v.causality.as_str(), "parameter" | "input"))
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The named options shared by scenario files and the command line.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Options {
+    /// Controller `law`.
+    pub law: Option<i32>,
+    /// Controller `exponent_rule`.
+    pub exponent_rule: Option<i32>,
+    /// Plant `disturbance`.
+    pub disturbance: Option<i32>,
+    /// Plant `disturbance_hold`.
+    pub disturbance_hold: Option<i32>,
+    /// Controller input `p_d`.
+    pub p_d: Option<f64>,
+    /// Step (s).
+    pub h: Option<f64>,
+    /// Stop time (s).
+    pub t_end: Option<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_parse_with_and_without_prefix() {
+        let s: Setting = "controller.k1=1.2".parse().unwrap();
+        assert_eq!(
+            (s.which, s.name.as_str(), s.value.as_str()),
+            (Which::Controller, "k1", "1.2")
+        );
+        let s: Setting = "plant.m = 20".parse().unwrap();
+        assert_eq!((s.which, s.name.as_str()), (Which::Plant, "m"));
+        let s: Setting = "pd=10".parse().unwrap();
+        assert_eq!((s.which, s.name.as_str()), (Which::Both, "p_d"));
+        assert!("k1".parse::<Setting>().is_err());
+        assert!("ctrl.k1=1".parse::<Setting>().is_err());
+    }
+
+    #[test]
+    fn scenario_names() {
+        assert_eq!(parse_scenario("g2.1").unwrap(), Some(Scenario::G2_1));
+        assert_eq!(parse_scenario("G2_2").unwrap(), Some(Scenario::G2_2));
+        assert_eq!(parse_scenario("none").unwrap(), None);
+        assert!(parse_scenario("G3").is_err());
+    }
+
+    #[test]
+    fn files_in_toml_and_json_read_the_same() {
+        let toml_text = "scenario = \"G2.1\"\nexponent_rule = 2\nh = 0.002\n[controller]\nk1 = 1.2\n[plant]\nm = 20\n";
+        let json_text = r#"{"scenario": "G2.1", "exponent_rule": 2, "h": 0.002,
+            "controller": {"k1": 1.2}, "plant": {"m": 20}}"#;
+        let a: RunFile = toml::from_str(toml_text).unwrap();
+        let b: RunFile = serde_json::from_str(json_text).unwrap();
+        assert_eq!(a, b);
+        let mut spec = RunSpec::default();
+        spec.apply_file(&a).unwrap();
+        assert_eq!(spec.h, 0.002);
+        let text: Vec<String> = spec.settings.iter().map(|s| s.to_string()).collect();
+        assert_eq!(
+            text,
+            [
+                "m=16",
+                "controller.p_d=10",
+                "plant.disturbance=2",
+                "controller.exponent_rule=2",
+                "controller.k1=1.2",
+                "plant.m=20"
+            ]
+        );
+        assert!(toml::from_str::<RunFile>("typo = 1").is_err());
+    }
+}

@@ -1,0 +1,423 @@
+//! The `sweep` command: many closed-loop runs over a grid and/or Monte Carlo samples of any
+//! parameters, in parallel over the cores, one metrics row per run. A run whose FMU refuses a
+//! call is recorded as failed with the FMU's reason; the sweep goes on.
+
+use std::fmt::Write as _;
+use std::time::{Duration, Instant};
+
+use anyhow::{Result, anyhow, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::cosim::{Master, Outcome, RunError};
+use crate::output::exact;
+use crate::spec::{RunSpec, Setting, Which, parse_name, qualified};
+
+/// How an axis takes its values.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Axis {
+    /// Every listed value (a grid axis).
+    List(Vec<f64>),
+    /// Uniform samples in [lo, hi] (a Monte Carlo axis; whole numbers for Integer variables).
+    Uniform {
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+}
+
+/// One swept parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    /// Target FMU(s).
+    pub which: Which,
+    /// Variable name.
+    pub name: String,
+    /// Its values.
+    pub axis: Axis,
+}
+
+impl Param {
+    /// Column name in the runs table (`m`, `plant.m`, `controller.k1`).
+    pub fn column(&self) -> String {
+        qualified(self.which, &self.name)
+    }
+}
+
+fn number(s: &str) -> Result<f64> {
+    s.trim()
+        .parse::<f64>()
+        .map_err(|_| anyhow!("`{}` is not a number", s.trim()))
+}
+
+/// Parses a grid axis: `NAME=START:STOP:COUNT` (COUNT values, ends included) or
+/// `NAME=V1,V2,...`.
+pub fn parse_grid(s: &str) -> Result<Param> {
+    let (name, values) = s
+        .split_once('=')
+        .ok_or_else(|| anyhow!("--grid `{s}`: expected NAME=START:STOP:COUNT or NAME=V1,V2,..."))?;
+    let (which, name) = parse_name(name)?;
+    let parts: Vec<&str> = values.split(':').collect();
+    let list = match parts.as_slice() {
+        [a, b, n] => {
+            let (a, b) = (number(a)?, number(b)?);
+            let n: usize = n
+                .trim()
+                .parse()
+                .map_err(|_| anyhow!("--grid `{s}`: COUNT must be a whole number"))?;
+            match n {
+                0 => bail!("--grid `{s}`: COUNT must be at least 1"),
+                1 => vec![a],
+                _ => (0..n)
+                    .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+                    .collect(),
+            }
+        }
+        [one] => one.split(',').map(number).collect::<Result<Vec<_>>>()?,
+        _ => bail!("--grid `{s}`: expected START:STOP:COUNT or a comma-separated list"),
+    };
+    Ok(Param {
+        which,
+        name,
+        axis: Axis::List(list),
+    })
+}
+
+/// Parses a Monte Carlo axis: `NAME=LO..HI`.
+pub fn parse_random(s: &str) -> Result<Param> {
+    let (name, range) = s
+        .split_once('=')
+        .ok_or_else(|| anyhow!("--random `{s}`: expected NAME=LO..HI"))?;
+    let (which, name) = parse_name(name)?;
+    let (lo, hi) = range
+        .split_once("..")
+        .ok_or_else(|| anyhow!("--random `{s}`: expected NAME=LO..HI"))?;
+    let (lo, hi) = (number(lo)?, number(hi)?);
+    // Finite, ordered bounds (NaN fails too).
+    if !lo.is_finite() || !hi.is_finite() || lo > hi {
+        bail!("--random `{s}`: LO and HI must be finite with LO <= HI");
+    }
+    Ok(Param {
+        which,
+        name,
+        axis: Axis::Uniform { lo, hi },
+    })
+}
+
+/// SplitMix64: a small, well-mixed generator, so a run's draws depend only on the seed and the
+/// run index, not on which thread ran it.
+fn splitmix64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A uniform double in [0, 1).
+fn unit(state: &mut u64) -> f64 {
+    (splitmix64(state) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// The list of runs: the cartesian product of the grid axes, each point repeated `samples`
+/// times with fresh draws of the Monte Carlo axes (once if there are none). Each entry holds
+/// one value per parameter, in `params` order. `integer[i]` says whether parameter i is an
+/// Integer variable (its draws are whole numbers, both bounds included).
+pub fn plan(params: &[Param], integer: &[bool], samples: usize, seed: u64) -> Vec<Vec<f64>> {
+    let grid: Vec<usize> = (0..params.len())
+        .filter(|&i| matches!(params[i].axis, Axis::List(_)))
+        .collect();
+    let has_random = grid.len() < params.len();
+    let repeats = if has_random { samples.max(1) } else { 1 };
+    let points: usize = grid
+        .iter()
+        .map(|&i| match &params[i].axis {
+            Axis::List(v) => v.len(),
+            Axis::Uniform { .. } => 1,
+        })
+        .product();
+    let mut runs = Vec::with_capacity(points * repeats);
+    for p in 0..points {
+        // Mixed-radix digits of p, the first grid axis varying slowest.
+        let mut values = vec![0.0; params.len()];
+        let mut rest = p;
+        for &i in grid.iter().rev() {
+            if let Axis::List(v) = &params[i].axis {
+                values[i] = v[rest % v.len()];
+                rest /= v.len();
+            }
+        }
+        for _ in 0..repeats {
+            let mut state = seed ^ ((runs.len() as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93));
+            let mut v = values.clone();
+            for (i, param) in params.iter().enumerate() {
+                if let Axis::Uniform { lo, hi } = param.axis {
+                    let u = unit(&mut state);
+                    v[i] = if integer[i] {
+                        (lo.ceil() + (u * (hi.floor() - lo.ceil() + 1.0)).floor()).min(hi.floor())
+                    } else {
+                        lo + u * (hi - lo)
+                    };
+                }
+            }
+            runs.push(v);
+        }
+    }
+    runs
+}
+
+/// The result of one run of a sweep.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// Index in the plan.
+    pub index: usize,
+    /// The swept values.
+    pub values: Vec<f64>,
+    /// Metrics or why it failed.
+    pub result: Result<Outcome, RunError>,
+}
+
+/// Runs the plan on the current rayon pool with a progress bar (hidden if `quiet`).
+pub fn run(
+    master: &Master,
+    base: &RunSpec,
+    params: &[Param],
+    plan: &[Vec<f64>],
+    quiet: bool,
+) -> Result<(Vec<RunResult>, Duration)> {
+    // Check the base run and one planned point before starting, so a typo fails at once.
+    if let Some(first) = plan.first() {
+        with_values(base, params, first).resolve(master)?;
+    } else {
+        base.resolve(master)?;
+    }
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(plan.len() as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs ({per_sec}, eta {eta}) {msg}",
+        )
+        .expect("valid progress template"),
+    );
+    let start = Instant::now();
+    let results: Vec<RunResult> = plan
+        .par_iter()
+        .enumerate()
+        .map(|(index, values)| {
+            let spec = with_values(base, params, values);
+            let result = match spec.resolve(master) {
+                Ok(cfg) => master.run(&cfg, &format!("-{index}"), |_| {}),
+                Err(e) => Err(RunError {
+                    side: None,
+                    call: "setup".into(),
+                    t: None,
+                    status: format!("{e:#}"),
+                    messages: Vec::new(),
+                }),
+            };
+            if result.is_err() {
+                bar.set_message("(some runs failed)");
+            }
+            bar.inc(1);
+            RunResult {
+                index,
+                values: values.clone(),
+                result,
+            }
+        })
+        .collect();
+    let wall = start.elapsed();
+    bar.finish_and_clear();
+    Ok((results, wall))
+}
+
+fn with_values(base: &RunSpec, params: &[Param], values: &[f64]) -> RunSpec {
+    let mut spec = base.clone();
+    for (p, v) in params.iter().zip(values) {
+        spec.settings.push(Setting {
+            which: p.which,
+            name: p.name.clone(),
+            value: exact(*v),
+        });
+    }
+    spec
+}
+
+/// The runs table: one row per run with the swept values, status, metrics and reason.
+pub fn runs_csv(params: &[Param], results: &[RunResult]) -> String {
+    let mut out = String::from("run");
+    for p in params {
+        let _ = write!(out, ",{}", p.column());
+    }
+    out.push_str(
+        ",status,tr,tr_strict,theta_max_deg,theta_res_deg,e_max,F_max,phi_err_max,reason\n",
+    );
+    for r in results {
+        let _ = write!(out, "{}", r.index);
+        for v in &r.values {
+            let _ = write!(out, ",{}", exact(*v));
+        }
+        match &r.result {
+            Ok(o) => {
+                let m = o.metrics;
+                let opt = |v: Option<f64>| v.map(exact).unwrap_or_default();
+                let _ = writeln!(
+                    out,
+                    ",ok,{},{},{},{},{},{},{},",
+                    opt(m.rise_time),
+                    opt(m.rise_time_strict),
+                    exact(m.theta_max_deg),
+                    exact(m.theta_residual_deg),
+                    exact(m.position_error_max),
+                    exact(m.force_max),
+                    exact(m.phi_d_error_max)
+                );
+            }
+            Err(e) => {
+                let reason = e.reason().replace('"', "'");
+                let _ = writeln!(out, ",failed,,,,,,,,\"{reason}\"");
+            }
+        }
+    }
+    out
+}
+
+/// Percentile `p` (0..=100) of sorted values, linear between ranks (numpy's default).
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
+    match sorted.len() {
+        0 => f64::NAN,
+        1 => sorted[0],
+        n => {
+            let pos = p / 100.0 * (n - 1) as f64;
+            let i = (pos.floor() as usize).min(n - 2);
+            let frac = pos - i as f64;
+            sorted[i] + frac * (sorted[i + 1] - sorted[i])
+        }
+    }
+}
+
+/// The summary: counts, throughput, percentiles of θres, emax, Fmax and the failures grouped
+/// by the call that failed, each with its first reason.
+pub fn summary(results: &[RunResult], wall: Duration, threads: usize) -> String {
+    let ok: Vec<&Outcome> = results
+        .iter()
+        .filter_map(|r| r.result.as_ref().ok())
+        .collect();
+    let failed: Vec<&RunResult> = results.iter().filter(|r| r.result.is_err()).collect();
+    let secs = wall.as_secs_f64();
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} runs: {} ok, {} failed; wall time {:.3} s on {} threads: throughput {:.1} runs/s",
+        results.len(),
+        ok.len(),
+        failed.len(),
+        secs,
+        threads,
+        results.len() as f64 / secs.max(1e-12)
+    );
+    let never = ok.iter().filter(|o| o.metrics.rise_time.is_none()).count();
+    if never > 0 {
+        let _ = writeln!(out, "{never} successful runs never came within 2 cm of p_d");
+    }
+    if !ok.is_empty() {
+        let ps = [0.0, 5.0, 25.0, 50.0, 75.0, 95.0, 100.0];
+        let _ = write!(out, "\n{:<16}", "metric");
+        for p in ps {
+            let label = match p {
+                0.0 => "min".to_owned(),
+                100.0 => "max".to_owned(),
+                _ => format!("p{p}"),
+            };
+            let _ = write!(out, "{label:>12}");
+        }
+        out.push('\n');
+        let metrics: [(&str, fn(&Outcome) -> f64); 4] = [
+            ("θres (deg)", |o| o.metrics.theta_residual_deg),
+            ("emax (m)", |o| o.metrics.position_error_max),
+            ("Fmax (N)", |o| o.metrics.force_max),
+            ("θmax (deg)", |o| o.metrics.theta_max_deg),
+        ];
+        for (name, f) in metrics {
+            let mut v: Vec<f64> = ok.iter().map(|o| f(o)).collect();
+            v.sort_by(f64::total_cmp);
+            let _ = write!(out, "{name:<16}");
+            for p in ps {
+                let _ = write!(out, "{:>12.5}", percentile(&v, p));
+            }
+            out.push('\n');
+        }
+    }
+    if !failed.is_empty() {
+        let _ = writeln!(out, "\nfailed runs by cause:");
+        let mut groups: Vec<(String, usize, String)> = Vec::new();
+        for r in &failed {
+            let Err(e) = &r.result else { continue };
+            let key = match e.side {
+                Some(s) => format!("{s} {}", e.call),
+                None => e.call.clone(),
+            };
+            match groups.iter_mut().find(|g| g.0 == key) {
+                Some(g) => g.1 += 1,
+                None => groups.push((key, 1, format!("run {}: {}", r.index, e.reason()))),
+            }
+        }
+        for (key, count, example) in groups {
+            let _ = writeln!(out, "  {count} × {key} failed, e.g. {example}");
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_and_random_axes_parse() {
+        let p = parse_grid("plant.m=1:50:3").unwrap();
+        assert_eq!(p.axis, Axis::List(vec![1.0, 25.5, 50.0]));
+        assert_eq!(p.column(), "plant.m");
+        let p = parse_grid("disturbance=0,1,2,3").unwrap();
+        assert_eq!(p.axis, Axis::List(vec![0.0, 1.0, 2.0, 3.0]));
+        let p = parse_random("l=0.5..10").unwrap();
+        assert_eq!(p.axis, Axis::Uniform { lo: 0.5, hi: 10.0 });
+        assert!(parse_grid("m=1:2").is_err());
+        assert!(parse_random("m=5..1").is_err());
+    }
+
+    #[test]
+    fn plan_is_a_product_and_draws_are_reproducible() {
+        let params = vec![
+            parse_grid("m=1,2").unwrap(),
+            parse_grid("l=1,2,3").unwrap(),
+            parse_random("pd=1..30").unwrap(),
+            parse_random("disturbance=0..3").unwrap(),
+        ];
+        let integer = [false, false, false, true];
+        let a = plan(&params, &integer, 5, 42);
+        assert_eq!(a.len(), 2 * 3 * 5);
+        assert_eq!(a, plan(&params, &integer, 5, 42));
+        assert_ne!(a, plan(&params, &integer, 5, 43));
+        assert_eq!((a[0][0], a[0][1]), (1.0, 1.0));
+        assert_eq!((a[5][0], a[5][1]), (1.0, 2.0));
+        assert_eq!((a[29][0], a[29][1]), (2.0, 3.0));
+        assert!(a.iter().all(|v| (1.0..=30.0).contains(&v[2])));
+        assert!(a.iter().all(|v| [0.0, 1.0, 2.0, 3.0].contains(&v[3])));
+        // Without Monte Carlo axes each grid point runs once.
+        assert_eq!(plan(&params[..2], &integer[..2], 5, 1).len(), 6);
+    }
+
+    #[test]
+    fn percentiles_interpolate_like_numpy() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(percentile(&v, 0.0), 1.0);
+        assert_eq!(percentile(&v, 100.0), 4.0);
+        assert_eq!(percentile(&v, 50.0), 2.5);
+        assert!((percentile(&v, 95.0) - 3.85).abs() < 1e-12);
+    }
+}
