@@ -1,0 +1,141 @@
+//! No heap allocation in the controller's hot path: after initialization, 10 000 rounds of
+//! fmi2SetReal (inputs) + fmi2DoStep + fmi2GetReal (outputs) allocate nothing.
+//!
+//! A counting global allocator counts, on the test's own thread and only while an FMI call of
+//! the loop runs, every alloc/realloc. The inputs come from the G1 closed loop: the plant is
+//! integrated in the test (crane-model, outside the counted calls) with the FMU's force.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use crane_controller_fmu::CraneController;
+use crane_controller_fmu::md::vr;
+use crane_model::disturbance::Profile;
+use crane_model::integrator::{Dopri5, advance_plant};
+use crane_model::plant::PlantParams;
+use fmi_export::testing::Driver;
+use fmi_export::types::Fmi2Status;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+/// Counts allocations made on the current thread while `COUNTING` is set.
+struct Counting;
+
+fn note() {
+    // `try_with`: the allocator may run while thread-locals are being torn down.
+    let _ = COUNTING.try_with(|c| {
+        if c.get() {
+            let _ = COUNT.try_with(|n| n.set(n.get() + 1));
+        }
+    });
+}
+
+// SAFETY: every method forwards to the system allocator with the caller's arguments unchanged,
+// so the GlobalAlloc contract is System's; the counting touches only const-initialised
+// thread-locals, which never allocate.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: forwarded as received (see the impl).
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: forwarded as received.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        // SAFETY: forwarded as received.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded as received.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// Runs `f` with counting on.
+fn counted<R>(f: impl FnOnce() -> R) -> R {
+    COUNTING.with(|c| c.set(true));
+    let r = f();
+    COUNTING.with(|c| c.set(false));
+    r
+}
+
+fn allocations() -> u64 {
+    COUNT.with(Cell::get)
+}
+
+#[test]
+fn set_step_get_allocate_nothing_after_initialization() {
+    const STEPS: usize = 10_000;
+    let h = 1e-3;
+    let c = Driver::<CraneController>::new();
+    let st = c.initialize(|c| {
+        assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
+        assert_eq!(c.set_reals(&[vr::p_d.0], &[15.0]), Fmi2Status::Ok);
+    });
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
+
+    let inputs = [
+        vr::x.0,
+        vr::x_dot.0,
+        vr::theta.0,
+        vr::theta_dot.0,
+        vr::p_d.0,
+    ];
+    let outputs = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0];
+    let plant = PlantParams::default();
+    let mut integrator = Dopri5::new(1e-10, 1e-12);
+    let mut state = [0.0f64; 4];
+    let mut out = [0.0f64; 3];
+    let before = allocations();
+    for k in 0..STEPS {
+        let t = k as f64 * h;
+        let u = [state[0], state[1], state[2], state[3], 15.0];
+        let (s1, s2, s3) = counted(|| {
+            (
+                c.set_reals(&inputs, &u),
+                c.step(t, h),
+                c.get_reals(&outputs, &mut out),
+            )
+        });
+        assert_eq!(
+            (s1, s2, s3),
+            (Fmi2Status::Ok, Fmi2Status::Ok, Fmi2Status::Ok)
+        );
+        state = advance_plant(
+            &plant,
+            Profile::G1,
+            0.0,
+            out[0],
+            &mut integrator,
+            t,
+            state,
+            t + h,
+        )
+        .expect("plant step");
+    }
+    let n = allocations() - before;
+    println!(
+        "controller: {n} heap allocations in {STEPS} x (fmi2SetReal + fmi2DoStep + fmi2GetReal)"
+    );
+    // The loop really ran the law: the trolley moved most of the way to the target in 10 s.
+    assert!(state[0] > 14.0, "x(10 s) = {}", state[0]);
+    assert_eq!(n, 0, "allocations in the controller's step loop");
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    let before = allocations();
+    let v = counted(|| vec![1u8; 100]);
+    assert_eq!(v.len(), 100);
+    assert_eq!(allocations() - before, 1);
+}

@@ -1,0 +1,152 @@
+//! No heap allocation in the plant's hot path: after initialization, 10 000 rounds of
+//! fmi2SetReal (F) + fmi2DoStep + fmi2GetReal (outputs) allocate nothing, with the disturbance
+//! followed continuously and held.
+//!
+//! A counting global allocator counts, on the test's own thread and only while an FMI call of
+//! the loop runs, every alloc/realloc. The force comes from the G1 closed loop: the DOBC law of
+//! crane-model runs in the test, outside the counted calls, on the FMU's outputs.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use crane_model::controller::{
+    Controller, ControllerParams, ControllerState, ExponentRule, Measurement,
+};
+use crane_plant_fmu::CranePlant;
+use crane_plant_fmu::md::vr;
+use fmi_export::testing::Driver;
+use fmi_export::types::Fmi2Status;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+/// Counts allocations made on the current thread while `COUNTING` is set.
+struct Counting;
+
+fn note() {
+    // `try_with`: the allocator may run while thread-locals are being torn down.
+    let _ = COUNTING.try_with(|c| {
+        if c.get() {
+            let _ = COUNT.try_with(|n| n.set(n.get() + 1));
+        }
+    });
+}
+
+// SAFETY: every method forwards to the system allocator with the caller's arguments unchanged,
+// so the GlobalAlloc contract is System's; the counting touches only const-initialised
+// thread-locals, which never allocate.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: forwarded as received (see the impl).
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: forwarded as received.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        // SAFETY: forwarded as received.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded as received.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// Runs `f` with counting on.
+fn counted<R>(f: impl FnOnce() -> R) -> R {
+    COUNTING.with(|c| c.set(true));
+    let r = f();
+    COUNTING.with(|c| c.set(false));
+    r
+}
+
+fn allocations() -> u64 {
+    COUNT.with(Cell::get)
+}
+
+fn closed_loop_allocations(hold: i32) -> (u64, [f64; 6]) {
+    const STEPS: usize = 10_000;
+    let h = 1e-3;
+    let p = Driver::<CranePlant>::new();
+    let st = p.initialize(|p| {
+        assert_eq!(
+            p.set_integers(&[vr::disturbance.0, vr::disturbance_hold.0], &[1, hold]),
+            Fmi2Status::Ok
+        );
+    });
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", p.log.take());
+    let law = Controller::new(ControllerParams {
+        exponent_rule: ExponentRule::Published,
+        ..ControllerParams::default()
+    })
+    .unwrap();
+    let mut cs = ControllerState::default();
+    let outputs = [
+        vr::x.0,
+        vr::x_dot.0,
+        vr::theta.0,
+        vr::theta_dot.0,
+        vr::d.0,
+        vr::phi_d.0,
+    ];
+    let mut y = [0.0f64; 6];
+    assert_eq!(p.get_reals(&outputs, &mut y), Fmi2Status::Ok);
+    let before = allocations();
+    for k in 0..STEPS {
+        let t = k as f64 * h;
+        let m = Measurement {
+            x: y[0],
+            x_dot: y[1],
+            theta: y[2],
+            theta_dot: y[3],
+            p_d: 15.0,
+        };
+        let force = law.step(&mut cs, &m, h).expect("controller step").force;
+        let (s1, s2, s3) = counted(|| {
+            (
+                p.set_reals(&[vr::F.0], &[force]),
+                p.step(t, h),
+                p.get_reals(&outputs, &mut y),
+            )
+        });
+        assert_eq!(
+            (s1, s2, s3),
+            (Fmi2Status::Ok, Fmi2Status::Ok, Fmi2Status::Ok),
+            "{:?}",
+            p.log.take()
+        );
+    }
+    (allocations() - before, y)
+}
+
+#[test]
+fn set_step_get_allocate_nothing_after_initialization() {
+    for hold in [0, 1] {
+        let (n, y) = closed_loop_allocations(hold);
+        println!(
+            "plant (disturbance_hold {hold}): {n} heap allocations in 10000 x \
+             (fmi2SetReal + fmi2DoStep + fmi2GetReal)"
+        );
+        // The loop really moved the crane under the G1 disturbance.
+        assert!(y[0] > 14.0, "x(10 s) = {}", y[0]);
+        assert_eq!(n, 0, "allocations in the plant's step loop, hold {hold}");
+    }
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    let before = allocations();
+    let v = counted(|| vec![1u8; 100]);
+    assert_eq!(v.len(), 100);
+    assert_eq!(allocations() - before, 1);
+}
