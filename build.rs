@@ -1,5 +1,6 @@
 //! Builds the FMU cdylibs and packs them, with their model descriptions and documentation, into
-//! `target/fmu/<modelIdentifier>.fmu`.
+//! `target/fmu/<modelIdentifier>.fmu`; then packs the two FMUs into the SSP 1.0 system
+//! `target/fmu/CraneSystem.ssp` (see [`SSP_NAME`]).
 //!
 //! The cdylibs are built by a nested `cargo build --release` with its own target directory, so
 //! it never waits on the lock of the build that runs this script, and always in release mode:
@@ -49,7 +50,78 @@ fn run() -> Result<(), String> {
             .join(format!("lib{}.so", package.replace('-', "_")));
         pack(&root, id, &lib, &fmu_dir.join(format!("{id}.fmu")))?;
     }
-    Ok(())
+    pack_ssp(&root, &fmu_dir)
+}
+
+/// The SSP system: `target/fmu/<SSP_NAME>.ssp`.
+const SSP_NAME: &str = "CraneSystem";
+
+/// Plant measurements to the controller, force to the plant: (from element, variable) ->
+/// (to element, variable). Names are checked against the model descriptions by `fmi_md::ssp`.
+const SSP_CONNECTIONS: &[((&str, &str), (&str, &str))] = &[
+    (("plant", "x"), ("controller", "x")),
+    (("plant", "x_dot"), ("controller", "x_dot")),
+    (("plant", "theta"), ("controller", "theta")),
+    (("plant", "theta_dot"), ("controller", "theta_dot")),
+    (("controller", "F"), ("plant", "F")),
+];
+
+/// Scenario G1 of controller.md section 7 with the published exponent rule (Table 1) and the
+/// disturbance sampled and held per step (how the paper's tables were made); every other
+/// parameter keeps the start value of its model description.
+const SSP_PARAMETER_SET: &str = "G1";
+const SSP_CONTROLLER_PARAMETERS: &[(&str, &str)] =
+    &[("exponent_rule", "2"), ("m", "12"), ("p_d", "15")];
+const SSP_PLANT_PARAMETERS: &[(&str, &str)] =
+    &[("disturbance", "1"), ("m", "12"), ("disturbance_hold", "1")];
+
+/// Generates SystemStructure.ssd and the .ssv parameter sets from the checked model
+/// descriptions and packs them with the FMUs just written.
+fn pack_ssp(root: &Path, fmu_dir: &Path) -> Result<(), String> {
+    let load = |id: &str| {
+        fmi_md::load(&root.join("modelDescription").join(format!("{id}.xml")))
+            .map_err(|e| e.to_string())
+    };
+    let read = |id: &str| {
+        let path = fmu_dir.join(format!("{id}.fmu"));
+        std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))
+    };
+    let (ctrl, plant) = (load("CraneController")?, load("CranePlant")?);
+    let (ctrl_fmu, plant_fmu) = (read("CraneController")?, read("CranePlant")?);
+    let components = [
+        fmi_md::ssp::Component {
+            name: "controller",
+            md: &ctrl,
+            parameters: SSP_CONTROLLER_PARAMETERS,
+        },
+        fmi_md::ssp::Component {
+            name: "plant",
+            md: &plant,
+            parameters: SSP_PLANT_PARAMETERS,
+        },
+    ];
+    let connections: Vec<fmi_md::ssp::Connection> = SSP_CONNECTIONS
+        .iter()
+        .map(|&(from, to)| fmi_md::ssp::Connection { from, to })
+        .collect();
+    let system = fmi_md::ssp::System {
+        name: SSP_NAME,
+        description: "Anti-sway crane: CraneController (DOBC, Wu, Xu and He 2020) in closed loop \
+                      with CranePlant, scenario G1 (m 12 kg, p_d 15 m, d = 5 sin(0.4 pi t), \
+                      sampled and held per step, published exponent rule)",
+        parameter_set: SSP_PARAMETER_SET,
+        components: &components,
+        connections: &connections,
+        default_experiment: fmi_md::ssp::Experiment::of(&ctrl),
+        generation_tool: "crane-dobc-fmu build.rs",
+    };
+    let out = fmu_dir.join(format!("{SSP_NAME}.ssp"));
+    fmi_md::ssp::write(
+        &out,
+        &system,
+        &[("CraneController", &ctrl_fmu), ("CranePlant", &plant_fmu)],
+    )
+    .map_err(|e| e.to_string())
 }
 
 fn env(name: &str) -> Result<String, String> {

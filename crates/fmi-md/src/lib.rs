@@ -10,6 +10,7 @@ pub mod codegen;
 pub mod docs;
 pub mod model;
 pub mod pack;
+pub mod ssp;
 
 use std::collections::{BTreeSet, HashSet};
 use std::fmt;

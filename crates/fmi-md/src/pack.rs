@@ -1,5 +1,7 @@
 //! Writes the `.fmu` archive: a zip with forward-slash paths, deflate or store only, no
 //! symlinks, `modelDescription.xml` at the root and the library under `binaries/linux64/`.
+//! The same writer packs the `.ssp` archives of [`crate::ssp`] (any file name works: the
+//! temporary file is `<name>.partial` beside it).
 
 use std::io::Write;
 use std::path::Path;
@@ -34,7 +36,13 @@ pub fn write_archive(out: &Path, entries: &[Entry<'_>]) -> Result<(), crate::Err
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).map_err(|e| err("cannot create folder", &e))?;
     }
-    let tmp = out.with_extension("fmu.partial");
+    // `<file name>.partial` (e.g. X.fmu.partial, X.ssp.partial) in the same folder
+    let mut tmp_name = out
+        .file_name()
+        .ok_or_else(|| crate::Error(format!("{}: not a file path", out.display())))?
+        .to_os_string();
+    tmp_name.push(".partial");
+    let tmp = out.with_file_name(tmp_name);
     let file = std::fs::File::create(&tmp).map_err(|e| err("cannot create", &e))?;
     let mut zip = zip::ZipWriter::new(file);
     for e in entries {

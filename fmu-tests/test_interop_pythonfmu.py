@@ -1,0 +1,101 @@
+"""The controller FMU against an independent plant: a pythonfmu FMU written
+from the crane equations (interop/PyCranePlant.py, not from the Rust code),
+built at test time with `pythonfmu build`.
+
+G1 through FMPy (cosim.run_closed_loop, Gauss-Seidel) with the pythonfmu
+plant must give the metrics of the run with CranePlant within 1e-3 relative,
+with the same disturbance setting on both plants (held per step, and
+continuous).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+import cosim
+import metrics
+from interop import loops, pyplant, tools
+
+H = 1e-3
+T_END = 20.0
+REL = 1e-3
+
+G1_CONTROLLER = {"exponent_rule": 2, "m": 12.0, "p_d": 15.0}
+
+TITLE = "interop: controller against the independent pythonfmu plant (G1, Gauss-Seidel, FMPy)"
+_LINES = metrics.REPORT.setdefault(TITLE, [])
+
+
+def report(line: str):
+    print(line)
+    _LINES.append(line)
+
+
+@pytest.fixture(scope="module")
+def py_plant(tmp_path_factory):
+    return pyplant.build(tmp_path_factory.mktemp("pythonfmu"))
+
+
+def test_pythonfmu_plant_is_a_valid_fmu(py_plant):
+    assert validate_fmu(str(py_plant)) == []
+    rc, out = tools.fmutool_check(py_plant)
+    assert rc == 0, out
+    assert "No semantic error" in out, out
+
+
+def _rhs(t, y, F, p):
+    """The crane equations, written again for scipy (G1 continuous d)."""
+    x, v, th, w = y
+    d = 5.0 * math.sin(0.4 * math.pi * t) if t <= 20.0 else 0.0
+    s, c = math.sin(th), math.cos(th)
+    xdd = (F + d + p["m"] * s * (p["g"] * c + p["l"] * w * w)) / (p["M"] + p["m"] * s * s)
+    return [v, xdd, w, -(xdd * c + p["g"] * s) / p["l"]]
+
+
+def test_pythonfmu_plant_rk4_matches_dop853(py_plant):
+    """Open loop, F = 20 N constant, continuous G1 d, 3 s: the FMU's RK4 steps
+    against one scipy DOP853 solution (rtol 1e-12)."""
+    from scipy.integrate import solve_ivp
+
+    p = {"M": 24.0, "m": 12.0, "l": 2.0, "g": 9.8}
+    n = 3000
+    F = np.full(n, 20.0)
+    out = cosim.drive_plant(py_plant, {**p, "disturbance": 1, "disturbance_hold": 0}, F, H)
+    t = np.arange(n + 1) * H
+    sol = solve_ivp(_rhs, (0.0, t[-1]), [0.0, 0.0, 0.0, 0.0], method="DOP853", t_eval=t,
+                    args=(20.0, p), rtol=1e-12, atol=1e-12)
+    assert sol.success
+    err = np.max(np.abs(out[:, :4] - sol.y.T), axis=0)
+    report(f"pythonfmu plant RK4 (n_sub 8) vs DOP853, open loop 3 s: max |error| "
+           f"x {err[0]:.1e} m, x_dot {err[1]:.1e} m/s, theta {err[2]:.1e} rad, "
+           f"theta_dot {err[3]:.1e} rad/s")
+    assert np.all(err < 1e-9), err
+    d = np.array([5.0 * math.sin(0.4 * math.pi * tk) for tk in t])
+    assert np.max(np.abs(out[:, 4] - d)) < 1e-12
+
+
+@pytest.mark.parametrize("hold", [1, 0], ids=["d held per step", "d continuous"])
+def test_g1_against_the_pythonfmu_plant(py_plant, plant_fmu, hold):
+    plant = {"M": 24.0, "m": 12.0, "l": 2.0, "g": 9.8, "disturbance": 1,
+             "disturbance_hold": hold}
+    rec_py = cosim.run_closed_loop(dict(G1_CONTROLLER), plant, H, T_END, "gauss-seidel",
+                                   plant_fmu=py_plant)
+    rec_rs = cosim.run_closed_loop(dict(G1_CONTROLLER), plant, H, T_END, "gauss-seidel",
+                                   plant_fmu=plant_fmu)
+    p_d = G1_CONTROLLER["p_d"]
+    m_py, m_rs = metrics.metrics(rec_py, p_d), metrics.metrics(rec_rs, p_d)
+    rel = loops.metric_differences(m_py, m_rs)
+    traj = loops.trajectory_differences(loops.record_from_cosim(rec_py),
+                                        loops.record_from_cosim(rec_rs))
+    label = "held" if hold else "continuous"
+    report(f"d {label}: CranePlant     {metrics.format_metrics(m_rs)}")
+    report(f"d {label}: PyCranePlant   {metrics.format_metrics(m_py)}")
+    report(f"d {label}: metric rel diff {loops.format_differences(rel)}")
+    report(f"d {label}: trajectories (max|diff| / max|CranePlant|) "
+           f"{loops.format_differences(traj)}")
+    bad = {k: v for k, v in rel.items() if not v <= REL}
+    assert not bad, bad
