@@ -123,7 +123,13 @@ impl From<PlantState> for [f64; 4] {
 
 /// Trolley friction force (N) opposing x'; tanh-smoothed Coulomb part plus viscous part.
 pub fn friction_force(p: &PlantParams, x_dot: f64) -> f64 {
-    p.viscous_friction * x_dot + p.coulomb_friction * (x_dot / p.coulomb_velocity).tanh()
+    let viscous = p.viscous_friction * x_dot;
+    // Without Coulomb friction (the paper's crane) skip the tanh: it is evaluated 7 times per
+    // integrator step and was about a sixth of a closed-loop run's time.
+    if p.coulomb_friction == 0.0 {
+        return viscous;
+    }
+    viscous + p.coulomb_friction * (x_dot / p.coulomb_velocity).tanh()
 }
 
 /// Time derivative of `[x, x', θ, θ']` under force `force` and disturbance `disturbance` (N).
