@@ -239,12 +239,11 @@ fn resolved(cfg: &Config, which: Which, name: &str) -> Option<Value> {
     list.iter().rev().find(|(n, _)| n == name).map(|(_, v)| *v)
 }
 
-fn describe(cfg: &Config, master: &Master) -> String {
+fn describe(cfg: &Config) -> String {
     let int = |w: Which, n: &str, default: i32| match resolved(cfg, w, n) {
         Some(v) => v.to_string(),
         None => format!("{default} (FMU default)"),
     };
-    let _ = master;
     format!(
         "law {}, exponent_rule {}, disturbance {}, disturbance_hold {}, h = {} s, t_end = {} s",
         int(Which::Controller, "law", 1),
@@ -275,7 +274,7 @@ fn print_metrics(o: &Outcome) {
 fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
     let master = a.run.fmus.load()?;
     let cfg = a.run.spec()?.resolve(&master)?;
-    println!("{}", describe(&cfg, &master));
+    println!("{}", describe(&cfg));
     let mut rows: Vec<Row> = Vec::with_capacity(cfg.steps().unwrap_or(0) as usize + 1);
     let start = Instant::now();
     let outcome = master
@@ -369,7 +368,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
             .map(Param::column)
             .collect::<Vec<_>>()
             .join(", "),
-        describe(&base_cfg, &master)
+        describe(&base_cfg)
     );
     let (results, wall) = pool.install(|| sweep::run(&master, &base, &params, &plan, a.quiet))?;
     create_dir(&a.out)?;

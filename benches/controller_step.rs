@@ -1,0 +1,126 @@
+//! One controller sample through the C ABI of the packed FMU against the same law in process.
+//!
+//! `fmi2_set_step_get`: fmi2SetReal (x, x_dot, theta, theta_dot, p_d) + fmi2DoStep +
+//! fmi2GetReal (F, phi_d_hat, d_hat) on CraneController.fmu, loaded (dlopen) through the
+//! rust-fmi importer exactly as the native master does. `rust_law_step`:
+//! `crane_model::controller::Controller::step` called directly. The difference is the cost of
+//! the FMI layer (argument checks, state machine, value table) and the FFI calls.
+//!
+//! Inputs cycle through a precomputed smooth swing so that generating them costs nothing and
+//! the law sees varied, realistic values; the controller restarts (untimed) every 100 000
+//! samples. Run with `cargo bench --bench
+//! controller_step`; `scripts/bench.sh` prints the medians.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use crane_dobc_fmu::fmu::Fmu;
+use crane_dobc_fmu::{capture, controller_fmu};
+use crane_model::controller::{
+    Controller, ControllerParams, ControllerState, ExponentRule, Measurement,
+};
+use criterion::{Criterion, criterion_group, criterion_main};
+use fmi::fmi2::instance::{CoSimulation, Common};
+
+const H: f64 = 1e-3;
+const N_INPUTS: usize = 4096;
+/// Samples per fresh controller run.
+const CHUNK: u64 = 100_000;
+
+/// A smooth swing about p_d = 15 m (|θ| ≤ 3°) with period N_INPUTS·H, so cycling through the
+/// table has no jump (a jump would be a physically impossible input the observer rejects).
+fn inputs() -> Vec<[f64; 5]> {
+    let w = 2.0 * std::f64::consts::PI / (N_INPUTS as f64 * H);
+    (0..N_INPUTS)
+        .map(|k| {
+            let t = k as f64 * H;
+            [
+                15.0 + 0.05 * (w * t).sin(),
+                0.05 * w * (w * t).cos(),
+                0.05 * (2.0 * w * t).sin(),
+                0.1 * w * (2.0 * w * t).cos(),
+                15.0,
+            ]
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    capture::install();
+    let u = inputs();
+    let mut group = c.benchmark_group("controller_step");
+
+    let fmu = Fmu::load(&controller_fmu()).expect("load CraneController.fmu");
+    let mut inst = fmu.instantiate("bench").expect("instantiate");
+    let vr_in = fmu
+        .real_vrs(["x", "x_dot", "theta", "theta_dot", "p_d"])
+        .unwrap();
+    let vr_out = fmu.real_vrs(["F", "phi_d_hat", "d_hat"]).unwrap();
+    let rule = fmu.require("exponent_rule").unwrap().vr;
+    let mut out = [0.0f64; 3];
+    group.bench_function("fmi2_set_step_get", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            let mut done = 0;
+            while done < iters {
+                // A fresh run every CHUNK samples (untimed), because the periodic input is
+                // not a closed loop and the integral state drifts over millions of samples.
+                inst.reset().unwrap();
+                inst.setup_experiment(None, 0.0, None).unwrap();
+                inst.enter_initialization_mode().unwrap();
+                inst.set_integer(&[rule], &[2]).unwrap();
+                inst.set_real(&vr_in, &u[0]).unwrap();
+                inst.exit_initialization_mode().unwrap();
+                let n = CHUNK.min(iters - done);
+                let start = Instant::now();
+                for k in 0..n as usize {
+                    let x = &u[k % N_INPUTS];
+                    inst.set_real(&vr_in, black_box(x)).unwrap();
+                    if inst.do_step(k as f64 * H, H, true).is_err() {
+                        panic!("fmi2DoStep at sample {k} failed: {:?}", capture::take());
+                    }
+                    inst.get_real(&vr_out, &mut out).unwrap();
+                    black_box(out[0]);
+                }
+                total += start.elapsed();
+                done += n;
+            }
+            total
+        })
+    });
+
+    let law = Controller::new(ControllerParams {
+        exponent_rule: ExponentRule::Published,
+        ..ControllerParams::default()
+    })
+    .unwrap();
+    group.bench_function("rust_law_step", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            let mut done = 0;
+            while done < iters {
+                let mut state = ControllerState::default();
+                let n = CHUNK.min(iters - done);
+                let start = Instant::now();
+                for k in 0..n as usize {
+                    let x = &u[k % N_INPUTS];
+                    let m = Measurement {
+                        x: x[0],
+                        x_dot: x[1],
+                        theta: x[2],
+                        theta_dot: x[3],
+                        p_d: x[4],
+                    };
+                    black_box(law.step(&mut state, black_box(&m), H).unwrap().force);
+                }
+                total += start.elapsed();
+                done += n;
+            }
+            total
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
