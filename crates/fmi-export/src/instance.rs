@@ -288,6 +288,13 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), Reject> {
+        // Refuse unknown references before refreshing: a refused call changes nothing.
+        check_known(
+            &mut self.logger,
+            "fmi2GetReal",
+            self.core.vars.reals().len(),
+            vrs,
+        )?;
         self.refresh_outputs()?;
         get(
             &mut self.logger,
@@ -300,6 +307,13 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Reject> {
+        // Refuse unknown references before refreshing: a refused call changes nothing.
+        check_known(
+            &mut self.logger,
+            "fmi2GetInteger",
+            self.core.vars.integers().len(),
+            vrs,
+        )?;
         self.refresh_outputs()?;
         get(
             &mut self.logger,
@@ -312,6 +326,13 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Reject> {
+        // Refuse unknown references before refreshing: a refused call changes nothing.
+        check_known(
+            &mut self.logger,
+            "fmi2GetBoolean",
+            self.core.vars.booleans().len(),
+            vrs,
+        )?;
         self.refresh_outputs()?;
         get(
             &mut self.logger,
@@ -639,6 +660,16 @@ fn get<T: Copy, O>(
         }
     }
     Ok(())
+}
+
+/// Refuses the first unknown reference (with the message `get` would log).
+fn check_known(log: &mut Logger, call: &str, len: usize, vrs: &[u32]) -> Result<(), Reject> {
+    match vrs.iter().find(|vr| **vr as usize >= len) {
+        None => Ok(()),
+        Some(vr) => Err(log.error(format_args!(
+            "{call}: unknown value reference {vr} (this FMU has {len} of this type)"
+        ))),
+    }
 }
 
 /// Writes `values` after checking every reference, so a refused call changes nothing.

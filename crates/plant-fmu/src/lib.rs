@@ -102,14 +102,38 @@ fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5)
     ))
 }
 
-fn write_outputs(vars: &mut Variables, setup: &Setup, state: &[f64; 4], t: f64) {
+/// The disturbance outputs at `t` for swing angle `theta`: d (profile + d_ext) and phi_d,
+/// refused if either is not finite. d_ext may be anything before a step, the profiles' formulas
+/// overflow for |t| beyond about 1e308 s, and phi_d divides by (M + m sin²θ) l, which a tiny
+/// positive l (5e-324 passes l > 0) makes 0.
+fn disturbance(
+    vars: &Variables,
+    setup: &Setup,
+    theta: f64,
+    t: f64,
+    log: &mut Logger,
+) -> Result<(f64, f64), Reject> {
     let d = setup.profile.value(t) + vars.real(vr::d_ext);
+    let phi = phi_d(&setup.params, theta, d);
+    if d.is_finite() && phi.is_finite() {
+        Ok((d, phi))
+    } else {
+        Err(log.error(format_args!(
+            "the disturbance at t = {t} s is d = {d} N, phi_d = {phi} 1/s2 (profile {:?}, d_ext {} N, l {} m); nothing was changed",
+            setup.profile,
+            vars.real(vr::d_ext),
+            setup.params.cable_length
+        )))
+    }
+}
+
+fn write_outputs(vars: &mut Variables, state: &[f64; 4], (d, phi): (f64, f64)) {
     vars.set_real(vr::x, state[0]);
     vars.set_real(vr::x_dot, state[1]);
     vars.set_real(vr::theta, state[2]);
     vars.set_real(vr::theta_dot, state[3]);
     vars.set_real(vr::d, d);
-    vars.set_real(vr::phi_d, phi_d(&setup.params, state[2], d));
+    vars.set_real(vr::phi_d, phi);
 }
 
 impl Model for CranePlant {
@@ -132,7 +156,8 @@ impl Model for CranePlant {
         log: &mut Logger,
     ) -> Result<(), Reject> {
         let (setup, state, _) = setup(vars, log)?;
-        write_outputs(vars, &setup, &state, t);
+        let d = disturbance(vars, &setup, state[2], t, log)?;
+        write_outputs(vars, &state, d);
         Ok(())
     }
 
@@ -143,6 +168,7 @@ impl Model for CranePlant {
         log: &mut Logger,
     ) -> Result<(), Reject> {
         let (setup, state, integrator) = setup(vars, log)?;
+        let d = disturbance(vars, &setup, state[2], t, log)?;
         log.event(format_args!(
             "crane M {} kg, m {} kg, l {} m, g {} m/s2, disturbance {:?}, friction b_x {} N.s/m F_c {} N, rtol {}",
             setup.params.trolley_mass,
@@ -154,7 +180,7 @@ impl Model for CranePlant {
             setup.params.coulomb_friction,
             integrator.rtol
         ));
-        write_outputs(vars, &setup, &state, t);
+        write_outputs(vars, &state, d);
         self.setup = Some(setup);
         self.state = state;
         self.integrator = integrator;
@@ -205,9 +231,10 @@ impl Model for CranePlant {
                 next[2]
             )));
         }
+        let d = disturbance(vars, &setup, next[2], t + h, log)?;
         self.state = next;
         self.integrator = integrator;
-        write_outputs(vars, &setup, &next, t + h);
+        write_outputs(vars, &next, d);
         Ok(())
     }
 }
