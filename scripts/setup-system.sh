@@ -4,7 +4,9 @@
 # libclang-dev: the `fmi` importer crate (fmi-sys) generates its bindings with bindgen, which
 #   loads libclang at build time; the root package's binary needs it;
 # gcc: fmi-sys compiles a small C logger shim (cc crate);
-# fonts-dejavu-core: the font the binary draws its PNG figures' labels with.
+# fonts-dejavu-core: the font the binary draws its PNG figures' labels with;
+# gcc, valgrind: the C host harness of fmu-tests/test_hardening_harness.py and
+#   scripts/valgrind.sh (compiled with gcc at test time, run under valgrind memcheck).
 set -euo pipefail
 need=()
 command -v nm >/dev/null 2>&1 || need+=(binutils)
@@ -21,6 +23,8 @@ have_libclang() {
 }
 have_libclang || need+=(libclang-dev)
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
+command -v gcc >/dev/null 2>&1 || { [[ " ${need[*]} " == *" gcc "* ]] || need+=(gcc); }
+command -v valgrind >/dev/null 2>&1 || need+=(valgrind)
 if [ ${#need[@]} -gt 0 ]; then
     if [ "$(id -u)" -ne 0 ]; then
         echo "setup-system.sh: please install: ${need[*]} (sudo apt-get install ${need[*]})" >&2

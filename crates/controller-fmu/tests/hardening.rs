@@ -1,0 +1,197 @@
+//! Hardening of the controller FMU through its FMI functions, in process (shared checks in
+//! `fmi_export::testing::hardening`): every (state, call) pair of the Co-Simulation state table,
+//! seeded random call sequences with hostile arguments, and refused calls that must change
+//! nothing and leave the instance recoverable bit for bit.
+//!
+//! `FUZZ_SEQUENCES=10000000 cargo test --release -p crane-controller-fmu --test hardening`
+//! runs a long fuzz; `FUZZ_SEED` changes the seed, `FUZZ_FIRST=i FUZZ_SEQUENCES=1` replays
+//! sequence i of a failure report.
+
+use std::ptr::{null, null_mut};
+
+use crane_controller_fmu::CraneController;
+use crane_controller_fmu::md::vr;
+use fmi_export::State;
+use fmi_export::ffi;
+use fmi_export::testing::Driver;
+use fmi_export::testing::hardening::{
+    Fixture, FuzzConfig, check_rejected_call, fuzz, walk_state_table,
+};
+use fmi_export::types::*;
+
+type Ctrl = Driver<CraneController>;
+
+const INPUTS: [u32; 5] = [
+    vr::x.0,
+    vr::x_dot.0,
+    vr::theta.0,
+    vr::theta_dot.0,
+    vr::p_d.0,
+];
+const OUTPUTS: [u32; 5] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0, vr::w.0, vr::e.0];
+const H: f64 = 1e-3;
+
+/// A smooth, swinging measurement at clean step k (varied inputs, not a closed loop).
+fn measured(k: usize) -> Vec<f64> {
+    let t = k as f64 * H;
+    vec![
+        2.0 * t + 0.3 * t.sin(),
+        2.0 + 0.3 * t.cos(),
+        0.12 * (1.7 * t).sin(),
+        0.204 * (1.7 * t).cos(),
+        15.0,
+    ]
+}
+
+fn fixture() -> Fixture<CraneController> {
+    Fixture {
+        configure: |c: &Ctrl| {
+            assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
+        },
+        inputs: &INPUTS,
+        input_values: measured,
+        outputs: &OUTPUTS,
+        h: H,
+        may_panic: false,
+        may_fail_fatally: false,
+        huge_steps_per_mille: 20,
+    }
+}
+
+#[test]
+fn every_state_and_call_of_the_table() {
+    let n = walk_state_table(&fixture());
+    assert_eq!(n, State::ALL.len() * fmi_export::Call::ALL.len());
+}
+
+#[test]
+fn random_call_sequences() {
+    let report = fuzz(&fixture(), FuzzConfig::from_env(0xc0de_0001, 100_000));
+    println!("CraneController: {report}");
+    assert_eq!(report.panics_caught, 0, "{report}");
+    assert_eq!(report.by_status[Fmi2Status::Fatal as usize], 0, "{report}");
+    if report.sequences >= 100_000 {
+        // Everything but the fatal row, which this model cannot reach (it never fails fatally).
+        let missing = report.missing_pairs();
+        assert!(
+            missing.iter().all(|(s, _)| *s == State::Fatal),
+            "{missing:?}"
+        );
+        assert!(report.steps_ok > 50_000, "{report}");
+    }
+}
+
+fn set(c: &Ctrl, vrs: &[u32], values: &[f64]) -> Fmi2Status {
+    c.set_reals(vrs, values)
+}
+
+fn step(c: &Ctrl, h: f64) -> Fmi2Status {
+    c.step(c.clock().now, h)
+}
+
+#[test]
+fn refused_steps_change_nothing_and_the_run_recovers_bit_for_bit() {
+    let fx = fixture();
+    let nothing = |_: &Ctrl| {};
+    for (what, bad_inputs) in [
+        ("x NaN", [f64::NAN, 0.0, 0.0, 0.0, 15.0]),
+        ("x_dot +Inf", [0.0, f64::INFINITY, 0.0, 0.0, 15.0]),
+        ("theta -Inf", [0.0, 0.0, f64::NEG_INFINITY, 0.0, 15.0]),
+        ("theta_dot NaN", [0.0, 0.0, 0.0, f64::NAN, 15.0]),
+        ("p_d NaN", [0.0, 0.0, 0.0, 0.0, f64::NAN]),
+        ("theta beyond theta_limit", [0.0, 0.0, 1.45, 0.0, 15.0]),
+        (
+            "theta at -theta_limit",
+            [0.0, 0.0, -80f64.to_radians(), 0.0, 15.0],
+        ),
+        (
+            "theta_dot 1e200 (F overflows)",
+            [0.0, 0.0, 0.0, 1e200, 15.0],
+        ),
+    ] {
+        check_rejected_call(
+            &fx,
+            what,
+            |c| assert_eq!(set(c, &INPUTS, &bad_inputs), Fmi2Status::Ok),
+            |c| step(c, H),
+        );
+    }
+    for (what, h) in [
+        ("h = 0", 0.0),
+        ("h = -0", -0.0),
+        ("h < 0", -H),
+        ("h NaN", f64::NAN),
+        ("h +Inf", f64::INFINITY),
+    ] {
+        check_rejected_call(&fx, what, nothing, |c| step(c, h));
+    }
+    for (what, dt) in [("t ahead", 1.0), ("t behind", -H), ("t NaN", f64::NAN)] {
+        check_rejected_call(&fx, what, nothing, |c| c.step(c.clock().now + dt, H));
+    }
+}
+
+#[test]
+fn refused_sets_gets_and_sequence_errors_change_nothing() {
+    let fx = fixture();
+    let nothing = |_: &Ctrl| {};
+    check_rejected_call(&fx, "set a fixed parameter", nothing, |c| {
+        set(c, &[vr::k1.0], &[2.0])
+    });
+    check_rejected_call(&fx, "set an output", nothing, |c| {
+        set(c, &[vr::F.0], &[1.0])
+    });
+    check_rejected_call(&fx, "input then unknown vr", nothing, |c| {
+        set(c, &[vr::x.0, 9999], &[5.0, 5.0])
+    });
+    check_rejected_call(&fx, "vr u32::MAX", nothing, |c| set(c, &[u32::MAX], &[5.0]));
+    check_rejected_call(&fx, "set a fixed Integer", nothing, |c| {
+        c.set_integers(&[vr::law.0], &[2])
+    });
+    check_rejected_call(&fx, "unknown Integer vr", nothing, |c| {
+        c.set_integers(&[2], &[1])
+    });
+    check_rejected_call(&fx, "get with unknown vr", nothing, |c| {
+        let mut v = [0.0; 2];
+        c.get_reals(&[vr::F.0, 33], &mut v)
+    });
+    check_rejected_call(&fx, "SetReal NULL arrays", nothing, |c| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::set_real::<CraneController>(c.c, null(), 3, null()) }
+    });
+    check_rejected_call(&fx, "GetReal NULL value", nothing, |c| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::get_real::<CraneController>(c.c, INPUTS.as_ptr(), INPUTS.len(), null_mut()) }
+    });
+    check_rejected_call(&fx, "SetReal huge nvr, NULL", nothing, |c| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::set_real::<CraneController>(c.c, null(), usize::MAX, null()) }
+    });
+    check_rejected_call(&fx, "GetInteger huge nvr, NULL", nothing, |c| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::get_integer::<CraneController>(c.c, null(), 1 << 40, null_mut()) }
+    });
+    check_rejected_call(&fx, "SetFMUstate NULL", nothing, |c| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::set_fmu_state::<CraneController>(c.c, null_mut()) }
+    });
+    check_rejected_call(&fx, "DeSerializeFMUstate garbage", nothing, |c| {
+        c.deserialize(b"FMI2CORE but not really a state of this FMU")
+            .0
+    });
+    check_rejected_call(&fx, "EnterInitializationMode after init", nothing, |c| {
+        c.enter_init()
+    });
+    check_rejected_call(&fx, "SetupExperiment after init", nothing, |c| {
+        c.setup(0.0, None)
+    });
+    check_rejected_call(&fx, "SetDebugLogging unknown category", nothing, |c| {
+        let cat = c"logEverything".as_ptr();
+        // SAFETY: live instance; one category name, NUL-terminated.
+        unsafe { ffi::set_debug_logging::<CraneController>(c.c, 1, 1, &cat) }
+    });
+}

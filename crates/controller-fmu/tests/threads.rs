@@ -1,0 +1,151 @@
+//! Eight controller instances stepping in parallel on eight threads give bit-identical results
+//! to the same runs made one after the other: instances share nothing (no statics), and the
+//! FMU-state functions are safe in parallel too. Each controller closes the loop with the
+//! native crane of `crane-model` (the plant FMU's own dynamics), so 20 s runs stay meaningful.
+
+use std::sync::Barrier;
+use std::thread;
+
+use crane_controller_fmu::CraneController;
+use crane_controller_fmu::md::vr;
+use crane_model::disturbance::Profile;
+use crane_model::integrator::{Dopri5, advance_plant};
+use crane_model::plant::PlantParams;
+use fmi_export::testing::Driver;
+use fmi_export::types::Fmi2Status;
+
+type Ctrl = Driver<CraneController>;
+
+const THREADS: usize = 8;
+const STEPS: usize = 20_000;
+const H: f64 = 1e-3;
+const INPUTS: [u32; 5] = [
+    vr::x.0,
+    vr::x_dot.0,
+    vr::theta.0,
+    vr::theta_dot.0,
+    vr::p_d.0,
+];
+const OUTPUTS: [u32; 5] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0, vr::w.0, vr::e.0];
+
+/// Run `i`: its own payload, target, disturbance profile and law settings.
+fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
+    let payload = 10.0 + i as f64;
+    let target = 5.0 + i as f64;
+    let c = Ctrl::new();
+    let st = c.initialize(|c| {
+        let rule = 1 + (i % 2) as i32;
+        assert_eq!(
+            c.set_integers(&[vr::exponent_rule.0], &[rule]),
+            Fmi2Status::Ok
+        );
+        assert_eq!(
+            c.set_reals(&[vr::m.0, vr::p_d.0], &[payload, target]),
+            Fmi2Status::Ok
+        );
+    });
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
+    let params = PlantParams {
+        payload_mass: payload,
+        ..PlantParams::default()
+    };
+    let profile = Profile::try_from((i % 4) as i32).expect("a profile");
+    let mut integrator = Dopri5::new(1e-9, 1e-9);
+    let mut plant = [0.0, 0.0, 0.01 * i as f64, 0.0];
+    if let Some(b) = start {
+        b.wait();
+    }
+    let mut out = Vec::with_capacity(STEPS * OUTPUTS.len());
+    let mut y = [0.0; 5];
+    for k in 0..STEPS {
+        let t = k as f64 * H;
+        let u = [plant[0], plant[1], plant[2], plant[3], target];
+        assert_eq!(c.set_reals(&INPUTS, &u), Fmi2Status::Ok);
+        assert_eq!(
+            c.step(t, H),
+            Fmi2Status::Ok,
+            "run {i} step {k}: {:?}",
+            c.log.take()
+        );
+        assert_eq!(c.get_reals(&OUTPUTS, &mut y), Fmi2Status::Ok);
+        out.extend(y.map(f64::to_bits));
+        plant = advance_plant(
+            &params,
+            profile,
+            0.0,
+            y[0],
+            &mut integrator,
+            t,
+            plant,
+            t + H,
+        )
+        .expect("the crane moves");
+        if k % 5_000 == 4_999 {
+            // A round trip through a serialized FMU state changes nothing.
+            let s = c.snapshot();
+            let (st, restored) = c.deserialize(&c.serialize(&s));
+            assert_eq!(st, Fmi2Status::Ok);
+            let restored = restored.expect("a state");
+            assert_eq!(c.restore(&restored), Fmi2Status::Ok);
+            c.free_state(restored);
+            c.free_state(s);
+        }
+    }
+    assert!(
+        (plant[0] - target).abs() < 0.1,
+        "run {i} reached {plant:?}, target {target}"
+    );
+    out
+}
+
+#[test]
+fn eight_instances_on_eight_threads_equal_serial_runs() {
+    let serial: Vec<Vec<u64>> = (0..THREADS).map(|i| run(i, None)).collect();
+    for i in 1..THREADS {
+        assert_ne!(
+            serial[i], serial[0],
+            "the runs must differ for the comparison to mean anything"
+        );
+    }
+    let start = Barrier::new(THREADS);
+    let parallel: Vec<Vec<u64>> = thread::scope(|s| {
+        let handles: Vec<_> = (0..THREADS)
+            .map(|i| {
+                let start = &start;
+                s.spawn(move || run(i, Some(start)))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("no panic"))
+            .collect()
+    });
+    for i in 0..THREADS {
+        assert!(
+            parallel[i] == serial[i],
+            "run {i} differs on its own thread"
+        );
+    }
+}
+
+#[test]
+fn instances_made_and_freed_on_many_threads_at_once() {
+    let clean = {
+        let c = Ctrl::new();
+        assert_eq!(c.initialize(|_| {}), Fmi2Status::Ok);
+        assert_eq!(c.step(0.0, H), Fmi2Status::Ok);
+        c.real(vr::F.0).to_bits()
+    };
+    thread::scope(|s| {
+        for _ in 0..THREADS {
+            s.spawn(move || {
+                for _ in 0..500 {
+                    let c = Ctrl::new();
+                    assert_eq!(c.initialize(|_| {}), Fmi2Status::Ok);
+                    assert_eq!(c.step(0.0, H), Fmi2Status::Ok);
+                    assert_eq!(c.real(vr::F.0).to_bits(), clean);
+                }
+            });
+        }
+    });
+}

@@ -1,0 +1,205 @@
+//! Hardening of the plant FMU through its FMI functions, in process (shared checks in
+//! `fmi_export::testing::hardening`): every (state, call) pair of the Co-Simulation state table,
+//! seeded random call sequences with hostile arguments, and refused calls that must change
+//! nothing and leave the instance recoverable bit for bit.
+//!
+//! `FUZZ_SEQUENCES=10000000 cargo test --release -p crane-plant-fmu --test hardening` runs a
+//! long fuzz; `FUZZ_SEED` changes the seed, `FUZZ_FIRST=i FUZZ_SEQUENCES=1` replays sequence i
+//! of a failure report.
+
+use std::ptr::{null, null_mut};
+
+use crane_plant_fmu::CranePlant;
+use crane_plant_fmu::md::vr;
+use fmi_export::State;
+use fmi_export::ffi;
+use fmi_export::testing::Driver;
+use fmi_export::testing::hardening::{
+    Fixture, FuzzConfig, check_rejected_call, fuzz, walk_state_table,
+};
+use fmi_export::types::*;
+
+type Plant = Driver<CranePlant>;
+
+const INPUTS: [u32; 2] = [vr::F.0, vr::d_ext.0];
+const OUTPUTS: [u32; 6] = [
+    vr::x.0,
+    vr::x_dot.0,
+    vr::theta.0,
+    vr::theta_dot.0,
+    vr::d.0,
+    vr::phi_d.0,
+];
+const H: f64 = 1e-3;
+
+/// A force that pushes the trolley back and forth, and a small extra disturbance.
+fn force(k: usize) -> Vec<f64> {
+    let t = k as f64 * H;
+    vec![20.0 * (0.8 * t).sin(), 0.5 * (3.0 * t).cos()]
+}
+
+fn fixture() -> Fixture<CranePlant> {
+    Fixture {
+        configure: |p: &Plant| {
+            assert_eq!(p.set_integers(&[vr::disturbance.0], &[1]), Fmi2Status::Ok);
+            assert_eq!(p.set_reals(&[vr::theta0.0], &[0.05]), Fmi2Status::Ok);
+        },
+        inputs: &INPUTS,
+        input_values: force,
+        outputs: &OUTPUTS,
+        h: H,
+        may_panic: false,
+        may_fail_fatally: false,
+        // Each one costs the integrator's whole step budget (100 000 steps) before it refuses.
+        huge_steps_per_mille: 1,
+    }
+}
+
+#[test]
+fn every_state_and_call_of_the_table() {
+    let n = walk_state_table(&fixture());
+    assert_eq!(n, State::ALL.len() * fmi_export::Call::ALL.len());
+}
+
+#[test]
+fn random_call_sequences() {
+    let report = fuzz(&fixture(), FuzzConfig::from_env(0x91a7_0001, 100_000));
+    println!("CranePlant: {report}");
+    assert_eq!(report.panics_caught, 0, "{report}");
+    assert_eq!(report.by_status[Fmi2Status::Fatal as usize], 0, "{report}");
+    if report.sequences >= 100_000 {
+        // Everything but the fatal row, which this model cannot reach (it never fails fatally).
+        let missing = report.missing_pairs();
+        assert!(
+            missing.iter().all(|(s, _)| *s == State::Fatal),
+            "{missing:?}"
+        );
+        assert!(report.steps_ok > 50_000, "{report}");
+    }
+}
+
+#[test]
+fn refused_steps_change_nothing_and_the_run_recovers_bit_for_bit() {
+    let fx = fixture();
+    let nothing = |_: &Plant| {};
+    for (what, bad) in [
+        ("F NaN", [f64::NAN, 0.0]),
+        ("F +Inf", [f64::INFINITY, 0.0]),
+        ("d_ext -Inf", [0.0, f64::NEG_INFINITY]),
+        ("d_ext NaN", [0.0, f64::NAN]),
+        ("F 1e300 (swing beyond 90 degrees)", [1e300, 0.0]),
+    ] {
+        check_rejected_call(
+            &fx,
+            what,
+            |p| assert_eq!(p.set_reals(&INPUTS, &bad), Fmi2Status::Ok),
+            |p| p.step(p.clock().now, H),
+        );
+    }
+    for (what, h) in [
+        ("h = 0", 0.0),
+        ("h < 0", -H),
+        ("h NaN", f64::NAN),
+        ("h -Inf", f64::NEG_INFINITY),
+        ("h 1e300 (step budget)", 1e300),
+    ] {
+        check_rejected_call(&fx, what, nothing, |p| p.step(p.clock().now, h));
+    }
+    for (what, dt) in [
+        ("t ahead", 0.5),
+        ("t behind", -H),
+        ("t +Inf", f64::INFINITY),
+    ] {
+        check_rejected_call(&fx, what, nothing, |p| p.step(p.clock().now + dt, H));
+    }
+}
+
+#[test]
+fn refused_sets_gets_and_sequence_errors_change_nothing() {
+    let fx = fixture();
+    let nothing = |_: &Plant| {};
+    check_rejected_call(&fx, "set a fixed parameter", nothing, |p| {
+        p.set_reals(&[vr::rtol.0], &[1e-6])
+    });
+    check_rejected_call(&fx, "set the state output", nothing, |p| {
+        p.set_reals(&[vr::x.0], &[1.0])
+    });
+    check_rejected_call(&fx, "input, input again, unknown vr", nothing, |p| {
+        p.set_reals(&[vr::F.0, vr::F.0, 19], &[5.0, 6.0, 7.0])
+    });
+    check_rejected_call(&fx, "set the disturbance profile", nothing, |p| {
+        p.set_integers(&[vr::disturbance.0], &[2])
+    });
+    check_rejected_call(&fx, "get with unknown Integer vr", nothing, |p| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe {
+            let mut v = 0;
+            ffi::get_integer::<CranePlant>(p.c, &7, 1, &mut v)
+        }
+    });
+    check_rejected_call(&fx, "SetReal NULL vr", nothing, |p| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::set_real::<CranePlant>(p.c, null(), 2, [1.0, 2.0].as_ptr()) }
+    });
+    check_rejected_call(&fx, "GetReal huge nvr, NULL", nothing, |p| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::get_real::<CranePlant>(p.c, null(), isize::MAX as usize, null_mut()) }
+    });
+    check_rejected_call(&fx, "SetBoolean (none declared)", nothing, |p| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::set_boolean::<CranePlant>(p.c, &0, 1, &1) }
+    });
+    check_rejected_call(&fx, "GetFMUstate NULL", nothing, |p| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::get_fmu_state::<CranePlant>(p.c, null_mut()) }
+    });
+    check_rejected_call(&fx, "DeSerializeFMUstate cut", nothing, |p| {
+        let s = p.snapshot();
+        let blob = p.serialize(&s);
+        p.free_state(s);
+        p.deserialize(&blob[..blob.len() - 3]).0
+    });
+    check_rejected_call(&fx, "ExitInitializationMode after init", nothing, |p| {
+        p.exit_init()
+    });
+    check_rejected_call(&fx, "CancelStep", nothing, |p| {
+        // SAFETY: live instance; the pointers are NULL or to locals of
+        // the length passed (NULL with a count is what is tested).
+        unsafe { ffi::unsupported::<CranePlant>(p.c, fmi_export::Call::CancelStep, "no async") }
+    });
+}
+
+/// Found by the fuzzer: at |t| near f64::MAX the G1 formula overflows to NaN and a step that
+/// cannot advance t (t + h == t) used to report OK with d = phi_d = NaN.
+#[test]
+fn a_start_time_where_the_profile_is_not_finite_is_refused() {
+    let p = Plant::new();
+    assert_eq!(p.setup(f64::MIN, None), Fmi2Status::Ok);
+    assert_eq!(p.enter_init(), Fmi2Status::Ok);
+    (fixture().configure)(&p);
+    assert_eq!(p.exit_init(), Fmi2Status::Error);
+    assert!(p.log.any("the disturbance at t = "), "{:?}", p.log.take());
+    assert_eq!(p.reset(), Fmi2Status::Ok);
+    fixture().init(&p);
+    assert_eq!(p.step(0.0, H), Fmi2Status::Ok);
+}
+
+/// Found by the fuzzer: l = 5e-324 passes l > 0, and with the payload at rest nothing refused
+/// it, while phi_d = -d cos(theta) / ((M + m sin^2 theta) l) was 0/0 = NaN.
+#[test]
+fn a_cable_length_that_makes_phi_d_nan_is_refused() {
+    let p = Plant::new();
+    let st = p.initialize(|p| {
+        assert_eq!(
+            p.set_reals(&[vr::l.0, vr::M.0], &[5e-324, 0.49]),
+            Fmi2Status::Ok
+        );
+    });
+    assert_eq!(st, Fmi2Status::Error);
+    assert!(p.log.any("phi_d = NaN"), "{:?}", p.log.take());
+}

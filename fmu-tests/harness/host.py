@@ -1,0 +1,190 @@
+"""Build and run the C host harness (harness.c) on the packed FMUs, natively or under valgrind.
+
+Used by fmu-tests/test_hardening_harness.py and, as a command, by scripts/valgrind.sh:
+
+    python fmu-tests/harness/host.py valgrind [--fmu-dir DIR] [--cycles N] [--steps N]
+
+builds the harness with gcc into a temporary folder, unzips both FMUs there, runs the
+instantiate/free cycles, a closed loop and the dlopen/dlclose/dlopen rounds under valgrind
+memcheck, prints each valgrind summary and exits 1 if anything leaked or was invalid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SOURCE = HERE / "harness.c"
+REPO_ROOT = HERE.parent.parent
+FMU_DIR = Path(os.environ.get("CRANE_FMU_DIR", REPO_ROOT / "target" / "fmu"))
+
+CFLAGS = ["-std=c11", "-O2", "-g", "-Wall", "-Wextra", "-Wformat=2", "-Wshadow", "-Werror"]
+
+# memcheck: leaks of the kinds that matter are errors, and errors make the exit status 99
+VALGRIND_ERROR_EXIT = 99
+VALGRIND_ARGS = [
+    "--tool=memcheck",
+    "--leak-check=full",
+    "--show-leak-kinds=definite,indirect",
+    "--errors-for-leak-kinds=definite,indirect",
+    f"--error-exitcode={VALGRIND_ERROR_EXIT}",
+    "--track-origins=no",
+]
+
+
+class HarnessError(RuntimeError):
+    pass
+
+
+def tool(name: str) -> str:
+    path = shutil.which(name)
+    if path is None:
+        raise HarnessError(f"`{name}` is needed: install it with `bash scripts/setup-system.sh`")
+    return path
+
+
+def build(out_dir: Path) -> Path:
+    """Compiles harness.c (warnings are errors) into out_dir; the binary's path."""
+    exe = Path(out_dir) / "harness"
+    cmd = [tool("gcc"), *CFLAGS, "-o", str(exe), str(SOURCE), "-ldl", "-lm"]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise HarnessError(f"gcc failed:\n{done.stderr}")
+    return exe
+
+
+def unzip(fmu: Path, out_dir: Path) -> Path:
+    """Extracts an .fmu with zipfile into out_dir/<stem>; that directory."""
+    fmu = Path(fmu)
+    if not fmu.is_file():
+        raise HarnessError(f"{fmu} is missing: build the FMUs with `cargo build --release`")
+    target = Path(out_dir) / fmu.stem
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(target)
+    return target
+
+
+@dataclass
+class Run:
+    returncode: int
+    values: dict[str, str]
+    stderr: str
+    valgrind: "Valgrind | None" = None
+
+    def real(self, key: str) -> float:
+        return float(self.values[key])
+
+
+@dataclass
+class Valgrind:
+    definitely_lost: int = 0
+    indirectly_lost: int = 0
+    errors: int = -1
+    invalid_reads: int = 0
+    invalid_writes: int = 0
+    summary: list[str] = field(default_factory=list)
+
+    @property
+    def clean(self) -> bool:
+        return (self.definitely_lost == 0 and self.indirectly_lost == 0 and self.errors == 0
+                and self.invalid_reads == 0 and self.invalid_writes == 0)
+
+
+def _bytes(text: str, kind: str) -> int:
+    m = re.search(rf"{kind}: ([\d,]+) bytes in", text)
+    return int(m.group(1).replace(",", "")) if m else 0
+
+
+def parse_valgrind(log: str) -> Valgrind:
+    """The numbers of a memcheck log. A log without leak lines ("All heap blocks were freed")
+    has 0 bytes lost; a log without an ERROR SUMMARY is reported as errors = -1."""
+    v = Valgrind()
+    v.definitely_lost = _bytes(log, "definitely lost")
+    v.indirectly_lost = _bytes(log, "indirectly lost")
+    m = re.search(r"ERROR SUMMARY: ([\d,]+) errors", log)
+    if m:
+        v.errors = int(m.group(1).replace(",", ""))
+    v.invalid_reads = len(re.findall(r"Invalid read of size", log))
+    v.invalid_writes = len(re.findall(r"Invalid write of size", log))
+    v.summary = [re.sub(r"^==\d+== ", "", line) for line in log.splitlines()
+                 if re.search(r"(in use at exit|total heap usage|definitely lost|indirectly lost"
+                              r"|possibly lost|All heap blocks|ERROR SUMMARY)", line)]
+    return v
+
+
+def run(exe: Path, mode: str, controller: Path, plant: Path, *args: str,
+        valgrind: bool = False, timeout: float = 600.0) -> Run:
+    """Runs the harness; with valgrind=True under memcheck (log parsed into .valgrind)."""
+    cmd = [str(exe), mode, str(controller), str(plant), *[str(a) for a in args]]
+    log_path = None
+    if valgrind:
+        fd, log_path = tempfile.mkstemp(prefix="valgrind-", suffix=".log")
+        os.close(fd)
+        cmd = [tool("valgrind"), *VALGRIND_ARGS, f"--log-file={log_path}", *cmd]
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        values = {}
+        for line in done.stdout.splitlines():
+            key, sep, value = line.partition("=")
+            if sep:
+                values[key] = value
+        vg = None
+        if log_path is not None:
+            vg = parse_valgrind(Path(log_path).read_text())
+        return Run(done.returncode, values, done.stderr, vg)
+    finally:
+        if log_path is not None:
+            os.unlink(log_path)
+
+
+def valgrind_suite(exe: Path, controller: Path, plant: Path, cycles: int = 10_000,
+                   steps: int = 20_000) -> dict[str, Run]:
+    """The three memcheck runs: instantiate/free cycles, a closed loop of `steps` steps at
+    h = 1 ms, and three dlopen/closed loop/dlclose rounds."""
+    h = 1e-3
+    return {
+        f"{cycles} instantiate/free cycles of each FMU": run(
+            exe, "cycles", controller, plant, str(cycles), valgrind=True),
+        f"closed loop, {steps} steps": run(
+            exe, "loop", controller, plant, f"h={h}", f"t_end={steps * h}", valgrind=True),
+        "dlopen, closed loop, dlclose (3 rounds of 2000 steps)": run(
+            exe, "reload", controller, plant, f"h={h}", "t_end=2", valgrind=True),
+    }
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("command", choices=["valgrind"])
+    ap.add_argument("--fmu-dir", type=Path, default=FMU_DIR)
+    ap.add_argument("--cycles", type=int, default=10_000)
+    ap.add_argument("--steps", type=int, default=20_000)
+    a = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="crane-harness-") as tmp:
+        tmp = Path(tmp)
+        exe = build(tmp)
+        ctrl = unzip(a.fmu_dir / "CraneController.fmu", tmp)
+        plant = unzip(a.fmu_dir / "CranePlant.fmu", tmp)
+        bad = 0
+        for name, r in valgrind_suite(exe, ctrl, plant, a.cycles, a.steps).items():
+            vg = r.valgrind
+            ok = r.returncode == 0 and vg is not None and vg.clean
+            bad += not ok
+            print(f"== {name}: {'clean' if ok else 'PROBLEM'} (exit status {r.returncode})")
+            for line in vg.summary if vg else []:
+                print(f"   {line}")
+            if not ok:
+                print(r.stderr)
+        return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
