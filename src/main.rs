@@ -17,6 +17,15 @@ use crane_dobc_fmu::spec::{Options, RunFile, RunSpec, Setting, Which, parse_scen
 use crane_dobc_fmu::sweep::{self, Param};
 use crane_dobc_fmu::{capture, controller_fmu, plant_fmu};
 
+/// `println!` that ignores a closed stdout (e.g. `| head`) instead of panicking: the run's
+/// files are still written and the exit status stays that of the run.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 /// Closed-loop co-simulation of the crane FMUs (anti-sway DOBC of Wu, Xu & He 2020) through a
 /// native FMI 2.0 master.
 #[derive(Parser, Debug)]
@@ -205,7 +214,7 @@ fn main() -> ExitCode {
 
 fn cmd_paper(a: &PaperArgs) -> Result<()> {
     let master = a.fmus.load()?;
-    println!(
+    say!(
         "FMUs: {} and {}",
         master.controller().path().display(),
         master.plant().path().display()
@@ -214,15 +223,15 @@ fn cmd_paper(a: &PaperArgs) -> Result<()> {
     let results = paper::run_all(&master, a.h, TABLE_HOLD)?;
     let wall = start.elapsed();
     let table = paper::table(&results, a.h, TABLE_HOLD);
-    println!("\n{table}");
-    println!(
+    say!("\n{table}");
+    say!(
         "{} closed-loop runs of {} steps each in {:.3} s",
         results.len(),
         results.first().map_or(0, |r| r.outcome.steps),
         wall.as_secs_f64()
     );
     let files = paper::write_outputs(&a.out, &results, &table)?;
-    println!(
+    say!(
         "wrote {} files into {} (CSV per run, figN_*.png as in the paper, table1.txt/.csv)",
         files.len(),
         a.out.display()
@@ -258,30 +267,30 @@ fn describe(cfg: &Config) -> String {
 fn print_metrics(o: &Outcome) {
     let m = o.metrics;
     let opt = |v: Option<f64>| v.map_or("never".to_owned(), |t| format!("{t:.3} s"));
-    println!(
+    say!(
         "metrics (controller.md §7; residuals for t ≥ 10 s), p_d = {} m:",
         o.target
     );
-    println!("  tr (x ≥ pd − 2 cm)  {}", opt(m.rise_time));
-    println!("  tr (x ≥ pd)         {}", opt(m.rise_time_strict));
-    println!("  θmax                {:.4} deg", m.theta_max_deg);
-    println!("  θres                {:.4} deg", m.theta_residual_deg);
-    println!("  emax                {:.5} m", m.position_error_max);
-    println!("  Fmax                {:.3} N", m.force_max);
-    println!("  φ̃max                {:.5} 1/s²", m.phi_d_error_max);
+    say!("  tr (x ≥ pd − 2 cm)  {}", opt(m.rise_time));
+    say!("  tr (x ≥ pd)         {}", opt(m.rise_time_strict));
+    say!("  θmax                {:.4} deg", m.theta_max_deg);
+    say!("  θres                {:.4} deg", m.theta_residual_deg);
+    say!("  emax                {:.5} m", m.position_error_max);
+    say!("  Fmax                {:.3} N", m.force_max);
+    say!("  φ̃max                {:.5} 1/s²", m.phi_d_error_max);
 }
 
 fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
     let master = a.run.fmus.load()?;
     let cfg = a.run.spec()?.resolve(&master)?;
-    println!("{}", describe(&cfg));
+    say!("{}", describe(&cfg));
     let mut rows: Vec<Row> = Vec::with_capacity(cfg.steps().unwrap_or(0) as usize + 1);
     let start = Instant::now();
     let outcome = master
         .run(&cfg, "", |r| rows.push(*r))
         .map_err(|e| anyhow::anyhow!("the run failed: {e}"))?;
     let wall = start.elapsed();
-    println!(
+    say!(
         "{} steps in {:.2} ms (co-simulation loop, both FMUs)",
         outcome.steps,
         wall.as_secs_f64() * 1e3
@@ -290,7 +299,7 @@ fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
     create_dir(&a.out)?;
     let csv = a.out.join(format!("{}.csv", a.name));
     write_rows(&csv, &rows)?;
-    println!("wrote {}", csv.display());
+    say!("wrote {}", csv.display());
     if !a.no_figures {
         write_figures(&a.out, &a.name, &cfg, &rows, outcome.target)?;
     }
@@ -315,7 +324,7 @@ fn write_figures(dir: &Path, name: &str, cfg: &Config, rows: &[Row], target: f64
         target,
     )
     .with_context(|| format!("figure {}", png.display()))?;
-    println!("wrote {}", png.display());
+    say!("wrote {}", png.display());
     if law as i32 == 1 {
         let png = dir.join(format!("{name}_observer.png"));
         plot::observer(
@@ -324,7 +333,7 @@ fn write_figures(dir: &Path, name: &str, cfg: &Config, rows: &[Row], target: f64
             rows,
         )
         .with_context(|| format!("figure {}", png.display()))?;
-        println!("wrote {}", png.display());
+        say!("wrote {}", png.display());
     }
     Ok(())
 }
@@ -360,7 +369,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
         .build()
         .context("cannot start the worker threads")?;
     let base_cfg = base.resolve(&master)?;
-    println!(
+    say!(
         "sweep: {} runs over {} on {threads} threads; base: {}",
         plan.len(),
         params
@@ -378,7 +387,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
     let summary = sweep::summary(&results, wall, threads);
     let path = a.out.join("summary.txt");
     std::fs::write(&path, &summary).with_context(|| format!("cannot write {}", path.display()))?;
-    println!("{summary}");
-    println!("wrote {} and {}", runs.display(), path.display());
+    say!("{summary}");
+    say!("wrote {} and {}", runs.display(), path.display());
     Ok(())
 }
