@@ -56,9 +56,12 @@ fn run() -> Result<(), String> {
 /// The SSP system: `target/fmu/<SSP_NAME>.ssp`.
 const SSP_NAME: &str = "CraneSystem";
 
+/// (element, variable) at one end of a connection.
+type Endpoint = (&'static str, &'static str);
+
 /// Plant measurements to the controller, force to the plant: (from element, variable) ->
 /// (to element, variable). Names are checked against the model descriptions by `fmi_md::ssp`.
-const SSP_CONNECTIONS: &[((&str, &str), (&str, &str))] = &[
+const SSP_CONNECTIONS: &[(Endpoint, Endpoint)] = &[
     (("plant", "x"), ("controller", "x")),
     (("plant", "x_dot"), ("controller", "x_dot")),
     (("plant", "theta"), ("controller", "theta")),
@@ -67,7 +70,7 @@ const SSP_CONNECTIONS: &[((&str, &str), (&str, &str))] = &[
 ];
 
 /// Scenario G1 of controller.md section 7 with the published exponent rule (Table 1) and the
-/// disturbance sampled and held per step (how the paper's tables were made); every other
+/// disturbance sampled and held per step (what reproduces the paper's tables); every other
 /// parameter keeps the start value of its model description.
 const SSP_PARAMETER_SET: &str = "G1";
 const SSP_CONTROLLER_PARAMETERS: &[(&str, &str)] =

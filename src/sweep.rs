@@ -13,6 +13,9 @@ use crate::cosim::{Master, Outcome, RunError};
 use crate::output::exact;
 use crate::spec::{RunSpec, Setting, Which, parse_name, qualified};
 
+/// Reads one metric of a finished run, for the summary table.
+type MetricOf = fn(&Outcome) -> f64;
+
 /// How an axis takes its values.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Axis {
@@ -336,7 +339,7 @@ pub fn summary(results: &[RunResult], wall: Duration, threads: usize) -> String 
             let _ = write!(out, "{label:>12}");
         }
         out.push('\n');
-        let metrics: [(&str, fn(&Outcome) -> f64); 4] = [
+        let metrics: [(&str, MetricOf); 4] = [
             ("θres (deg)", |o| o.metrics.theta_residual_deg),
             ("emax (m)", |o| o.metrics.position_error_max),
             ("Fmax (N)", |o| o.metrics.force_max),

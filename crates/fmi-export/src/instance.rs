@@ -407,23 +407,29 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), Reject> {
+        // `{:?}` keeps huge or tiny values short (1e300, not 301 digits).
         if !(h > 0.0 && h.is_finite()) {
             return Err(self.logger.error(format_args!(
-                "fmi2DoStep: communicationStepSize must be positive and finite, got {h}"
+                "fmi2DoStep: communicationStepSize must be positive and finite, got {h:?}"
             )));
         }
         let clock = self.core.clock;
         if !t.is_finite() || (t - clock.now).abs() > Clock::tolerance(clock.now) {
             return Err(self.logger.error(format_args!(
-                "fmi2DoStep: currentCommunicationPoint {t} does not continue the last step, which ended at {} s",
+                "fmi2DoStep: currentCommunicationPoint {t:?} does not continue the last step, which ended at {:?} s",
                 clock.now
             )));
         }
         let end = t + h;
+        if end <= t || !end.is_finite() {
+            return Err(self.logger.error(format_args!(
+                "fmi2DoStep: a step of {h:?} s from t = {t:?} s does not advance time in double precision"
+            )));
+        }
         if let Some(stop) = clock.stop {
             if end > stop + Clock::tolerance(stop) {
                 return Err(self.logger.error(format_args!(
-                    "fmi2DoStep: the step from {t} s to {end} s ends after stopTime {stop} s"
+                    "fmi2DoStep: the step from {t:?} s to {end:?} s ends after stopTime {stop:?} s"
                 )));
             }
         }

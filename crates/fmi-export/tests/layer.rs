@@ -667,6 +667,7 @@ fn do_step_checks_time_and_step_size() {
         (0.2, f64::NAN, "positive"),
         (0.3, 0.1, "does not continue"),
         (0.2, 10.0, "after stopTime"),
+        (0.2, 1e-30, "does not advance time"),
     ] {
         // SAFETY: live instance and state.
         unsafe { assert_eq!(fmi2SetFMUstate(f.c, good), Fmi2Status::Ok) };
