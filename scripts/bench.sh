@@ -50,6 +50,9 @@ print(f"{statistics.median(full) * 1e3:.3f} {statistics.median(load) * 1e3:.3f}"
 EOF
 )
 
+echo "== FMPy loop written with FMU2Slave's own API (getReal/setReal/doStep), median of 5"
+fmpy_api_ms="$(cd fmu-tests && PYTHONPATH=. ../.venv/bin/python bench_fmpy_api_loop.py "$target/fmu")"
+
 echo "== sweep throughput (400 Monte Carlo runs: m 1-50 kg, l 0.5-10 m, pd 1-30 m)"
 "$target/release/crane-dobc-fmu" sweep -q --exponent-rule 2 --random m=1..50 \
     --random l=0.5..10 --random pd=1..30 --samples 400 --out "$log/sweep" >"$log/sweep.txt"
@@ -59,11 +62,11 @@ echo "== allocation tests (cargo test --release --test alloc -- --nocapture)"
 cargo test --locked -q --release -p crane-controller-fmu -p crane-plant-fmu --test alloc \
     -- --nocapture >"$log/alloc.txt" 2>&1 || { cat "$log/alloc.txt"; exit 1; }
 
-python3 - "$target/criterion" "$fmpy_ms" "$fmpy_load_ms" "$sweep_line" "$log/alloc.txt" "$(nproc)" <<'EOF'
+python3 - "$target/criterion" "$fmpy_ms" "$fmpy_load_ms" "$sweep_line" "$log/alloc.txt" "$(nproc)" "$fmpy_api_ms" <<'EOF'
 import json, re, sys
 from pathlib import Path
-crit, fmpy_ms, fmpy_load_ms, sweep_line, alloc_path, cores = sys.argv[1:]
-fmpy_ms, fmpy_load_ms = float(fmpy_ms), float(fmpy_load_ms)
+crit, fmpy_ms, fmpy_load_ms, sweep_line, alloc_path, cores, fmpy_api_ms = sys.argv[1:]
+fmpy_ms, fmpy_load_ms, fmpy_api_ms = float(fmpy_ms), float(fmpy_load_ms), float(fmpy_api_ms)
 fmpy_loop_ms = fmpy_ms - fmpy_load_ms
 
 def median_ns(group, name):
@@ -82,6 +85,7 @@ for who, n in alloc:
     allocs[who] = max(allocs.get(who, 0), int(n))
 ratio_full = fmpy_ms / load_ms
 ratio_loop = fmpy_loop_ms / loop_ms
+ratio_api = fmpy_api_ms / loop_ms
 
 def ok(c):
     return "ok" if c else "MISSED"
@@ -96,6 +100,8 @@ rows = [
     ("  FMPy loop only (run_scenario minus loading two FMUInstances)", f"{fmpy_loop_ms:.1f} ms", "-", f"loading {fmpy_load_ms:.1f} ms"),
     ("ratio FMPy / native, both loading the FMUs", f"{ratio_full:.1f}x", ">= 20x", ok(ratio_full >= 20)),
     ("ratio FMPy / native, loop only", f"{ratio_loop:.1f}x", ">= 20x", ok(ratio_loop >= 20)),
+    ("  FMPy loop with FMU2Slave's own API (getReal/setReal/doStep)", f"{fmpy_api_ms:.1f} ms", "-", "as users write it"),
+    ("ratio FMPy FMU2Slave-API loop / native loop", f"{ratio_api:.1f}x", ">= 20x", ok(ratio_api >= 20)),
     (f"sweep throughput, 20 s runs on {cores} cores", f"{runs_s:.1f} runs/s", ">= 50 /s", ok(runs_s >= 50)),
     ("heap allocations in 10000 controller set/doStep/get", str(allocs.get("controller", "?")), "0", ok(allocs.get("controller") == 0)),
     ("heap allocations in 10000 plant set/doStep/get (hold 0, 1)", str(allocs.get("plant", "?")), "0", ok(allocs.get("plant") == 0)),
