@@ -4,7 +4,6 @@
 //! native crane of `crane-model` (the plant FMU's own dynamics), so 20 s runs stay meaningful.
 
 use std::sync::Barrier;
-use std::thread;
 
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
@@ -12,6 +11,9 @@ use crane_model::disturbance::Profile;
 use crane_model::integrator::{Dopri5, advance_plant};
 use crane_model::plant::PlantParams;
 use fmi_export::testing::Driver;
+use fmi_export::testing::threads::{
+    assert_parallel_runs_equal_serial, assert_same_on_many_threads,
+};
 use fmi_export::types::Fmi2Status;
 
 type Ctrl = Driver<CraneController>;
@@ -82,13 +84,7 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
         .expect("the crane moves");
         if k % 5_000 == 4_999 {
             // A round trip through a serialized FMU state changes nothing.
-            let s = c.snapshot();
-            let (st, restored) = c.deserialize(&c.serialize(&s));
-            assert_eq!(st, Fmi2Status::Ok);
-            let restored = restored.expect("a state");
-            assert_eq!(c.restore(&restored), Fmi2Status::Ok);
-            c.free_state(restored);
-            c.free_state(s);
+            c.round_trip_state();
         }
     }
     assert!(
@@ -100,52 +96,15 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
 
 #[test]
 fn eight_instances_on_eight_threads_equal_serial_runs() {
-    let serial: Vec<Vec<u64>> = (0..THREADS).map(|i| run(i, None)).collect();
-    for i in 1..THREADS {
-        assert_ne!(
-            serial[i], serial[0],
-            "the runs must differ for the comparison to mean anything"
-        );
-    }
-    let start = Barrier::new(THREADS);
-    let parallel: Vec<Vec<u64>> = thread::scope(|s| {
-        let handles: Vec<_> = (0..THREADS)
-            .map(|i| {
-                let start = &start;
-                s.spawn(move || run(i, Some(start)))
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("no panic"))
-            .collect()
-    });
-    for i in 0..THREADS {
-        assert!(
-            parallel[i] == serial[i],
-            "run {i} differs on its own thread"
-        );
-    }
+    assert_parallel_runs_equal_serial(THREADS, run);
 }
 
 #[test]
 fn instances_made_and_freed_on_many_threads_at_once() {
-    let clean = {
+    assert_same_on_many_threads(THREADS, 500, || {
         let c = Ctrl::new();
         assert_eq!(c.initialize(|_| {}), Fmi2Status::Ok);
         assert_eq!(c.step(0.0, H), Fmi2Status::Ok);
         c.real(vr::F.0).to_bits()
-    };
-    thread::scope(|s| {
-        for _ in 0..THREADS {
-            s.spawn(move || {
-                for _ in 0..500 {
-                    let c = Ctrl::new();
-                    assert_eq!(c.initialize(|_| {}), Fmi2Status::Ok);
-                    assert_eq!(c.step(0.0, H), Fmi2Status::Ok);
-                    assert_eq!(c.real(vr::F.0).to_bits(), clean);
-                }
-            });
-        }
     });
 }

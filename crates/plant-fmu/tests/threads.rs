@@ -3,11 +3,13 @@
 //! FMU-state functions are safe in parallel too.
 
 use std::sync::Barrier;
-use std::thread;
 
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
 use fmi_export::testing::Driver;
+use fmi_export::testing::threads::{
+    assert_parallel_runs_equal_serial, assert_same_on_many_threads,
+};
 use fmi_export::types::Fmi2Status;
 
 type Plant = Driver<CranePlant>;
@@ -59,13 +61,7 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
         if k % 5_000 == 4_999 {
             // A round trip through a serialized FMU state changes nothing (the integrator's
             // step-size memory is part of it).
-            let s = p.snapshot();
-            let (st, restored) = p.deserialize(&p.serialize(&s));
-            assert_eq!(st, Fmi2Status::Ok);
-            let restored = restored.expect("a state");
-            assert_eq!(p.restore(&restored), Fmi2Status::Ok);
-            p.free_state(restored);
-            p.free_state(s);
+            p.round_trip_state();
         }
     }
     out
@@ -73,54 +69,16 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
 
 #[test]
 fn eight_instances_on_eight_threads_equal_serial_runs() {
-    let serial: Vec<Vec<u64>> = (0..THREADS).map(|i| run(i, None)).collect();
-    for i in 1..THREADS {
-        assert_ne!(
-            serial[i], serial[0],
-            "the runs must differ for the comparison to mean anything"
-        );
-    }
-    let start = Barrier::new(THREADS);
-    let parallel: Vec<Vec<u64>> = thread::scope(|s| {
-        let handles: Vec<_> = (0..THREADS)
-            .map(|i| {
-                let start = &start;
-                s.spawn(move || run(i, Some(start)))
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("no panic"))
-            .collect()
-    });
-    for i in 0..THREADS {
-        assert!(
-            parallel[i] == serial[i],
-            "run {i} differs on its own thread"
-        );
-    }
+    assert_parallel_runs_equal_serial(THREADS, run);
 }
 
 #[test]
 fn instances_made_and_freed_on_many_threads_at_once() {
-    let clean = {
+    assert_same_on_many_threads(THREADS, 500, || {
         let p = Plant::new();
         assert_eq!(p.initialize(|_| {}), Fmi2Status::Ok);
         assert_eq!(p.set_reals(&[vr::F.0], &[3.0]), Fmi2Status::Ok);
         assert_eq!(p.step(0.0, H), Fmi2Status::Ok);
         p.real(vr::x_dot.0).to_bits()
-    };
-    thread::scope(|s| {
-        for _ in 0..THREADS {
-            s.spawn(move || {
-                for _ in 0..500 {
-                    let p = Plant::new();
-                    assert_eq!(p.initialize(|_| {}), Fmi2Status::Ok);
-                    assert_eq!(p.set_reals(&[vr::F.0], &[3.0]), Fmi2Status::Ok);
-                    assert_eq!(p.step(0.0, H), Fmi2Status::Ok);
-                    assert_eq!(p.real(vr::x_dot.0).to_bits(), clean);
-                }
-            });
-        }
     });
 }
