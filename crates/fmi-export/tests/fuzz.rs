@@ -1,165 +1,19 @@
 //! The layer's hardening checks on a small test model (`testing::hardening`, which the FMU crates
 //! run on the real controller and plant): the state table as transcribed from the spec, every
-//! (state, call) pair, and seeded random call sequences with hostile arguments. The model
-//! integrates its input (y' = k·u) and, so that the layer's own failure paths are fuzzed too,
-//! panics when u = 3.15 and fails fatally when u = -3.15 (both values the fuzzer passes).
+//! (state, call) pair, and seeded random call sequences with hostile arguments. The model is
+//! `testing::toy`, whose forced panic and fatal failure the fuzzer reaches too.
 //!
 //! `FUZZ_SEQUENCES=10000000 cargo test --release -p fmi-export --test fuzz` runs a long fuzz;
 //! `FUZZ_SEED` changes the seed, `FUZZ_FIRST=i FUZZ_SEQUENCES=1` replays sequence i.
 
 use fmi_export::testing::Driver;
 use fmi_export::testing::hardening::{Fixture, FuzzConfig, fuzz, walk_state_table};
+use fmi_export::testing::toy::{self, K, U, Y};
 use fmi_export::types::Fmi2Status;
-use fmi_export::{
-    BooleanRef, Call, Causality, Initial, IntegerRef, Logger, Model, ModelInfo, RealRef, Reject,
-    State, Variability, VariableInfo, Variables,
-};
-use serde::{Deserialize, Serialize};
+use fmi_export::{Call, State};
 
-const U: RealRef = RealRef(0);
-const Y: RealRef = RealRef(1);
-const K: RealRef = RealRef(2);
-const STEPS: IntegerRef = IntegerRef(0);
-const FLAG: BooleanRef = BooleanRef(0);
-
-const fn real(
-    name: &'static str,
-    causality: Causality,
-    variability: Variability,
-    initial: Option<Initial>,
-    start: Option<f64>,
-) -> VariableInfo<f64> {
-    VariableInfo {
-        name,
-        causality,
-        variability,
-        initial,
-        start,
-        min: None,
-        max: None,
-    }
-}
-
-static INFO: ModelInfo = ModelInfo {
-    model_identifier: "Integrator",
-    guid: "{fuzz-integrator}",
-    reals: &[
-        real(
-            "u",
-            Causality::Input,
-            Variability::Continuous,
-            None,
-            Some(0.0),
-        ),
-        real(
-            "y",
-            Causality::Output,
-            Variability::Continuous,
-            Some(Initial::Calculated),
-            None,
-        ),
-        real(
-            "k",
-            Causality::Parameter,
-            Variability::Tunable,
-            Some(Initial::Exact),
-            Some(1.0),
-        ),
-    ],
-    integers: &[VariableInfo {
-        name: "steps",
-        causality: Causality::Output,
-        variability: Variability::Discrete,
-        initial: Some(Initial::Calculated),
-        start: None,
-        min: None,
-        max: None,
-    }],
-    booleans: &[VariableInfo {
-        name: "flag",
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Some(Initial::Exact),
-        start: Some(false),
-        min: None,
-        max: None,
-    }],
-    log_categories: &[
-        "logEvents",
-        "logStatusWarning",
-        "logStatusDiscard",
-        "logStatusError",
-        "logStatusFatal",
-        "logAll",
-    ],
-};
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct Integrator {
-    y: f64,
-    steps: i32,
-}
-
-impl Integrator {
-    fn publish(&self, vars: &mut Variables) {
-        vars.set_real(Y, self.y);
-        vars.set_integer(STEPS, self.steps);
-    }
-}
-
-impl Model for Integrator {
-    fn info() -> &'static ModelInfo {
-        &INFO
-    }
-    fn new() -> Self {
-        Integrator { y: 0.0, steps: 0 }
-    }
-    fn calculate_outputs(
-        &mut self,
-        v: &mut Variables,
-        _: f64,
-        _: &mut Logger,
-    ) -> Result<(), Reject> {
-        self.publish(v);
-        Ok(())
-    }
-    fn exit_initialization(
-        &mut self,
-        v: &mut Variables,
-        _: f64,
-        log: &mut Logger,
-    ) -> Result<(), Reject> {
-        let k = v.real(K);
-        if !k.is_finite() || v.boolean(FLAG) {
-            return Err(log.error(format_args!("k = {k} must be finite and flag false")));
-        }
-        self.publish(v);
-        Ok(())
-    }
-    fn do_step(
-        &mut self,
-        v: &mut Variables,
-        t: f64,
-        h: f64,
-        log: &mut Logger,
-    ) -> Result<(), Reject> {
-        let u = v.real(U);
-        if u == 3.15 {
-            panic!("forced panic at t = {t}");
-        }
-        if u == -3.15 {
-            return Err(log.reject(Fmi2Status::Fatal, format_args!("forced fatal at t = {t}")));
-        }
-        let y = self.y + v.real(K) * u * h;
-        if !y.is_finite() {
-            return Err(log.error(format_args!("y would become {y}; nothing changed")));
-        }
-        self.y = y;
-        self.steps = self.steps.wrapping_add(1);
-        self.publish(v);
-        Ok(())
-    }
-}
+/// k tunable, so that the fuzzer also changes it while stepping.
+type Integrator = toy::Toy<true>;
 
 /// The model's forced panics are caught by the layer; keep the default hook from printing each
 /// one (with a backtrace when RUST_BACKTRACE is set). Other panics are reported as usual.

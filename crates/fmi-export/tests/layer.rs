@@ -1,143 +1,15 @@
-//! The export layer through its C functions, with a small model that integrates its input
-//! (y' = k·u), panics when u = 666 and fails fatally when u = -666.
+//! The export layer through its C functions, with its small test model `testing::toy` (k fixed).
 
 use std::ffi::{CString, c_int};
 use std::ptr::{null, null_mut};
 
+use fmi_export::testing::toy::{self, FORCED, K, STEPS, U, Y};
 use fmi_export::testing::{Recorder, callbacks};
 use fmi_export::types::*;
-use fmi_export::{
-    Call, Causality, Initial, IntegerRef, Logger, Model, ModelInfo, RealRef, Reject, Snapshot,
-    State, Variability, VariableInfo, Variables,
-};
-use serde::{Deserialize, Serialize};
+use fmi_export::{Call, Snapshot, State};
 
-const U: RealRef = RealRef(0);
-const Y: RealRef = RealRef(1);
-const K: RealRef = RealRef(2);
-const STEPS: IntegerRef = IntegerRef(0);
-
-static INFO: ModelInfo = ModelInfo {
-    model_identifier: "Toy",
-    guid: "{toy-guid}",
-    reals: &[
-        VariableInfo {
-            name: "u",
-            causality: Causality::Input,
-            variability: Variability::Continuous,
-            initial: None,
-            start: Some(0.0),
-            min: None,
-            max: None,
-        },
-        VariableInfo {
-            name: "y",
-            causality: Causality::Output,
-            variability: Variability::Continuous,
-            initial: Some(Initial::Calculated),
-            start: None,
-            min: None,
-            max: None,
-        },
-        VariableInfo {
-            name: "k",
-            causality: Causality::Parameter,
-            variability: Variability::Fixed,
-            initial: Some(Initial::Exact),
-            start: Some(1.0),
-            min: None,
-            max: None,
-        },
-    ],
-    integers: &[VariableInfo {
-        name: "steps",
-        causality: Causality::Output,
-        variability: Variability::Discrete,
-        initial: Some(Initial::Calculated),
-        start: None,
-        min: None,
-        max: None,
-    }],
-    booleans: &[VariableInfo {
-        name: "flag",
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Some(Initial::Exact),
-        start: Some(false),
-        min: None,
-        max: None,
-    }],
-    log_categories: &[
-        "logEvents",
-        "logStatusWarning",
-        "logStatusDiscard",
-        "logStatusError",
-        "logStatusFatal",
-        "logAll",
-    ],
-};
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct Toy {
-    y: f64,
-    steps: i32,
-}
-
-impl Model for Toy {
-    fn info() -> &'static ModelInfo {
-        &INFO
-    }
-    fn new() -> Self {
-        Toy { y: 0.0, steps: 0 }
-    }
-    fn calculate_outputs(
-        &mut self,
-        vars: &mut Variables,
-        _t: f64,
-        _log: &mut Logger,
-    ) -> Result<(), Reject> {
-        vars.set_real(Y, self.y);
-        vars.set_integer(STEPS, self.steps);
-        Ok(())
-    }
-    fn exit_initialization(
-        &mut self,
-        vars: &mut Variables,
-        _t: f64,
-        log: &mut Logger,
-    ) -> Result<(), Reject> {
-        let k = vars.real(K);
-        if k <= 0.0 {
-            return Err(log.error(format_args!("parameter k = {k} violates k > 0")));
-        }
-        vars.set_real(Y, self.y);
-        vars.set_integer(STEPS, self.steps);
-        Ok(())
-    }
-    fn do_step(
-        &mut self,
-        vars: &mut Variables,
-        t: f64,
-        h: f64,
-        log: &mut Logger,
-    ) -> Result<(), Reject> {
-        let u = vars.real(U);
-        if u == 666.0 {
-            panic!("forced panic inside the model");
-        }
-        if u == -666.0 {
-            return Err(log.reject(Fmi2Status::Fatal, format_args!("forced fatal at t = {t}")));
-        }
-        if !u.is_finite() {
-            return Err(log.error(format_args!("input u = {u} is not finite")));
-        }
-        self.y += vars.real(K) * u * h;
-        self.steps += 1;
-        vars.set_real(Y, self.y);
-        vars.set_integer(STEPS, self.steps);
-        Ok(())
-    }
-}
+/// k fixed, so that the rules for setting a fixed parameter are tested too.
+type Toy = toy::Toy<false>;
 
 fmi_export::export_fmi2_cs!(crate::Toy);
 
@@ -254,7 +126,7 @@ fn in_state(state: State) -> Fmu {
             }
             State::Fatal => {
                 f.init();
-                assert_eq!(f.set(U.0, -666.0), Fmi2Status::Ok);
+                assert_eq!(f.set(U.0, -FORCED), Fmi2Status::Ok);
                 assert_eq!(f.step(0.0, 0.1), Fmi2Status::Fatal);
             }
         }
@@ -577,7 +449,7 @@ fn null_pointers_and_empty_calls() {
 #[test]
 fn a_panic_in_the_model_becomes_an_error_and_reset_recovers() {
     let f = in_state(State::StepComplete);
-    assert_eq!(f.set(U.0, 666.0), Fmi2Status::Ok);
+    assert_eq!(f.set(U.0, FORCED), Fmi2Status::Ok);
     assert_eq!(f.step(0.0, 0.1), Fmi2Status::Error);
     assert!(f.log.any("panic"), "the panic must be logged");
     assert_eq!(
