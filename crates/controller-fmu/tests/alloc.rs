@@ -1,12 +1,10 @@
 //! No heap allocation in the controller's hot path: after initialization, 10 000 rounds of
 //! fmi2SetReal (inputs) + fmi2DoStep + fmi2GetReal (outputs) allocate nothing.
 //!
-//! A counting global allocator counts, on the test's own thread and only while an FMI call of
-//! the loop runs, every alloc/realloc. The inputs come from the G1 closed loop: the plant is
-//! integrated in the test (crane-model, outside the counted calls) with the FMU's force.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+//! A counting global allocator (`fmi_export::testing::alloc`) counts, on the test's own thread and
+//! only while an FMI call of the loop runs, every alloc/realloc. The inputs come from the G1 closed
+//! loop: the plant is integrated in the test (crane-model, outside the counted calls) with the
+//! FMU's force.
 
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
@@ -14,64 +12,11 @@ use crane_model::disturbance::Profile;
 use crane_model::integrator::{Dopri5, advance_plant};
 use crane_model::plant::PlantParams;
 use fmi_export::testing::Driver;
+use fmi_export::testing::alloc::{Counting, allocations, counted};
 use fmi_export::types::Fmi2Status;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-/// Counts allocations made on the current thread while `COUNTING` is set.
-struct Counting;
-
-fn note() {
-    // `try_with`: the allocator may run while thread-locals are being torn down.
-    let _ = COUNTING.try_with(|c| {
-        if c.get() {
-            let _ = COUNT.try_with(|n| n.set(n.get() + 1));
-        }
-    });
-}
-
-// SAFETY: every method forwards to the system allocator with the caller's arguments unchanged,
-// so the GlobalAlloc contract is System's; the counting touches only const-initialised
-// thread-locals, which never allocate.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded as received (see the impl).
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded as received.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: forwarded as received.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded as received.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
-
-/// Runs `f` with counting on.
-fn counted<R>(f: impl FnOnce() -> R) -> R {
-    COUNTING.with(|c| c.set(true));
-    let r = f();
-    COUNTING.with(|c| c.set(false));
-    r
-}
-
-fn allocations() -> u64 {
-    COUNT.with(Cell::get)
-}
 
 #[test]
 fn set_step_get_allocate_nothing_after_initialization() {

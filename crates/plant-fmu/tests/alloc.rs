@@ -2,12 +2,10 @@
 //! fmi2SetReal (F) + fmi2DoStep + fmi2GetReal (outputs) allocate nothing, with the disturbance
 //! followed continuously and held.
 //!
-//! A counting global allocator counts, on the test's own thread and only while an FMI call of
-//! the loop runs, every alloc/realloc. The force comes from the G1 closed loop: the DOBC law of
-//! crane-model runs in the test, outside the counted calls, on the FMU's outputs.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+//! A counting global allocator (`fmi_export::testing::alloc`) counts, on the test's own thread and
+//! only while an FMI call of the loop runs, every alloc/realloc. The force comes from the G1 closed
+//! loop: the DOBC law of crane-model runs in the test, outside the counted calls, on the FMU's
+//! outputs.
 
 use crane_model::controller::{
     Controller, ControllerParams, ControllerState, ExponentRule, Measurement,
@@ -15,64 +13,11 @@ use crane_model::controller::{
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
 use fmi_export::testing::Driver;
+use fmi_export::testing::alloc::{Counting, allocations, counted};
 use fmi_export::types::Fmi2Status;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-/// Counts allocations made on the current thread while `COUNTING` is set.
-struct Counting;
-
-fn note() {
-    // `try_with`: the allocator may run while thread-locals are being torn down.
-    let _ = COUNTING.try_with(|c| {
-        if c.get() {
-            let _ = COUNT.try_with(|n| n.set(n.get() + 1));
-        }
-    });
-}
-
-// SAFETY: every method forwards to the system allocator with the caller's arguments unchanged,
-// so the GlobalAlloc contract is System's; the counting touches only const-initialised
-// thread-locals, which never allocate.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded as received (see the impl).
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded as received.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: forwarded as received.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded as received.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
-
-/// Runs `f` with counting on.
-fn counted<R>(f: impl FnOnce() -> R) -> R {
-    COUNTING.with(|c| c.set(true));
-    let r = f();
-    COUNTING.with(|c| c.set(false));
-    r
-}
-
-fn allocations() -> u64 {
-    COUNT.with(Cell::get)
-}
 
 fn closed_loop_allocations(hold: i32) -> (u64, [f64; 6]) {
     const STEPS: usize = 10_000;
