@@ -11,11 +11,10 @@ use std::ptr::{null, null_mut};
 
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
-use fmi_export::State;
 use fmi_export::ffi;
 use fmi_export::testing::Driver;
 use fmi_export::testing::hardening::{
-    Fixture, FuzzConfig, check_rejected_call, fuzz, walk_state_table,
+    Fixture, assert_fuzz_clean, assert_whole_state_table, check_rejected_call,
 };
 use fmi_export::types::*;
 
@@ -60,25 +59,12 @@ fn fixture() -> Fixture<CraneController> {
 
 #[test]
 fn every_state_and_call_of_the_table() {
-    let n = walk_state_table(&fixture());
-    assert_eq!(n, State::ALL.len() * fmi_export::Call::ALL.len());
+    assert_whole_state_table(&fixture());
 }
 
 #[test]
 fn random_call_sequences() {
-    let report = fuzz(&fixture(), FuzzConfig::from_env(0xc0de_0001, 100_000));
-    println!("CraneController: {report}");
-    assert_eq!(report.panics_caught, 0, "{report}");
-    assert_eq!(report.by_status[Fmi2Status::Fatal as usize], 0, "{report}");
-    if report.sequences >= 100_000 {
-        // Everything but the fatal row, which this model cannot reach (it never fails fatally).
-        let missing = report.missing_pairs();
-        assert!(
-            missing.iter().all(|(s, _)| *s == State::Fatal),
-            "{missing:?}"
-        );
-        assert!(report.steps_ok > 50_000, "{report}");
-    }
+    assert_fuzz_clean("CraneController", &fixture(), 0xc0de_0001);
 }
 
 fn set(c: &Ctrl, vrs: &[u32], values: &[f64]) -> Fmi2Status {

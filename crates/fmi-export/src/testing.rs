@@ -1285,6 +1285,31 @@ pub mod hardening {
         }
     }
 
+    /// [`walk_state_table`], asserting that it checked every (state, call) pair.
+    pub fn assert_whole_state_table<M: Model>(fx: &Fixture<M>) {
+        let n = walk_state_table(fx);
+        assert_eq!(n, State::ALL.len() * Call::ALL.len());
+    }
+
+    /// [`fuzz`] for a model that neither panics nor fails fatally (an FMU crate's): nothing
+    /// panicked or returned fmi2Fatal, and a run of at least `sequences` (what the environment
+    /// does not override) made every pair but the unreachable fatal row and enough clean steps.
+    pub fn assert_fuzz_clean<M: Model>(name: &str, fx: &Fixture<M>, seed: u64) {
+        const SEQUENCES: u64 = 100_000;
+        let report = fuzz(fx, FuzzConfig::from_env(seed, SEQUENCES));
+        println!("{name}: {report}");
+        assert_eq!(report.panics_caught, 0, "{report}");
+        assert_eq!(report.by_status[Fmi2Status::Fatal as usize], 0, "{report}");
+        if report.sequences >= SEQUENCES {
+            let missing = report.missing_pairs();
+            assert!(
+                missing.iter().all(|(s, _)| *s == State::Fatal),
+                "{missing:?}"
+            );
+            assert!(report.steps_ok > 50_000, "{report}");
+        }
+    }
+
     /// What a fuzz run did.
     #[derive(Debug, Clone)]
     pub struct FuzzReport {

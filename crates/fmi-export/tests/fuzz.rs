@@ -7,7 +7,7 @@
 //! `FUZZ_SEED` changes the seed, `FUZZ_FIRST=i FUZZ_SEQUENCES=1` replays sequence i.
 
 use fmi_export::testing::Driver;
-use fmi_export::testing::hardening::{Fixture, FuzzConfig, fuzz, walk_state_table};
+use fmi_export::testing::hardening::{Fixture, FuzzConfig, assert_whole_state_table, fuzz};
 use fmi_export::testing::toy::{self, K, U, Y};
 use fmi_export::types::Fmi2Status;
 use fmi_export::{Call, State};
@@ -146,8 +146,7 @@ fn allowed_in_is_the_spec_table() {
 
 #[test]
 fn every_state_and_call_of_the_table_on_the_test_model() {
-    let n = walk_state_table(&fixture());
-    assert_eq!(n, State::ALL.len() * Call::ALL.len());
+    assert_whole_state_table(&fixture());
 }
 
 #[test]
