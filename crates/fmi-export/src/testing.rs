@@ -1666,6 +1666,22 @@ pub mod hardening {
             model_bytes(snap.core())
         }
 
+        /// The Integer values (or, unless `integers`, the Boolean ones as 0 or 1) the core holds
+        /// at `vrs`.
+        fn stored_ints(&self, integers: bool, vrs: &[u32]) -> Vec<c_int> {
+            self.d.with_core(|core| {
+                vrs.iter()
+                    .map(|vr| {
+                        if integers {
+                            core.vars.integer(IntegerRef(*vr))
+                        } else {
+                            c_int::from(core.vars.boolean(BooleanRef(*vr)))
+                        }
+                    })
+                    .collect()
+            })
+        }
+
         fn before(&mut self) -> Before {
             let bytes = self.bytes();
             self.d.log.take();
@@ -1901,17 +1917,7 @@ pub mod hardening {
                         pre.state,
                     );
                     if st == Fmi2Status::Ok && mode == Arrays::Valid {
-                        let want: Vec<c_int> = self.d.with_core(|core| {
-                            vrs.iter()
-                                .map(|vr| {
-                                    if call == Call::GetInteger {
-                                        core.vars.integer(IntegerRef(*vr))
-                                    } else {
-                                        c_int::from(core.vars.boolean(BooleanRef(*vr)))
-                                    }
-                                })
-                                .collect()
-                        });
+                        let want = self.stored_ints(call == Call::GetInteger, &vrs);
                         self.ensure(out == want, || format!("read {out:?}, stored {want:?}"));
                     }
                 }
@@ -1946,17 +1952,7 @@ pub mod hardening {
                         pre.state,
                     );
                     if st == Fmi2Status::Ok && mode == Arrays::Valid {
-                        let stored: Vec<c_int> = self.d.with_core(|core| {
-                            vrs.iter()
-                                .map(|vr| {
-                                    if call == Call::SetInteger {
-                                        core.vars.integer(IntegerRef(*vr))
-                                    } else {
-                                        c_int::from(core.vars.boolean(BooleanRef(*vr)))
-                                    }
-                                })
-                                .collect()
-                        });
+                        let stored = self.stored_ints(call == Call::SetInteger, &vrs);
                         for (i, vr) in vrs.iter().enumerate() {
                             let last = vrs.iter().rposition(|x| x == vr).unwrap_or(i);
                             let want = if call == Call::SetInteger {
