@@ -883,7 +883,7 @@ pub mod hardening {
     pub const WALK_STEPS: usize = 2;
 
     /// Calls this layer refuses wherever the table allows them (capability flags false).
-    fn unsupported(call: Call) -> bool {
+    pub fn unsupported(call: Call) -> bool {
         matches!(
             call,
             Call::GetDirectionalDerivative
@@ -893,7 +893,7 @@ pub mod hardening {
     }
 
     /// Calls that answer fmi2Discard where allowed (status kinds a synchronous FMU lacks).
-    fn discards(call: Call) -> bool {
+    pub fn discards(call: Call) -> bool {
         matches!(
             call,
             Call::GetStatus | Call::GetIntegerStatus | Call::GetStringStatus

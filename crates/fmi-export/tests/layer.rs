@@ -3,6 +3,7 @@
 use std::ffi::{CString, c_int};
 use std::ptr::{null, null_mut};
 
+use fmi_export::testing::hardening::{discards, unsupported};
 use fmi_export::testing::toy::{self, FORCED, K, STEPS, U, Y};
 use fmi_export::testing::{Recorder, callbacks};
 use fmi_export::types::*;
@@ -232,24 +233,6 @@ fn make_call(f: &Fmu, call: Call) -> Fmi2Status {
             Call::GetStringStatus => fmi2GetStringStatus(c, FMI2_DO_STEP_STATUS, &mut string),
         }
     }
-}
-
-/// Calls that are refused in every state by this FMU's capability flags, whatever the table says.
-fn unsupported(call: Call) -> bool {
-    matches!(
-        call,
-        Call::GetDirectionalDerivative
-            | Call::SetRealInputDerivatives
-            | Call::GetRealOutputDerivatives
-    )
-}
-
-/// Calls that answer fmi2Discard where allowed (status kinds this FMU does not have).
-fn discards(call: Call) -> bool {
-    matches!(
-        call,
-        Call::GetStatus | Call::GetIntegerStatus | Call::GetStringStatus
-    )
 }
 
 #[test]
