@@ -478,6 +478,49 @@ def exported_symbols(fmu_path, model_identifier: str) -> dict[str, str]:
     return syms
 
 
+def assert_exports_exactly_fmi2_cs(fmu_path, model_identifier: str) -> None:
+    """The binary defines the 34 FMI 2.0 CS functions as text symbols and no other fmi2 one."""
+    syms = exported_symbols(fmu_path, model_identifier)
+    fmi2_T = {s for s, t in syms.items() if s.startswith("fmi2") and t == "T"}
+    fmi2_any = {s for s in syms if s.startswith("fmi2")}
+    assert fmi2_T == FMI2_CS_EXPORTS, (
+        f"missing: {sorted(FMI2_CS_EXPORTS - fmi2_T)}, extra: {sorted(fmi2_T - FMI2_CS_EXPORTS)}")
+    assert fmi2_any == fmi2_T, f"fmi2 symbols not of type T: {sorted(fmi2_any - fmi2_T)}"
+
+
+def assert_cs_interface(fmu_path, model_identifier: str, reals: dict, **approx):
+    """What both FMUs' descriptions must say: FMI 2.0 Co-Simulation only, the capability flags,
+    the default experiment, the Real variables `reals` ({name: (causality, variability, start
+    or None)}, starts compared with pytest.approx(**approx)) and the documentation in the
+    archive. Returns the model description and its variables by name."""
+    import zipfile
+
+    import pytest
+
+    md = read_model_description(str(fmu_path))
+    assert md.fmiVersion == "2.0" and md.modelExchange is None
+    cs = md.coSimulation
+    assert cs.modelIdentifier == model_identifier
+    assert cs.canHandleVariableCommunicationStepSize
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert cs.canNotUseMemoryManagementFunctions
+    de = md.defaultExperiment
+    assert float(de.startTime) == 0.0 and float(de.stopTime) == 20.0
+    assert float(de.stepSize) == 0.001
+    v = {sv.name: sv for sv in md.modelVariables}
+    for name, (caus, var, start) in reals.items():
+        assert name in v, name
+        sv = v[name]
+        assert sv.type == "Real", name
+        assert sv.causality == caus, (name, sv.causality)
+        assert sv.variability == var, (name, sv.variability)
+        if start is not None:
+            assert float(sv.start) == pytest.approx(start, **approx), name
+    with zipfile.ZipFile(fmu_path) as z:
+        assert "documentation/index.html" in z.namelist()
+    return md, v
+
+
 # ---------------------------------------------------------------------------
 # open-loop replays of the controller (FMU and reference)
 # ---------------------------------------------------------------------------

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import zipfile
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 import reference as R
-from cosim import (CTRL_OUT, FMI2_CS_EXPORTS, FMUInstance, exported_symbols,
+from cosim import (CTRL_OUT, FMUInstance, assert_cs_interface, assert_exports_exactly_fmi2_cs,
                    inputs_from_record, replay_controller, replay_reference)
 from metrics import REPORT
 
@@ -55,44 +54,17 @@ def test_validate_fmu(controller_fmu):
 
 
 def test_exports_exactly_the_34_functions(controller_fmu):
-    syms = exported_symbols(controller_fmu, "CraneController")
-    fmi2_T = {s for s, t in syms.items() if s.startswith("fmi2") and t == "T"}
-    fmi2_any = {s for s in syms if s.startswith("fmi2")}
-    assert fmi2_T == FMI2_CS_EXPORTS, (
-        f"missing: {sorted(FMI2_CS_EXPORTS - fmi2_T)}, extra: {sorted(fmi2_T - FMI2_CS_EXPORTS)}")
-    assert fmi2_any == fmi2_T, f"fmi2 symbols not of type T: {sorted(fmi2_any - fmi2_T)}"
+    assert_exports_exactly_fmi2_cs(controller_fmu, "CraneController")
 
 
 def test_interface(controller_fmu):
-    from fmpy import read_model_description
-    md = read_model_description(str(controller_fmu))
-    assert md.fmiVersion == "2.0"
-    assert md.modelExchange is None
-    cs = md.coSimulation
-    assert cs.modelIdentifier == "CraneController"
-    assert cs.canHandleVariableCommunicationStepSize
-    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
-    assert cs.canNotUseMemoryManagementFunctions
-    de = md.defaultExperiment
-    assert float(de.startTime) == 0.0 and float(de.stopTime) == 20.0
-    assert float(de.stepSize) == 0.001
-    v = {sv.name: sv for sv in md.modelVariables}
-    for name, (caus, var, start) in INTERFACE_REALS.items():
-        assert name in v, name
-        sv = v[name]
-        assert sv.type == "Real", name
-        assert sv.causality == caus, (name, sv.causality)
-        assert sv.variability == var, (name, sv.variability)
-        if start is not None:
-            assert float(sv.start) == pytest.approx(start, abs=1e-4), name
+    _, v = assert_cs_interface(controller_fmu, "CraneController", INTERFACE_REALS, abs=1e-4)
     for name, start in INTERFACE_INTEGERS.items():
         sv = v[name]
         assert sv.type == "Integer" and sv.causality == "parameter"
         assert int(sv.start) == start
     for name in ("F", "phi_d_hat", "d_hat"):
         assert v[name].initial in (None, "calculated")
-    with zipfile.ZipFile(controller_fmu) as z:
-        assert "documentation/index.html" in z.namelist()
 
 
 def test_wrong_guid_fails_cleanly(controller_fmu):

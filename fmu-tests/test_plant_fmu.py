@@ -4,7 +4,6 @@ integrated with solve_ivp DOP853 (rtol = atol = 1e-12)."""
 from __future__ import annotations
 
 import math
-import zipfile
 from dataclasses import replace
 
 import numpy as np
@@ -14,7 +13,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 import reference as R
-from cosim import FMI2_CS_EXPORTS, PLANT_OUT, FMUInstance, drive_plant, exported_symbols
+from cosim import (PLANT_OUT, FMUInstance, assert_cs_interface, assert_exports_exactly_fmi2_cs,
+                   drive_plant)
 from metrics import REPORT
 
 INTERFACE_REALS = {
@@ -40,41 +40,16 @@ def test_validate_fmu(plant_fmu):
 
 
 def test_exports_exactly_the_34_functions(plant_fmu):
-    syms = exported_symbols(plant_fmu, "CranePlant")
-    fmi2_T = {s for s, t in syms.items() if s.startswith("fmi2") and t == "T"}
-    fmi2_any = {s for s in syms if s.startswith("fmi2")}
-    assert fmi2_T == FMI2_CS_EXPORTS, (
-        f"missing: {sorted(FMI2_CS_EXPORTS - fmi2_T)}, extra: {sorted(fmi2_T - FMI2_CS_EXPORTS)}")
-    assert fmi2_any == fmi2_T, f"fmi2 symbols not of type T: {sorted(fmi2_any - fmi2_T)}"
+    assert_exports_exactly_fmi2_cs(plant_fmu, "CranePlant")
 
 
 def test_interface(plant_fmu, controller_fmu):
-    md = read_model_description(str(plant_fmu))
-    assert md.fmiVersion == "2.0" and md.modelExchange is None
-    cs = md.coSimulation
-    assert cs.modelIdentifier == "CranePlant"
-    assert cs.canHandleVariableCommunicationStepSize
-    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
-    assert cs.canNotUseMemoryManagementFunctions
-    de = md.defaultExperiment
-    assert float(de.startTime) == 0.0 and float(de.stopTime) == 20.0
-    assert float(de.stepSize) == 0.001
-    v = {sv.name: sv for sv in md.modelVariables}
-    for name, (caus, var, start) in INTERFACE_REALS.items():
-        assert name in v, name
-        sv = v[name]
-        assert sv.type == "Real", name
-        assert sv.causality == caus, (name, sv.causality)
-        assert sv.variability == var, (name, sv.variability)
-        if start is not None:
-            assert float(sv.start) == pytest.approx(start, rel=1e-12, abs=1e-15), name
+    md, v = assert_cs_interface(plant_fmu, "CranePlant", INTERFACE_REALS, rel=1e-12, abs=1e-15)
     sv = v["disturbance"]
     assert sv.type == "Integer" and sv.causality == "parameter" and int(sv.start) == 0
     sv = v["disturbance_hold"]
     assert sv.type == "Integer" and sv.causality == "parameter" and sv.variability == "fixed"
     assert int(sv.start) == 0 and int(sv.min) == 0 and int(sv.max) == 1
-    with zipfile.ZipFile(plant_fmu) as z:
-        assert "documentation/index.html" in z.namelist()
     assert read_model_description(str(controller_fmu)).guid != md.guid
 
 
