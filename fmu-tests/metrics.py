@@ -74,6 +74,20 @@ SPEC_TOL = dict(tr=0.03, theta_max=0.03, theta_res=0.01, e_max=0.003, F_max=0.2,
                 phi_err_max=0.0005)
 SPEC_TOL_PHI_G22 = 0.002
 
+# the plant's disturbance_hold
+HELD, CONTINUOUS = 1, 0
+
+# The SPEC_EQUATIONS cells checked as stated, as (hold, scenario, metric): with d
+# held every cell, with d continuous every cell but G2.2 phi_err_max (which the
+# tests compare with the held run instead).
+EQUATIONS_CELLS = [
+    (hold, sc, m)
+    for hold in (HELD, CONTINUOUS)
+    for sc in ("G1", "G2.1", "G2.2")
+    for m in ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max")
+    if (hold, sc, m) != (CONTINUOUS, "G2.2", "phi_err_max")
+]
+
 # published Table 1 (None: no value in the paper)
 PAPER_TABLE1 = {
     "G1": dict(tr=8.67, theta_max=15.05, theta_res=0.38, e_max=0.04, F_max=70.43,

@@ -20,11 +20,10 @@ import math
 import pytest
 
 from cosim import reference_scenario, run_scenario
-from metrics import (PAPER_TABLE1, REPORT, SPEC_EDC_G1, SPEC_EQUATIONS, SPEC_PSCDC_G1,
-                     SPEC_THEORY_G1, SPEC_TOL, SPEC_TOL_PHI_G22, diff_row, metrics,
-                     table_header, table_row)
+from metrics import (CONTINUOUS, EQUATIONS_CELLS, HELD, PAPER_TABLE1, REPORT, SPEC_EDC_G1,
+                     SPEC_EQUATIONS, SPEC_PSCDC_G1, SPEC_THEORY_G1, SPEC_TOL, SPEC_TOL_PHI_G22,
+                     diff_row, metrics, table_header, table_row)
 
-HELD, CONTINUOUS = 1, 0
 HOLDS = [pytest.param(HELD, id="hold1"), pytest.param(CONTINUOUS, id="hold0")]
 
 RUNS = {
@@ -100,13 +99,7 @@ def runs(controller_fmu, plant_fmu):
 
 # hold = 1: every cell as stated; hold = 0: every cell but G2.2 phi_err_max
 # (see test_g22_continuous_vs_held).
-_cases = []
-for _hold in (HELD, CONTINUOUS):
-    for _sc in ("G1", "G2.1", "G2.2"):
-        for _m in ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max"):
-            if (_hold, _sc, _m) == (CONTINUOUS, "G2.2", "phi_err_max"):
-                continue
-            _cases.append(pytest.param(_hold, _sc, _m, id=f"hold{_hold}-{_sc}-{_m}"))
+_cases = [pytest.param(h, sc, m, id=f"hold{h}-{sc}-{m}") for h, sc, m in EQUATIONS_CELLS]
 
 
 @pytest.mark.parametrize("hold,scenario,metric", _cases)

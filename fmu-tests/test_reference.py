@@ -27,12 +27,11 @@ import numpy as np
 import pytest
 
 import reference as R
-from metrics import (PAPER_TABLE1, REPORT, SPEC_EDC_G1, SPEC_EQUATIONS, SPEC_PSCDC_G1,
-                     SPEC_THEORY_G1, SPEC_TOL, SPEC_TOL_PHI_G22, diff_row, metrics,
-                     table_header, table_row)
+from metrics import (CONTINUOUS, EQUATIONS_CELLS, HELD, PAPER_TABLE1, REPORT, SPEC_EDC_G1,
+                     SPEC_EQUATIONS, SPEC_PSCDC_G1, SPEC_THEORY_G1, SPEC_TOL, SPEC_TOL_PHI_G22,
+                     diff_row, metrics, table_header, table_row)
 
 H = 1e-3
-HELD, CONTINUOUS = 1, 0
 HOLD_NAME = {HELD: "d held", CONTINUOUS: "d continuous"}
 
 # ---------------------------------------------------------------------------
@@ -96,13 +95,7 @@ def _report():
 # stated. With d continuous (hold = 0) so must every cell except G2.2
 # phi_err_max (0.22548, outside 0.2234 +- 0.002), which is checked against the
 # held run by test_g22_continuous_differs_from_held instead.
-_cases = []
-for _hold in (HELD, CONTINUOUS):
-    for _sc in ("G1", "G2.1", "G2.2"):
-        for _m in ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max"):
-            if (_hold, _sc, _m) == (CONTINUOUS, "G2.2", "phi_err_max"):
-                continue
-            _cases.append(pytest.param(_hold, _sc, _m, id=f"hold{_hold}-{_sc}-{_m}"))
+_cases = [pytest.param(h, sc, m, id=f"hold{h}-{sc}-{m}") for h, sc, m in EQUATIONS_CELLS]
 
 
 @pytest.mark.parametrize("hold,scenario,metric", _cases)
