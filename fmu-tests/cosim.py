@@ -147,6 +147,7 @@ class FMUInstance:
         self._raw_get = _GetRealT(("fmi2GetReal", dll))
         self._raw_set = _GetRealT(("fmi2SetReal", dll))
         self._raw_step = _DoStepT(("fmi2DoStep", dll))
+        self._vr_arrays = []  # the arrays raw_calls gave out the addresses of
 
     # -- life cycle -------------------------------------------------------
     def setup(self, start: float = 0.0, stop: float | None = None,
@@ -256,6 +257,16 @@ class FMUInstance:
                 raise TypeError(f"{n} is not Real")
         return (c_uint * len(names))(*[self.vr[n] for n in names])
 
+    def raw_calls(self, inputs, outputs):
+        """What a hot loop needs to call this instance as a C master would, to unpack into
+        locals: the addresses of value-reference arrays for the Real `inputs` and `outputs`
+        (kept alive by the instance), the component, and raw fmi2SetReal, fmi2DoStep and
+        fmi2GetReal."""
+        vin, vout = self.vr_array(inputs), self.vr_array(outputs)
+        self._vr_arrays.append((vin, vout))
+        return (ctypes.addressof(vin), ctypes.addressof(vout), self.component,
+                self._raw_set, self._raw_step, self._raw_get)
+
     def messages(self, min_status: int = 0) -> list[str]:
         return [m for s, _, m in self.log if s >= min_status]
 
@@ -314,22 +325,13 @@ def run_closed_loop(controller_params, plant_params, h: float = 1e-3,
 
         P = np.zeros((n + 1, len(PLANT_OUT)))
         C = np.zeros((n + 1, len(CTRL_OUT)))
-        p_out = plant.vr_array(PLANT_OUT)
-        c_in = ctrl.vr_array(CTRL_IN)
-        c_out = ctrl.vr_array(CTRL_OUT)
-        p_in = plant.vr_array(("F",))
-        a_pout = ctypes.addressof(p_out)
-        a_cin = ctypes.addressof(c_in)
-        a_cout = ctypes.addressof(c_out)
-        a_pin = ctypes.addressof(p_in)
+        a_cin, a_cout, cc, cset, cstep, cget = ctrl.raw_calls(CTRL_IN, CTRL_OUT)
+        a_pin, a_pout, pc, pset, pstep, pget = plant.raw_calls(("F",), PLANT_OUT)
         pbase = P.ctypes.data
         cbase = C.ctypes.data
         prow = 8 * len(PLANT_OUT)
         crow = 8 * len(CTRL_OUT)
         npo, nci, nco = len(PLANT_OUT), len(CTRL_IN), len(CTRL_OUT)
-        pc, cc = plant.component, ctrl.component
-        pget, pset, pstep = plant._raw_get, plant._raw_set, plant._raw_step
-        cget, cset, cstep = ctrl._raw_get, ctrl._raw_set, ctrl._raw_step
 
         def fail(who, what, k, st):
             inst = plant if who == "plant" else ctrl
@@ -539,11 +541,7 @@ def replay_controller(fmu_path, params, U: np.ndarray, ts: np.ndarray, hs: np.nd
     inst = FMUInstance(fmu_path, instance_name=instance_name)
     try:
         inst.initialize(_as_dict(params), dict(zip(REPLAY_IN, U[0])), start=float(ts[0]))
-        vin = inst.vr_array(REPLAY_IN)
-        vout = inst.vr_array(CTRL_OUT)
-        a_in, a_out = ctypes.addressof(vin), ctypes.addressof(vout)
-        comp = inst.component
-        get, set_, step = inst._raw_get, inst._raw_set, inst._raw_step
+        a_in, a_out, comp, set_, step, get = inst.raw_calls(REPLAY_IN, CTRL_OUT)
         ub, ob = U.ctypes.data, out.ctypes.data
         ni, no = len(REPLAY_IN), len(CTRL_OUT)
         for k in range(n):
@@ -589,11 +587,7 @@ def drive_plant(fmu_path, params, F_steps, h: float, d_ext: float | None = None,
         if d_ext is not None:
             inputs["d_ext"] = d_ext
         inst.initialize(_as_dict(params), inputs, stop=stop_time)
-        vo = inst.vr_array(PLANT_OUT)
-        vi = inst.vr_array(("F",))
-        a_o, a_i = ctypes.addressof(vo), ctypes.addressof(vi)
-        comp = inst.component
-        get, set_, step = inst._raw_get, inst._raw_set, inst._raw_step
+        a_i, a_o, comp, set_, step, get = inst.raw_calls(("F",), PLANT_OUT)
         ob, fb = out.ctypes.data, F.ctypes.data
         no = len(PLANT_OUT)
         for k in range(n + 1):

@@ -34,8 +34,6 @@ Coupling conventions (read from the tools' sources and checked by the tests):
 
 from __future__ import annotations
 
-import ctypes
-
 import numpy as np
 
 import cosim
@@ -72,13 +70,8 @@ def fmpy_ssp_loop(controller_params: dict, plant_params: dict, h: float, t_end: 
         u_p = np.zeros(1)
         y_c = np.zeros(len(CTRL_OUT))
         y_p = np.zeros(len(PLANT_OUT))
-        c_in, c_out = ctrl.vr_array(CTRL_IN), ctrl.vr_array(CTRL_OUT)
-        p_in, p_out = plant.vr_array(("F",)), plant.vr_array(PLANT_OUT)
-        a_cin, a_cout = ctypes.addressof(c_in), ctypes.addressof(c_out)
-        a_pin, a_pout = ctypes.addressof(p_in), ctypes.addressof(p_out)
-        cc, pc = ctrl.component, plant.component
-        cget, cset, cstep = ctrl._raw_get, ctrl._raw_set, ctrl._raw_step
-        pget, pset, pstep = plant._raw_get, plant._raw_set, plant._raw_step
+        a_cin, a_cout, cc, cset, cstep, cget = ctrl.raw_calls(CTRL_IN, CTRL_OUT)
+        a_pin, a_pout, pc, pset, pstep, pget = plant.raw_calls(("F",), PLANT_OUT)
         b_uc, b_up, b_yc, b_yp = (u_c.ctypes.data, u_p.ctypes.data, y_c.ctypes.data,
                                   y_p.ctypes.data)
         rows = []
@@ -127,13 +120,8 @@ def libcosim_loop(controller_params: dict, plant_params: dict, n_steps: int, ste
         y_p = np.array(plant.get_reals(PLANT_OUT))
         ctrl.initialize(controller_params, dict(zip(CTRL_IN, y_p[:len(CTRL_IN)])))
         y_c = np.array(ctrl.get_reals(CTRL_OUT))
-        c_in, c_out = ctrl.vr_array(CTRL_IN), ctrl.vr_array(CTRL_OUT)
-        p_in, p_out = plant.vr_array(("F",)), plant.vr_array(PLANT_OUT)
-        a_cin, a_cout = ctypes.addressof(c_in), ctypes.addressof(c_out)
-        a_pin, a_pout = ctypes.addressof(p_in), ctypes.addressof(p_out)
-        cc, pc = ctrl.component, plant.component
-        cget, cset, cstep = ctrl._raw_get, ctrl._raw_set, ctrl._raw_step
-        pget, pset, pstep = plant._raw_get, plant._raw_set, plant._raw_step
+        a_cin, a_cout, cc, cset, cstep, cget = ctrl.raw_calls(CTRL_IN, CTRL_OUT)
+        a_pin, a_pout, pc, pset, pstep, pget = plant.raw_calls(("F",), PLANT_OUT)
         P = np.zeros((n_steps, len(PLANT_OUT)))
         C = np.zeros((n_steps, len(CTRL_OUT)))
         u_p = np.zeros(1)
