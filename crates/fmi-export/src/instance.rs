@@ -45,6 +45,13 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
         log: &mut Logger,
     ) -> Result<(), Reject>;
 
+    /// Checks a state decoded by `fmi2DeSerializeFMUstate` before it is accepted. The blob's
+    /// checksum catches accidents, not a crafted state whose parameters no initialization
+    /// validated; a model whose fixed setup could be invalid says why here.
+    fn check_restored(&self) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Advances from `t` to `t + h` (h > 0, already checked). On `Err` neither `self` nor `vars`
     /// may have changed. Must not allocate.
     fn do_step(
@@ -542,12 +549,16 @@ impl<M: Model> Instance<M> {
 
     /// Parses and validates a serialized state; nothing is changed if any check fails.
     pub fn deserialize_state(&mut self, blob: &[u8]) -> Result<Core<M>, Reject> {
-        match decode_blob::<M>(blob) {
-            Ok(core) => Ok(core),
-            Err(why) => Err(self
-                .logger
-                .error(format_args!("fmi2DeSerializeFMUstate: {why}"))),
-        }
+        let core = decode_blob::<M>(blob).map_err(|why| {
+            self.logger
+                .error(format_args!("fmi2DeSerializeFMUstate: {why}"))
+        })?;
+        core.model.check_restored().map_err(|why| {
+            self.logger.error(format_args!(
+                "fmi2DeSerializeFMUstate: the state is not one this FMU can be in: {why}"
+            ))
+        })?;
+        Ok(core)
     }
 
     /// Wraps a decoded core as a snapshot, reusing `reuse` if given.

@@ -187,6 +187,26 @@ impl Model for CranePlant {
         Ok(())
     }
 
+    fn check_restored(&self) -> Result<(), String> {
+        let finite = self.state.iter().all(|v| v.is_finite());
+        if !finite || self.state[2].abs() >= std::f64::consts::FRAC_PI_2 {
+            return Err(format!(
+                "plant state {:?} is not finite or beyond 90 degrees",
+                self.state
+            ));
+        }
+        let (rtol, atol) = (self.integrator.rtol, self.integrator.atol);
+        if !(rtol > 0.0 && rtol <= RTOL_MAX && atol > 0.0 && atol <= RTOL_MAX) {
+            return Err(format!(
+                "integrator tolerances rtol {rtol:?}, atol {atol:?} are out of (0, {RTOL_MAX}]"
+            ));
+        }
+        match &self.setup {
+            Some(setup) => setup.params.validate().map_err(|e| e.to_string()),
+            None => Ok(()),
+        }
+    }
+
     fn do_step(
         &mut self,
         vars: &mut Variables,
@@ -240,3 +260,33 @@ impl Model for CranePlant {
 }
 
 fmi_export::export_fmi2_cs!(crate::CranePlant);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn restored_states_with_invalid_setup_are_refused() {
+        assert_eq!(CranePlant::new().check_restored(), Ok(()));
+        let mut bad = CranePlant::new();
+        bad.setup = Some(Setup {
+            params: PlantParams {
+                cable_length: -1.0,
+                ..PlantParams::default()
+            },
+            profile: Profile::G1,
+            hold: false,
+        });
+        assert!(
+            bad.check_restored()
+                .unwrap_err()
+                .contains("parameter l = -1")
+        );
+        let mut loose = CranePlant::new();
+        loose.integrator.rtol = 0.5;
+        assert!(loose.check_restored().unwrap_err().contains("rtol"));
+        let mut tipped = CranePlant::new();
+        tipped.state[2] = 2.0;
+        assert!(tipped.check_restored().unwrap_err().contains("90 degrees"));
+    }
+}
