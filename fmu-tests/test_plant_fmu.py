@@ -94,10 +94,13 @@ def _check_d(d_fmu, profile, t, d_ext=0.0):
                            f"reference {exact[bad[0]]!r}")
 
 
-@pytest.mark.parametrize("profile", [0, 1, 2, 3], ids=["none", "G1", "G2.1", "G2.2"])
-def test_random_force_vs_dop853(plant_fmu, profile):
+def _random_force_vs_dop853(plant_fmu, profile, hold):
+    """The FMU and the DOP853 reference plant under the same random force; checks x, theta,
+    d and phi_d from the FMU's own outputs. Returns the FMU's outputs, the reference's, the
+    force, the parameters and max |x err|."""
     F = _random_force()
-    pp = R.PlantParams(m=12.0 if profile <= 1 else 16.0, disturbance=profile)
+    pp = R.PlantParams(m=12.0 if profile <= 1 else 16.0, disturbance=profile,
+                       disturbance_hold=hold)
     out = drive_plant(plant_fmu, R.params_dict(pp), F, H_RANDOM)
     Y = R.ivp_simulate(F, H_RANDOM, pp)
     t = np.arange(len(out)) * H_RANDOM
@@ -105,7 +108,10 @@ def test_random_force_vs_dop853(plant_fmu, profile):
     eth = np.max(np.abs(out[:, 2] - Y[:, 2]))
     exd = np.max(np.abs(out[:, 1] - Y[:, 1]))
     ethd = np.max(np.abs(out[:, 3] - Y[:, 3]))
-    REPORT.setdefault("plant FMU vs DOP853, random force, h = 10 ms, 20 s", []).append(
+    title = "plant FMU vs DOP853, random force, h = 10 ms, 20 s"
+    if hold:
+        title += f", disturbance_hold = {hold}"
+    REPORT.setdefault(title, []).append(
         f"disturbance {profile}: max|dx| {ex:.2e} m  max|dx'| {exd:.2e}  "
         f"max|dtheta| {eth:.2e} rad  max|dtheta'| {ethd:.2e}")
     assert ex < 1e-6, f"max |x err| {ex:.3e}"
@@ -115,6 +121,13 @@ def test_random_force_vs_dop853(plant_fmu, profile):
     th = out[:, 2]
     phi = -out[:, 4] * np.cos(th) / ((pp.M + pp.m * np.sin(th) ** 2) * pp.l)
     np.testing.assert_allclose(out[:, 5], phi, rtol=1e-12, atol=1e-15)
+    return out, Y, F, pp, ex
+
+
+@pytest.mark.parametrize("profile", [0, 1, 2, 3], ids=["none", "G1", "G2.1", "G2.2"])
+def test_random_force_vs_dop853(plant_fmu, profile):
+    out, Y, _, pp, _ = _random_force_vs_dop853(plant_fmu, profile, hold=0)
+    t = np.arange(len(out)) * H_RANDOM
     d_ref, _, _, near = _expected_d(profile, t)
     phi_ref = np.array([R.phi_d_true(d, th_, pp.M, pp.m, pp.l) for d, th_ in zip(d_ref, Y[:, 2])])
     assert np.all((np.abs(out[:, 5] - phi_ref) < 1e-9) | near)
@@ -126,26 +139,7 @@ def test_random_force_vs_dop853_held(plant_fmu, profile):
     step [t_k, t_k + h]; the reference plant does the same (reference.ivp_step).
     Same force and bounds as the continuous test above. The outputs d and phi_d
     are still the profile's value at the communication point."""
-    F = _random_force()
-    pp = R.PlantParams(m=12.0 if profile <= 1 else 16.0, disturbance=profile,
-                       disturbance_hold=1)
-    out = drive_plant(plant_fmu, R.params_dict(pp), F, H_RANDOM)
-    Y = R.ivp_simulate(F, H_RANDOM, pp)
-    t = np.arange(len(out)) * H_RANDOM
-    ex = np.max(np.abs(out[:, 0] - Y[:, 0]))
-    eth = np.max(np.abs(out[:, 2] - Y[:, 2]))
-    exd = np.max(np.abs(out[:, 1] - Y[:, 1]))
-    ethd = np.max(np.abs(out[:, 3] - Y[:, 3]))
-    REPORT.setdefault("plant FMU vs DOP853, random force, h = 10 ms, 20 s, disturbance_hold = 1",
-                      []).append(
-        f"disturbance {profile}: max|dx| {ex:.2e} m  max|dx'| {exd:.2e}  "
-        f"max|dtheta| {eth:.2e} rad  max|dtheta'| {ethd:.2e}")
-    assert ex < 1e-6, f"max |x err| {ex:.3e}"
-    assert eth < 1e-7, f"max |theta err| {eth:.3e}"
-    _check_d(out[:, 4], profile, t)
-    th = out[:, 2]
-    phi = -out[:, 4] * np.cos(th) / ((pp.M + pp.m * np.sin(th) ** 2) * pp.l)
-    np.testing.assert_allclose(out[:, 5], phi, rtol=1e-12, atol=1e-15)
+    out, _, F, pp, ex = _random_force_vs_dop853(plant_fmu, profile, hold=1)
     if profile != 0:
         # holding is not a no-op: the continuous plant ends elsewhere
         cont = drive_plant(plant_fmu, R.params_dict(replace(pp, disturbance_hold=0)), F,
