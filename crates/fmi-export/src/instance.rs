@@ -295,110 +295,94 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), Reject> {
-        // Refuse unknown references before refreshing: a refused call changes nothing.
-        check_known(
-            &mut self.logger,
-            "fmi2GetReal",
-            self.core.vars.reals().len(),
-            vrs,
-        )?;
-        self.refresh_outputs()?;
-        get(
-            &mut self.logger,
-            "fmi2GetReal",
-            self.core.vars.reals(),
-            vrs,
-            out,
-            |v| v,
-        )
+        self.read("fmi2GetReal", Variables::reals, vrs, out, |v| v)
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Reject> {
-        // Refuse unknown references before refreshing: a refused call changes nothing.
-        check_known(
-            &mut self.logger,
-            "fmi2GetInteger",
-            self.core.vars.integers().len(),
-            vrs,
-        )?;
-        self.refresh_outputs()?;
-        get(
-            &mut self.logger,
-            "fmi2GetInteger",
-            self.core.vars.integers(),
-            vrs,
-            out,
-            |v| v,
-        )
+        self.read("fmi2GetInteger", Variables::integers, vrs, out, |v| v)
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Reject> {
-        // Refuse unknown references before refreshing: a refused call changes nothing.
-        check_known(
-            &mut self.logger,
-            "fmi2GetBoolean",
-            self.core.vars.booleans().len(),
-            vrs,
-        )?;
-        self.refresh_outputs()?;
-        get(
-            &mut self.logger,
-            "fmi2GetBoolean",
-            self.core.vars.booleans(),
-            vrs,
-            out,
-            i32::from,
-        )
+        self.read("fmi2GetBoolean", Variables::booleans, vrs, out, i32::from)
     }
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), Reject> {
-        let (core, log) = (&mut self.core, &mut self.logger);
-        let store = core.vars.reals_mut();
-        set(
-            log,
+        let info = M::info().reals;
+        self.write(
             "fmi2SetReal",
-            M::info().reals,
-            core.state,
-            store,
+            info,
+            Variables::reals_mut,
             vrs,
             values,
             |v| v,
-        )?;
-        core.outputs_dirty = true;
-        Ok(())
+        )
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), Reject> {
-        let (core, log) = (&mut self.core, &mut self.logger);
-        let store = core.vars.integers_mut();
-        set(
-            log,
+        let info = M::info().integers;
+        self.write(
             "fmi2SetInteger",
-            M::info().integers,
-            core.state,
-            store,
+            info,
+            Variables::integers_mut,
             vrs,
             values,
             |v| v,
-        )?;
-        core.outputs_dirty = true;
-        Ok(())
+        )
     }
 
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), Reject> {
-        let (core, log) = (&mut self.core, &mut self.logger);
-        let store = core.vars.booleans_mut();
-        set(
-            log,
+        let info = M::info().booleans;
+        self.write(
             "fmi2SetBoolean",
-            M::info().booleans,
-            core.state,
-            store,
+            info,
+            Variables::booleans_mut,
             vrs,
             values,
             |v| v != 0,
-        )?;
-        core.outputs_dirty = true;
+        )
+    }
+
+    /// The get functions: unknown references are refused before the outputs are refreshed, so
+    /// a refused call changes nothing.
+    fn read<T: Copy, O>(
+        &mut self,
+        call: &str,
+        select: fn(&Variables) -> &[T],
+        vrs: &[u32],
+        out: &mut [O],
+        convert: impl Fn(T) -> O,
+    ) -> Result<(), Reject> {
+        let len = select(&self.core.vars).len();
+        if let Some(vr) = vrs.iter().find(|vr| **vr as usize >= len) {
+            return Err(self.logger.error(format_args!(
+                "{call}: unknown value reference {vr} (this FMU has {len} of this type)"
+            )));
+        }
+        self.refresh_outputs()?;
+        let store = select(&self.core.vars);
+        for (vr, o) in vrs.iter().zip(out.iter_mut()) {
+            *o = convert(store[*vr as usize]);
+        }
+        Ok(())
+    }
+
+    /// The set functions: every reference is checked before anything is written, so a refused
+    /// call changes nothing.
+    fn write<T, I: Copy, V>(
+        &mut self,
+        call: &str,
+        info: &[crate::info::VariableInfo<T>],
+        select: fn(&mut Variables) -> &mut [V],
+        vrs: &[u32],
+        values: &[I],
+        convert: impl Fn(I) -> V,
+    ) -> Result<(), Reject> {
+        check_all_settable(&mut self.logger, call, info, self.core.state, vrs)?;
+        let store = select(&mut self.core.vars);
+        for (vr, v) in vrs.iter().zip(values) {
+            store[*vr as usize] = convert(*v);
+        }
+        self.core.outputs_dirty = true;
         Ok(())
     }
 
@@ -655,57 +639,6 @@ fn fnv1a(data: &[u8]) -> u64 {
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     h
-}
-
-fn get<T: Copy, O>(
-    log: &mut Logger,
-    call: &str,
-    store: &[T],
-    vrs: &[u32],
-    out: &mut [O],
-    convert: impl Fn(T) -> O,
-) -> Result<(), Reject> {
-    for (vr, o) in vrs.iter().zip(out.iter_mut()) {
-        match store.get(*vr as usize) {
-            Some(v) => *o = convert(*v),
-            None => {
-                return Err(log.error(format_args!(
-                    "{call}: unknown value reference {vr} (this FMU has {} of this type)",
-                    store.len()
-                )));
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Refuses the first unknown reference (with the message `get` would log).
-fn check_known(log: &mut Logger, call: &str, len: usize, vrs: &[u32]) -> Result<(), Reject> {
-    match vrs.iter().find(|vr| **vr as usize >= len) {
-        None => Ok(()),
-        Some(vr) => Err(log.error(format_args!(
-            "{call}: unknown value reference {vr} (this FMU has {len} of this type)"
-        ))),
-    }
-}
-
-/// Writes `values` after checking every reference, so a refused call changes nothing.
-#[allow(clippy::too_many_arguments)]
-fn set<T, I: Copy, V>(
-    log: &mut Logger,
-    call: &str,
-    info: &[crate::info::VariableInfo<T>],
-    state: State,
-    store: &mut [V],
-    vrs: &[u32],
-    values: &[I],
-    convert: impl Fn(I) -> V,
-) -> Result<(), Reject> {
-    check_all_settable(log, call, info, state, vrs)?;
-    for (vr, v) in vrs.iter().zip(values) {
-        store[*vr as usize] = convert(*v);
-    }
-    Ok(())
 }
 
 /// Checks every reference before anything is written.
