@@ -117,6 +117,10 @@
       <Integer start="1" min="1" max="3"/></ScalarVariable>
     <!-- 35 --><ScalarVariable name="exponent_rule" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="Exponents of mu: 1 = theory (eq. 42, needed by the finite-time proof), 2 = published (xi1 exponent = a3, reproduces the paper's Table 1)">
       <Integer start="1" min="1" max="2"/></ScalarVariable>
+    <!-- 36 --><ScalarVariable name="force_limit" valueReference="33" causality="parameter" variability="fixed" initial="exact" description="Actuator force limit: |F| never exceeds it; the integral of mu stops winding into the limit and the observer is fed the applied force. 0 = no limit (the default)">
+      <Real unit="N" start="0" min="0"/></ScalarVariable>
+    <!-- 37 --><ScalarVariable name="discretization" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="Discretization of the observer: 1 = explicit Euler (the reference algorithm of the paper's equations, unstable for large steps or large observer errors), 2 = implicit and consistent (cannot blow up for any step size; the default)">
+      <Integer start="2" min="1" max="2"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
