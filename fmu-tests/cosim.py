@@ -408,13 +408,17 @@ def run_closed_loop(controller_params, plant_params, h: float = 1e-3,
 def run_scenario(name: str, law: int = reference.LAW_DOBC,
                  exponent_rule: int = reference.RULE_PUBLISHED, h: float = 1e-3,
                  t_end: float = 20.0, coupling: str = "gauss-seidel",
-                 disturbance_hold: int = 0, **kw):
+                 disturbance_hold: int = 0, discretization: int | None = None,
+                 force_limit: float = 0.0, **kw):
     """A paper scenario through the FMUs; returns (record, p_d).
 
     disturbance_hold is passed to the plant FMU's parameter of that name:
     0 = d(t) continuous (the FMU default), 1 = d(t_k) held over each step
-    (what reproduces the spec's "equations" rows and the paper's Table 1)."""
-    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule, disturbance_hold)
+    (what reproduces the spec's "equations" rows and the paper's Table 1).
+    discretization (None = the FMU's default, 2) and force_limit (0 = off) are
+    the controller's parameters of those names."""
+    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule, disturbance_hold,
+                                            discretization, force_limit)
     rec = run_closed_loop(cp, pp, h, t_end, coupling, p_d=p_d, **kw)
     return rec, p_d
 
@@ -422,11 +426,14 @@ def run_scenario(name: str, law: int = reference.LAW_DOBC,
 def reference_scenario(name: str, law: int = reference.LAW_DOBC,
                        exponent_rule: int = reference.RULE_PUBLISHED, h: float = 1e-3,
                        t_end: float = 20.0, coupling: str = "gauss-seidel",
-                       disturbance_hold: int = 0, **kw):
+                       disturbance_hold: int = 0, discretization: int | None = None,
+                       force_limit: float = 0.0, **kw):
     """The same scenario with the pure-Python reference loop; (record, p_d).
-    disturbance_hold as in :func:`run_scenario` (the reference plant holds d
-    exactly like the plant FMU)."""
-    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule, disturbance_hold)
+    disturbance_hold, discretization and force_limit as in :func:`run_scenario`
+    (the reference plant holds d exactly like the plant FMU); further keywords
+    (antiwindup, integrator, ...) go to reference.closed_loop."""
+    cp, pp, p_d = reference.scenario_params(name, law, exponent_rule, disturbance_hold,
+                                            discretization, force_limit)
     rec = reference.closed_loop(cp, pp, h, t_end, p_d, coupling=coupling, **kw)
     return rec, p_d
 
@@ -559,9 +566,10 @@ def replay_controller(fmu_path, params, U: np.ndarray, ts: np.ndarray, hs: np.nd
         inst.close()
 
 
-def replay_reference(params, U: np.ndarray, hs: np.ndarray) -> np.ndarray:
+def replay_reference(params, U: np.ndarray, hs: np.ndarray,
+                     antiwindup: str = "full") -> np.ndarray:
     """reference.Controller stepped with the same inputs and step sizes."""
-    c = reference.Controller(params)
+    c = reference.Controller(params, antiwindup=antiwindup)
     out = np.zeros((len(U), len(CTRL_OUT)))
     for k in range(len(U)):
         o = c.step(*(float(v) for v in U[k]), float(hs[k]))

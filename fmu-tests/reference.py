@@ -5,7 +5,17 @@ Written from ``shared/spec/controller.md`` only (no Rust code was read):
 * :class:`Controller` -- the sampled-data controller of section 5 (DOBC, law 1,
   with ``exponent_rule`` 1 = theory eq. (42) and 2 = published), plus the two
   comparison laws of section 6 (EDC, law 2; PSCDC, law 3) with their
-  ``integral of sin(theta) dt`` state.
+  ``integral of sin(theta) dt`` state. ``discretization`` 1 is the explicit
+  section-5 algorithm (unchanged); 2 (the default, like the FMU) is the
+  implicit consistent observer written from the "Discretization" section of
+  modelDescription/documentation/CraneController.html (its root
+  e* + h fe(e*) = r found by scipy's brentq on |e*| in [0, |r|], not by the
+  FMU's Newton iteration). ``force_limit`` > 0 clamps F with the anti-windup
+  of the "Force limit and anti-windup" section; the ``antiwindup`` argument of
+  :class:`Controller` / :func:`closed_loop` selects 'full' (the documented
+  rule: conditional integration of the integral of mu and the observer fed the
+  input of the applied force), 'integral' (the integral only) or 'none'
+  (plain clamping), for comparisons.
 * The plant: the exact nonlinear model (1)-(2) with optional trolley friction
   ``b_x x' + F_c tanh(x'/v_eps)`` (v_eps = 0.01), the four disturbance
   profiles, the true ``phi_d``; integrated either with scipy ``solve_ivp``
@@ -35,6 +45,8 @@ import numpy as np
 
 LAW_DOBC, LAW_EDC, LAW_PSCDC = 1, 2, 3
 RULE_THEORY, RULE_PUBLISHED = 1, 2
+DISC_EXPLICIT, DISC_IMPLICIT = 1, 2
+ANTIWINDUP = ("full", "integral", "none")
 DIST_NONE, DIST_G1, DIST_G21, DIST_G22 = 0, 1, 2, 3
 
 V_EPS = 0.01  # Coulomb-friction smoothing velocity (m/s)
@@ -69,6 +81,9 @@ class ControllerParams:
     pscdc_kp: float = 1.8
     pscdc_kd: float = 1000.0
     theta_limit: float = math.radians(80.0)  # interface.md: 1.3963 (80 deg)
+    # 1 = explicit (section 5), 2 = implicit consistent (the FMU's default)
+    discretization: int = DISC_IMPLICIT
+    force_limit: float = 0.0  # N; 0 = no limit
 
     def exponents(self):
         """(a1, a2, a3, a4) of the control law (40)."""
@@ -103,7 +118,7 @@ class PlantParams:
     F_c: float = 0.0
 
 
-CONTROLLER_INTEGER_PARAMS = ("law", "exponent_rule")
+CONTROLLER_INTEGER_PARAMS = ("law", "exponent_rule", "discretization")
 PLANT_INTEGER_PARAMS = ("disturbance", "disturbance_hold")
 
 
@@ -156,6 +171,11 @@ class ControllerState:
     I: float = 0.0
     phi_d_hat: float = 0.0
     S: float = 0.0  # integral of sin(theta) dt (EDC / PSCDC)
+    # discretization 2: what the last step's observer predicted and saw
+    b_prev: float = 0.0        # b_{k-1} = -G (u^a + phi_d_hat + 2 theta'^2 tan) at t_{k-1}
+    xi4_prev: float = 0.0      # xi4 at t_{k-1}
+    c_prev: float = 0.0        # cos^2(theta_{k-1}) / g
+    phi_hat_prev: float = 0.0  # phi_d_hat used at t_{k-1}
 
 
 @dataclass
@@ -175,14 +195,27 @@ class Controller:
     state; ``step(inputs, h)`` does steps 1-5 and returns the outputs computed
     at the sample time (before the Euler update), i.e. what the FMU reports
     after ``fmi2DoStep(t_k, h)``.
+
+    ``antiwindup`` (only with ``force_limit`` > 0): 'full' is the FMU's rule
+    (no integration of mu into the saturation, observer fed u^a of the applied
+    F); 'integral' only stops the integral (the observer sees the unsaturated
+    u); 'none' only clamps F.
     """
 
-    def __init__(self, params: ControllerParams | None = None, **kw):
+    def __init__(self, params: ControllerParams | None = None, antiwindup: str = "full",
+                 **kw):
         if params is None:
             params = ControllerParams()
         if kw:
             params = replace(params, **kw)
+        if antiwindup not in ANTIWINDUP:
+            raise ValueError(f"antiwindup {antiwindup!r} not in {ANTIWINDUP}")
+        if params.discretization not in (DISC_EXPLICIT, DISC_IMPLICIT):
+            raise ValueError(f"discretization {params.discretization!r} is not 1 or 2")
+        if not (params.force_limit >= 0.0):
+            raise ValueError(f"force_limit {params.force_limit!r} is not >= 0")
         self.p = params
+        self.antiwindup = antiwindup
         self.a1, self.a2, self.a3, self.a4 = params.exponents()
         self.state = ControllerState()
 
@@ -217,12 +250,15 @@ class Controller:
             else:
                 zeta, e_prev, I, phi_hat = st.zeta, st.e_prev, st.I, st.phi_d_hat
             e = zeta - xi4
-            fe = p.c1d * sig(e, p.a1d) + p.c2d * sig(e, p.a2d)
-            if st.first:
-                e_dot = 0.0
+            if p.discretization == DISC_EXPLICIT:
+                fe = p.c1d * sig(e, p.a1d) + p.c2d * sig(e, p.a2d)
+                if st.first:
+                    e_dot = 0.0
+                else:
+                    e_dot = (e - e_prev) / st.h_prev
+                ed = e_dot + fe
             else:
-                e_dot = (e - e_prev) / st.h_prev
-            ed = e_dot + fe
+                fe = ed = 0.0  # discretization 2 (in step): fe enters only through e*
             mu = (-p.k4 * sig(xi4, self.a4) - p.k3 * sig(xi3, self.a3)
                   - p.k2 * sig(xi2, self.a2) - p.k1 * sig(xi1, self.a1))
             w = xi4 - I
@@ -230,10 +266,28 @@ class Controller:
                  - (cos2 / g) * mu)
             phi_u = -den * l * sec
             F = phi_u * u - m * l * td2 * s - (M + m) * g * tan
+            # force limit: F clamped; sat = +1 / -1 when the command is cut off
+            lim = p.force_limit
+            sat = 0
+            ua = u  # the input the observer is fed (u^a)
+            if lim > 0.0:
+                if F > lim:
+                    sat = 1
+                elif F < -lim:
+                    sat = -1
+                if sat:
+                    F = sat * lim
+                    if self.antiwindup == "full":
+                        ua = (F + m * l * td2 * s + (M + m) * g * tan) / phi_u
+            # conditional integration: no step of I that deepens the saturation
+            hold_I = sat != 0 and self.antiwindup != "none" and sat * mu > 0.0
             out = ControllerOutput(F=F, phi_d_hat=phi_hat, d_hat=phi_hat * phi_u,
                                    w=w, e=e)
-            zeta_dot = -g * sec * sec * (u + phi_hat + 2.0 * td2 * tan) - fe
-            return out, ("dobc", zeta, zeta_dot, phi_hat, ed, I, mu, e)
+            zeta_dot = -g * sec * sec * (ua + phi_hat + 2.0 * td2 * tan) - fe
+            # for discretization 2: b_k and cos^2/g
+            b = -g * sec * sec * (ua + phi_hat + 2.0 * td2 * tan)
+            return out, ("dobc", zeta, zeta_dot, phi_hat, ed, I, mu, e, hold_I, xi4, b,
+                         cos2 / g)
 
         S = 0.0 if st.first else st.S
         grav = m * s * (g * c + l * td2)
@@ -250,6 +304,8 @@ class Controller:
             F = -kp * den * math.tanh(eps) - kd * eps_dot / den - grav
         else:
             raise ControllerError(f"unknown law {p.law}")
+        if p.force_limit > 0.0:
+            F = min(max(F, -p.force_limit), p.force_limit)
         out = ControllerOutput(F=F, phi_d_hat=0.0, d_hat=0.0, w=0.0, e=0.0)
         return out, ("pfl", S, s)
 
@@ -265,10 +321,34 @@ class Controller:
         out, der = self._compute(x, x_dot, theta, theta_dot, p_d, h)
         st = self.state
         if der[0] == "dobc":
-            _, zeta, zeta_dot, phi_hat, ed, I, mu, e = der
-            st.zeta = zeta + h * zeta_dot
-            st.phi_d_hat = phi_hat + h * (self.p.rho_d + self.p.k_d) * sgn(ed)
-            st.I = I + h * mu
+            _, zeta, zeta_dot, phi_hat, ed, I, mu, e, hold_I, xi4, b, c = der
+            p = self.p
+            if p.discretization == DISC_EXPLICIT:
+                # section 5, step 5
+                st.zeta = zeta + h * zeta_dot
+                st.phi_d_hat = phi_hat + h * (p.rho_d + p.k_d) * sgn(ed)
+            else:
+                # 1. implicit Euler of the stiff term, xi4 frozen at xi4_k:
+                #    e* + h fe(e*) = r, r = e_k + h b_k; zeta_{k+1} = xi4_k + e*
+                r = e + h * b
+                st.zeta = xi4 + implicit_observer_root(r, h, p.c1d, p.a1d, p.c2d, p.a2d)
+                # 2. consistent disturbance error: measured change of xi4 over the
+                #    last step against the predicted one, e_d = b_{k-1} - dxi4 / h_{k-1}
+                #    (= (e_k - e_{k-1}) / h_{k-1} + fe*_{k-1});
+                #    phi_tilde = phi_hat_{k-1} + c_{k-1} e_d - phi_hat_k (0 on the first step)
+                if st.first:
+                    phi_tilde = 0.0
+                else:
+                    e_d = st.b_prev - (xi4 - st.xi4_prev) / st.h_prev
+                    phi_tilde = st.phi_hat_prev + st.c_prev * e_d - phi_hat
+                # 3. the set-valued sign, implicitly: a clamp to +-h K
+                hK = h * (p.rho_d + p.k_d)
+                st.phi_d_hat = phi_hat + min(max(phi_tilde, -hK), hK)
+                st.b_prev = b
+                st.xi4_prev = xi4
+                st.c_prev = c
+                st.phi_hat_prev = phi_hat
+            st.I = I if hold_I else I + h * mu
             st.e_prev = e
             st.h_prev = h
         else:
@@ -277,6 +357,53 @@ class Controller:
             st.h_prev = h
         st.first = False
         return out
+
+
+_RTOL_MIN = 4.0 * 2.220446049250313e-16  # the smallest rtol scipy's brentq accepts
+
+
+def implicit_observer_root(r: float, h: float, c1d: float, a1d: float, c2d: float,
+                           a2d: float) -> float:
+    """The unique e* with e* + h (c1d sig(e*)^a1d + c2d sig(e*)^a2d) = r.
+
+    The left side is odd and strictly increasing, so sgn e* = sgn r and
+    y = |e*| in [0, |r|] solves y + h c1d y^a1d + h c2d y^a2d = |r|. Found by
+    scipy.optimize.brentq to full double precision (bracket width <= 4 eps y +
+    1e-300), independently of the FMU's Newton iteration, on the bracket
+    [min_i T_i^-1(|r|/3), min_i T_i^-1(|r|)] of the three terms T_i (at the root
+    no term exceeds |r| and the largest is at least |r|/3); it falls back to
+    [0, |r|] if rounding puts the root outside."""
+    if r == 0.0:
+        return 0.0
+    R = -r if r < 0.0 else r
+    hc1, hc2 = h * c1d, h * c2d
+
+    def f(y):
+        return y + hc1 * y ** a1d + hc2 * y ** a2d - R
+
+    def inv(v):  # min_i T_i^-1(v)
+        y = v
+        for k, a in ((hc1, a1d), (hc2, a2d)):
+            if k > 0.0:
+                try:
+                    y = min(y, (v / k) ** (1.0 / a))
+                except OverflowError:
+                    pass
+        return y
+
+    hi, lo = inv(R), inv(R / 3.0)
+    if f(hi) < 0.0:
+        hi = R
+    if f(lo) > 0.0:
+        lo = 0.0
+    if f(hi) <= 0.0:  # the h terms vanish (underflow) at the root
+        y = hi
+    elif f(lo) == 0.0:
+        y = lo
+    else:
+        from scipy.optimize import brentq
+        y = brentq(f, lo, hi, xtol=1e-300, rtol=_RTOL_MIN, maxiter=4000)
+    return y if r > 0.0 else -y
 
 
 def validate_controller_params(p: ControllerParams) -> list[str]:
@@ -294,6 +421,10 @@ def validate_controller_params(p: ControllerParams) -> list[str]:
         bad.append("a1d")
     if not (0.0 < p.a2d < 1.0):
         bad.append("a2d")
+    if p.discretization not in (DISC_EXPLICIT, DISC_IMPLICIT):
+        bad.append("discretization")
+    if not p.force_limit >= 0.0:
+        bad.append("force_limit")
     return bad
 
 
@@ -539,7 +670,7 @@ def new_record(n_points: int) -> dict:
 
 def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
                 p_d=15.0, integrator="rk4", dt_max=5e-4,
-                coupling="gauss-seidel") -> dict:
+                coupling="gauss-seidel", antiwindup="full") -> dict:
     """Closed loop with reference controller + reference plant.
 
     coupling "gauss-seidel" is the ZOH loop of section 5: row k holds the
@@ -551,13 +682,14 @@ def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
 
     plant.disturbance_hold selects how d acts within a step (0: d(t)
     continuous; 1: d(t_k) held over [t_k, t_k + h]); the recorded d and phi_d
-    are d(t_k) and phi_d(t_k) either way, as the plant FMU reports them."""
+    are d(t_k) and phi_d(t_k) either way, as the plant FMU reports them.
+    antiwindup: see :class:`Controller` (matters only with ctrl.force_limit > 0)."""
     if coupling not in ("gauss-seidel", "jacobi"):
         raise ValueError(coupling)
     jacobi = coupling == "jacobi"
     n = int(round(t_end / h))
     rec = new_record(n + 1)
-    c = Controller(ctrl)
+    c = Controller(ctrl, antiwindup=antiwindup)
     pl = FastPlant(plant, dt_max) if integrator == "rk4" else IvpPlant(plant)
     M, m, l = plant.M, plant.m, plant.l
     prof = plant.disturbance
@@ -613,15 +745,20 @@ SCENARIOS = {
 
 
 def scenario_params(name: str, law=LAW_DOBC, exponent_rule=RULE_PUBLISHED,
-                    disturbance_hold: int = 0):
+                    disturbance_hold: int = 0, discretization: int | None = None,
+                    force_limit: float = 0.0):
     """(controller params, plant params, p_d) of a paper scenario.
 
     disturbance_hold = 1 samples d at each step start and holds it: that is
     what reproduces the spec's "equations" rows and the paper's Table 1
-    (G2.2 theta_res 0.218 / phi_err_max 0.2234); 0 keeps d(t) continuous."""
+    (G2.2 theta_res 0.218 / phi_err_max 0.2234); 0 keeps d(t) continuous.
+    discretization None = the default (2, implicit); the spec's rows are the
+    section-5 algorithm, discretization = 1."""
     sc = SCENARIOS[name]
     cp = ControllerParams(law=law, exponent_rule=exponent_rule, M=24.0, m=sc.m,
-                          l=2.0, g=9.8)
+                          l=2.0, g=9.8, force_limit=float(force_limit))
+    if discretization is not None:
+        cp = replace(cp, discretization=int(discretization))
     pp = PlantParams(M=24.0, m=sc.m, l=2.0, g=9.8, disturbance=sc.disturbance,
                      disturbance_hold=int(disturbance_hold))
     return cp, pp, sc.p_d

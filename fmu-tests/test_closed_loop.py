@@ -1,5 +1,8 @@
 """FMPy co-simulation of CraneController + CranePlant (Gauss-Seidel, section 5)
 against controller.md section 7, the paper's Table 1 and the pure-Python loop.
+The spec's rows and Table 1 are checked with discretization = 1 (the section-5
+algorithm, which reproduces them); the default discretization 2 is checked
+against the reference loop here and in test_step_size.py.
 
 Disturbance hold: the spec's G2.2 "equations" row (theta_res 0.218,
 phi_err_max 0.2234) and the paper's G2.2 theta_res (0.21 +- 0.01) are
@@ -26,16 +29,25 @@ from metrics import (CONTINUOUS, EQUATIONS_CELLS, HELD, PAPER_TABLE1, REPORT, SP
 
 HOLDS = [pytest.param(HELD, id="hold1"), pytest.param(CONTINUOUS, id="hold0")]
 
+# The spec's "equations" rows and the paper's Table 1 are the section-5 algorithm:
+# discretization = 1 (explicit). With the default discretization 2 the paper's
+# G2.1 / G2.2 F_max come out 0.085 / 0.094 N low (51.356 / 55.956 against 51.44 /
+# 56.05 +- 0.06) and phi_err_max drops (no chatter), so Table 1 is reproduced
+# with discretization 1; the "disc2" keys check the default against the
+# reference loop (test_fmu_loop_equals_reference_loop).
 RUNS = {
-    # key: (scenario, law, rule, h)
-    "G1": ("G1", 1, 2, 1e-3),
-    "G2.1": ("G2.1", 1, 2, 1e-3),
-    "G2.2": ("G2.2", 1, 2, 1e-3),
-    "G1 theory": ("G1", 1, 1, 1e-3),
-    "EDC G1": ("G1", 2, 2, 1e-3),
-    "PSCDC G1": ("G1", 3, 2, 1e-3),
-    "G1 h=2ms": ("G1", 1, 2, 2e-3),
-    "G2.1 h=2ms": ("G2.1", 1, 2, 2e-3),
+    # key: (scenario, law, rule, h, discretization)
+    "G1": ("G1", 1, 2, 1e-3, 1),
+    "G2.1": ("G2.1", 1, 2, 1e-3, 1),
+    "G2.2": ("G2.2", 1, 2, 1e-3, 1),
+    "G1 theory": ("G1", 1, 1, 1e-3, 1),
+    "EDC G1": ("G1", 2, 2, 1e-3, 1),
+    "PSCDC G1": ("G1", 3, 2, 1e-3, 1),
+    "G1 h=2ms": ("G1", 1, 2, 2e-3, 1),
+    "G2.1 h=2ms": ("G2.1", 1, 2, 2e-3, 1),
+    "G1 disc2": ("G1", 1, 2, 1e-3, 2),
+    "G2.2 disc2": ("G2.2", 1, 2, 1e-3, 2),
+    "G1 theory disc2": ("G1", 1, 1, 1e-3, 2),
 }
 
 
@@ -50,9 +62,9 @@ class Runs:
     def __call__(self, key, coupling="gauss-seidel", hold=HELD):
         k = (key, coupling, hold)
         if k not in self.fmu:
-            sc, law, rule, h = RUNS[key]
+            sc, law, rule, h, disc = RUNS[key]
             rec, p_d = run_scenario(sc, law, rule, h=h, coupling=coupling,
-                                    disturbance_hold=hold,
+                                    disturbance_hold=hold, discretization=disc,
                                     controller_fmu=self.c, plant_fmu=self.p)
             self.fmu[k] = (rec, p_d, metrics(rec, p_d), metrics(rec, p_d, t_from_phi=1.0))
         return self.fmu[k]
@@ -60,9 +72,9 @@ class Runs:
     def reference(self, key, coupling="gauss-seidel", hold=HELD):
         k = (key, coupling, hold)
         if k not in self.ref:
-            sc, law, rule, h = RUNS[key]
+            sc, law, rule, h, disc = RUNS[key]
             rec, p_d = reference_scenario(sc, law, rule, h=h, coupling=coupling,
-                                          disturbance_hold=hold)
+                                          disturbance_hold=hold, discretization=disc)
             self.ref[k] = (rec, p_d, metrics(rec, p_d))
         return self.ref[k]
 
@@ -226,17 +238,18 @@ def test_fmu_loop_equals_reference_loop(runs, key, hold):
 
 
 @pytest.mark.parametrize("hold", HOLDS)
-def test_jacobi_fmu_loop_equals_reference(runs, hold):
-    m = runs("G1", "jacobi", hold)[2]
-    r = runs.reference("G1", "jacobi", hold)[2]
-    _assert_same_metrics(m, r, f"jacobi hold {hold}")
+@pytest.mark.parametrize("key", ["G1", "G1 disc2"])
+def test_jacobi_fmu_loop_equals_reference(runs, key, hold):
+    m = runs(key, "jacobi", hold)[2]
+    r = runs.reference(key, "jacobi", hold)[2]
+    _assert_same_metrics(m, r, f"{key} jacobi hold {hold}")
 
 
 def test_fmu_loop_speed(controller_fmu, plant_fmu):
     import time
     t0 = time.perf_counter()
     run_scenario("G1", 1, 2, h=1e-3, disturbance_hold=HELD, controller_fmu=controller_fmu,
-                 plant_fmu=plant_fmu)
+                 plant_fmu=plant_fmu)  # the default discretization (2)
     dt = time.perf_counter() - t0
     REPORT.setdefault("timing", []).append(f"one 20 s / 1 ms FMU closed loop: {dt:.2f} s")
     assert dt < 10.0

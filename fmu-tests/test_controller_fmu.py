@@ -40,8 +40,9 @@ INTERFACE_REALS = {
     "edc_kE": ("parameter", "fixed", 1.4), "edc_lambda": ("parameter", "fixed", 1.8),
     "pscdc_kp": ("parameter", "fixed", 1.8), "pscdc_kd": ("parameter", "fixed", 1000.0),
     "theta_limit": ("parameter", "fixed", 1.3963),
+    "force_limit": ("parameter", "fixed", 0.0),
 }
-INTERFACE_INTEGERS = {"law": 1, "exponent_rule": 1}
+INTERFACE_INTEGERS = {"law": 1, "exponent_rule": 1, "discretization": 2}
 
 
 # ---------------------------------------------------------------------------
@@ -79,10 +80,11 @@ def test_wrong_guid_fails_cleanly(controller_fmu):
 _rec_cache: dict = {}
 
 
-def _trajectory(scenario, law, rule):
-    key = (scenario, law, rule)
+def _trajectory(scenario, law, rule, disc=R.DISC_EXPLICIT):
+    """A reference closed-loop run (the section-5 algorithm unless disc = 2)."""
+    key = (scenario, law, rule, disc)
     if key not in _rec_cache:
-        cp, pp, p_d = R.scenario_params(scenario, law, rule)
+        cp, pp, p_d = R.scenario_params(scenario, law, rule, discretization=disc)
         rec = R.closed_loop(cp, pp, H, 20.0, p_d)
         _rec_cache[key] = (cp, rec, p_d)
     return _rec_cache[key]
@@ -110,7 +112,10 @@ REPLAYS = [("G1", R.LAW_DOBC, R.RULE_PUBLISHED), ("G1", R.LAW_DOBC, R.RULE_THEOR
 @pytest.mark.parametrize("scenario,law,rule", REPLAYS,
                          ids=["G1-published", "G1-theory", "G2.2-published"])
 def test_replay_matches_reference(controller_fmu, scenario, law, rule):
+    """discretization = 1 (set explicitly): the section-5 algorithm, as tight as
+    before the implicit scheme existed."""
     cp, rec, p_d = _trajectory(scenario, law, rule)
+    assert cp.discretization == R.DISC_EXPLICIT
     U = inputs_from_record(rec, p_d)
     n = len(U)
     ts = np.arange(n) * H
@@ -127,6 +132,25 @@ def test_replay_matches_reference(controller_fmu, scenario, law, rule):
     assert np.max(np.abs(got[:, 4] - want[:, 4])) < 1e-12
 
 
+@pytest.mark.parametrize("scenario,law,rule", REPLAYS,
+                         ids=["G1-published", "G1-theory", "G2.2-published"])
+def test_replay_matches_reference_implicit(controller_fmu, scenario, law, rule):
+    """discretization = 2 on its own closed-loop trajectory: 1e-9 relative (the
+    root e* comes from two different solvers, each to about 1e-15; F, phi_d_hat
+    and w do not depend on it)."""
+    cp, rec, p_d = _trajectory(scenario, law, rule, R.DISC_IMPLICIT)
+    U = inputs_from_record(rec, p_d)
+    n = len(U)
+    hs = np.full(n, H)
+    got = replay_controller(controller_fmu, cp, U, np.arange(n) * H, hs)
+    want = replay_reference(cp, U, hs)
+    np.testing.assert_array_equal(want[:, 0], rec["F"])
+    tag = f"{scenario} rule {rule} disc 2"
+    for i, name in enumerate(("F", "phi_d_hat", "d_hat", "w")):
+        _assert_match(got[:, i], want[:, i], f"{tag} {name}", rtol=1e-9, floor=1e-9)
+    assert np.max(np.abs(got[:, 4] - want[:, 4])) < 1e-9
+
+
 @pytest.mark.parametrize("law", [R.LAW_EDC, R.LAW_PSCDC], ids=["EDC", "PSCDC"])
 def test_replay_comparison_laws(controller_fmu, law):
     cp, rec, p_d = _trajectory("G1", law, R.RULE_PUBLISHED)
@@ -137,10 +161,12 @@ def test_replay_comparison_laws(controller_fmu, law):
     _assert_match(got[:, 0], want[:, 0], f"G1 law {law} F")
 
 
-def test_variable_step_sizes(controller_fmu):
+@pytest.mark.parametrize("disc", [R.DISC_EXPLICIT, R.DISC_IMPLICIT], ids=["explicit", "implicit"])
+def test_variable_step_sizes(controller_fmu, disc):
     """h alternating 1e-3 / 2e-3 over the G1 trajectory (inputs taken at the
     step start times, which are all on the 1 ms grid)."""
-    cp, rec, p_d = _trajectory("G1", R.LAW_DOBC, R.RULE_PUBLISHED)
+    cp, rec, p_d = _trajectory("G1", R.LAW_DOBC, R.RULE_PUBLISHED, disc)
+    tol = 1e-12 if disc == R.DISC_EXPLICIT else 1e-9
     idx, hs = [], []
     j = 0
     while j < len(rec["t"]) - 2:
@@ -155,7 +181,8 @@ def test_variable_step_sizes(controller_fmu):
     got = replay_controller(controller_fmu, cp, U, ts, hs)
     want = replay_reference(cp, U, hs)
     for i, name in enumerate(("F", "phi_d_hat", "d_hat")):
-        _assert_match(got[:, i], want[:, i], f"G1 variable h {name}")
+        _assert_match(got[:, i], want[:, i], f"G1 variable h disc {disc} {name}", rtol=tol,
+                      floor=tol)
 
 
 # ---------------------------------------------------------------------------
@@ -201,7 +228,9 @@ def test_defaults_are_the_interface_defaults(controller_fmu):
 
 @pytest.mark.parametrize("name,value", [("k2", -1.0), ("alpha", 1.5), ("a2d", 1.0),
                                         ("alpha", 0.0), ("c1d", 0.0), ("a1d", 0.5),
-                                        ("kappa", -3.0), ("rho_d", 0.0)])
+                                        ("kappa", -3.0), ("rho_d", 0.0),
+                                        ("discretization", 0), ("discretization", 3),
+                                        ("force_limit", -1.0)])
 def test_invalid_parameter_rejected(controller_fmu, name, value):
     inst = FMUInstance(controller_fmu, instance_name=f"bad_{name}")
     try:
@@ -251,9 +280,11 @@ def test_theta_limit_parameter(controller_fmu):
             inst.do_step(H, H)
 
 
-def test_fmu_state_roundtrip(controller_fmu):
-    """get/set and serialize/deserialize FMUstate restore the observer states."""
-    cp, rec, p_d = _trajectory("G1", R.LAW_DOBC, R.RULE_PUBLISHED)
+@pytest.mark.parametrize("disc", [R.DISC_EXPLICIT, R.DISC_IMPLICIT], ids=["explicit", "implicit"])
+def test_fmu_state_roundtrip(controller_fmu, disc):
+    """get/set and serialize/deserialize FMUstate restore the observer states
+    (for discretization 2 also what the last step predicted and saw)."""
+    cp, rec, p_d = _trajectory("G1", R.LAW_DOBC, R.RULE_PUBLISHED, disc)
     U = inputs_from_record(rec, p_d)
     names = ("x", "x_dot", "theta", "theta_dot", "p_d")
     with FMUInstance(controller_fmu, instance_name="state") as inst:
@@ -282,4 +313,5 @@ def test_fmu_state_roundtrip(controller_fmu):
         inst.slave.freeFMUstate(s2)
     np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(a, c)
-    np.testing.assert_allclose(a[:, 0], rec["F"][3000:3500], rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(a[:, 0], rec["F"][3000:3500], rtol=1e-12 if disc == 1 else 1e-9,
+                               atol=1e-10 if disc == 1 else 1e-7)

@@ -54,7 +54,9 @@ def run(key: str, hold: int = HELD):
     """(record, p_d, metrics) of RUNS[key] with disturbance_hold = hold."""
     if (key, hold) not in _cache:
         sc, law, rule = RUNS[key]
-        cp, pp, p_d = R.scenario_params(sc, law, rule, disturbance_hold=hold)
+        # the spec's rows are the section-5 algorithm: discretization = 1
+        cp, pp, p_d = R.scenario_params(sc, law, rule, disturbance_hold=hold,
+                                        discretization=R.DISC_EXPLICIT)
         rec = R.closed_loop(cp, pp, H, 20.0, p_d)
         _cache[(key, hold)] = (rec, p_d, metrics(rec, p_d))
     return _cache[(key, hold)]
@@ -182,7 +184,8 @@ def test_recording_alignment(hold):
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
 def test_jacobi_loop_close_to_gauss_seidel(hold):
-    cp, pp, p_d = R.scenario_params("G1", disturbance_hold=hold)
+    cp, pp, p_d = R.scenario_params("G1", disturbance_hold=hold,
+                                    discretization=R.DISC_EXPLICIT)
     rj = R.closed_loop(cp, pp, H, 20.0, p_d, coupling="jacobi")
     mj = metrics(rj, p_d)
     mg = run("G1", hold)[2]
@@ -219,7 +222,8 @@ def test_fast_plant_matches_dop853(scenario, hold):
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
 def test_closed_loop_metrics_independent_of_plant_integrator(hold):
-    cp, pp, p_d = R.scenario_params("G2.2", disturbance_hold=hold)
+    cp, pp, p_d = R.scenario_params("G2.2", disturbance_hold=hold,
+                                    discretization=R.DISC_EXPLICIT)
     rec = R.closed_loop(cp, pp, H, 20.0, p_d, integrator="ivp")
     m_ivp = metrics(rec, p_d)
     m = run("G2.2", hold)[2]
@@ -344,8 +348,9 @@ def test_exponents():
 
 
 def test_first_step_by_hand():
-    """Step 1-4 written out once more, for one arbitrary input."""
-    p = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED)
+    """Step 1-4 written out once more, for one arbitrary input (section 5:
+    discretization = 1)."""
+    p = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED, discretization=R.DISC_EXPLICIT)
     x, xd, th, thd, pd = 1.0, 0.4, 0.1, -0.05, 15.0
     c = R.Controller(p)
     o = c.step(x, xd, th, thd, pd, 1e-3)
@@ -401,9 +406,10 @@ def test_rejected_steps_leave_state_unchanged():
     assert c.state == before
 
 
-def test_observer_estimates_constant_disturbance():
+@pytest.mark.parametrize("disc", [R.DISC_EXPLICIT, R.DISC_IMPLICIT])
+def test_observer_estimates_constant_disturbance(disc):
     """Open-ended check of the observer sign: constant d = 8 N, G1 masses."""
-    cp = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED)
+    cp = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED, discretization=disc)
     pp = R.PlantParams()
 
     class ConstD(R.FastPlant):
@@ -427,3 +433,7 @@ def test_validate_controller_params():
     assert R.validate_controller_params(R.ControllerParams(k2=-1)) == ["k2"]
     assert R.validate_controller_params(R.ControllerParams(alpha=1.5)) == ["alpha"]
     assert R.validate_controller_params(R.ControllerParams(a2d=1.0)) == ["a2d"]
+    assert R.validate_controller_params(R.ControllerParams(discretization=3)) == \
+        ["discretization"]
+    assert R.validate_controller_params(R.ControllerParams(force_limit=-1.0)) == \
+        ["force_limit"]
