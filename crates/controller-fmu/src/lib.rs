@@ -2,12 +2,14 @@
 //! FMI 2.0 Co-Simulation FMU, with the EDC and PSCDC comparison laws selectable by `law`.
 //!
 //! One `fmi2DoStep(t_k, h)` samples the inputs once, outputs the force F_k computed from them
-//! (held by the master over the step) and advances the observer and integral states by
-//! explicit Euler over h (`../shared/spec/controller.md` §5). The step size is the sample
-//! period: any h > 0 is accepted.
+//! (held by the master over the step) and advances the observer and integral states over h,
+//! by the implicit consistent scheme (`discretization = 2`, the default) or by the explicit
+//! Euler of `../shared/spec/controller.md` §5 (`discretization = 1`). The step size is the
+//! sample period: any h > 0 is accepted.
 
 use crane_model::controller::{
-    ControlOutput, Controller, ControllerParams, ControllerState, ExponentRule, Law, Measurement,
+    ControlOutput, Controller, ControllerParams, ControllerState, Discretization, ExponentRule,
+    Law, Measurement,
 };
 use fmi_export::{Logger, Model, ModelInfo, Reject, Variables};
 use serde::{Deserialize, Serialize};
@@ -28,13 +30,18 @@ pub struct CraneController {
 fn parameters(vars: &Variables, log: &mut Logger) -> Result<ControllerParams, Reject> {
     let law = Law::try_from(vars.integer(vr::law));
     let rule = ExponentRule::try_from(vars.integer(vr::exponent_rule));
-    let (law, exponent_rule) = match (law, rule) {
-        (Ok(l), Ok(r)) => (l, r),
-        (Err(e), _) | (_, Err(e)) => return Err(log.error(format_args!("invalid parameter: {e}"))),
+    let discretization = Discretization::try_from(vars.integer(vr::discretization));
+    let (law, exponent_rule, discretization) = match (law, rule, discretization) {
+        (Ok(l), Ok(r), Ok(d)) => (l, r, d),
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => {
+            return Err(log.error(format_args!("invalid parameter: {e}")));
+        }
     };
     Ok(ControllerParams {
         law,
         exponent_rule,
+        discretization,
+        force_limit: vars.real(vr::force_limit),
         trolley_mass: vars.real(vr::M),
         payload_mass: vars.real(vr::m),
         cable_length: vars.real(vr::l),
@@ -85,6 +92,9 @@ fn write_outputs(vars: &mut Variables, out: &ControlOutput) {
 }
 
 impl Model for CraneController {
+    /// 2: the implicit scheme's three memories joined the controller state.
+    const STATE_VERSION: u32 = 2;
+
     fn info() -> &'static ModelInfo {
         &md::MODEL_INFO
     }
@@ -125,8 +135,9 @@ impl Model for CraneController {
         let p = controller.params();
         let a = controller.exponents();
         log.event(format_args!(
-            "law {:?}, exponent_rule {:?} (mu exponents a1..a4 = {:.4}, {:.4}, {:.4}, {:.4}), M {} kg, m {} kg, l {} m, g {} m/s2",
-            p.law, p.exponent_rule, a[0], a[1], a[2], a[3], p.trolley_mass, p.payload_mass, p.cable_length, p.gravity
+            "law {:?}, exponent_rule {:?} (mu exponents a1..a4 = {:.4}, {:.4}, {:.4}, {:.4}), discretization {:?}, force_limit {} N (0 = off), M {} kg, m {} kg, l {} m, g {} m/s2",
+            p.law, p.exponent_rule, a[0], a[1], a[2], a[3], p.discretization,
+            p.force_limit, p.trolley_mass, p.payload_mass, p.cable_length, p.gravity
         ));
         self.controller = Some(controller);
         self.state = state;

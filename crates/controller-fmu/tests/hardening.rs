@@ -134,11 +134,11 @@ fn refused_sets_gets_and_sequence_errors_change_nothing() {
         c.set_integers(&[vr::law.0], &[2])
     });
     check_rejected_call(&fx, "unknown Integer vr", nothing, |c| {
-        c.set_integers(&[2], &[1])
+        c.set_integers(&[9999], &[1])
     });
     check_rejected_call(&fx, "get with unknown vr", nothing, |c| {
         let mut v = [0.0; 2];
-        c.get_reals(&[vr::F.0, 33], &mut v)
+        c.get_reals(&[vr::F.0, 9999], &mut v)
     });
     check_rejected_call(&fx, "SetReal NULL arrays", nothing, |c| {
         // SAFETY: live instance; the pointers are NULL or to locals of

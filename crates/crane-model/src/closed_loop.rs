@@ -13,6 +13,17 @@ use crate::scenario::Scenario;
 use core::fmt;
 use serde::{Deserialize, Serialize};
 
+/// In which order the master exchanges values at each communication point.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Coupling {
+    /// Controller first, its F applied over the same step (§5; what the tables were made with).
+    #[default]
+    GaussSeidel,
+    /// Both step on the values of t_k: the plant applies the F computed at t_{k−1} (at t_0 the
+    /// controller's initial output), one step of delay, as SSP masters and Modelica tools do.
+    Jacobi,
+}
+
 /// Everything that defines one closed-loop run apart from the time grid.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClosedLoopConfig {
@@ -29,6 +40,9 @@ pub struct ClosedLoopConfig {
     /// other Table 1 cell is the same either way to the printed digits.
     #[serde(default)]
     pub disturbance_hold: bool,
+    /// Master coupling order.
+    #[serde(default)]
+    pub coupling: Coupling,
     /// The controller and its model of the crane.
     pub controller: ControllerParams,
     /// Target trolley position pd (m).
@@ -64,6 +78,7 @@ impl ClosedLoopConfig {
             profile: scenario.profile(),
             d_ext: 0.0,
             disturbance_hold: false,
+            coupling: Coupling::GaussSeidel,
             controller,
             target: scenario.target(),
             initial_state: PlantState::default(),
@@ -188,6 +203,15 @@ pub fn simulate<C: FnMut(&Sample)>(
         p_d: config.target,
     };
 
+    // Jacobi: the force computed at the previous communication point, with its φ̂d.
+    let mut delayed = match config.coupling {
+        Coupling::GaussSeidel => None,
+        Coupling::Jacobi => Some(
+            controller
+                .output(&controller_state, &measure(&state))
+                .map_err(|error| SimulationError::Input { t: 0.0, error })?,
+        ),
+    };
     for k in 0..n_steps {
         let t = k as f64 * h;
         let t_next = if k + 1 == n_steps {
@@ -195,10 +219,15 @@ pub fn simulate<C: FnMut(&Sample)>(
         } else {
             (k + 1) as f64 * h
         };
-        let out = controller
+        let computed = controller
             .step(&mut controller_state, &measure(&state), t_next - t)
             .map_err(|error| SimulationError::Input { t, error })?;
-        on_sample(&sample_at(t, &state, out.force, out.phi_d_hat));
+        let applied = match delayed.as_mut() {
+            None => computed.force,
+            Some(previous) => core::mem::replace(previous, computed).force,
+        };
+        // φ̂d is the estimate at t_k, whichever force the plant gets.
+        on_sample(&sample_at(t, &state, applied, computed.phi_d_hat));
         // Held: the profile's value at t_k acts as a constant extra force over the step.
         let (profile, extra) = if config.disturbance_hold {
             (Profile::None, config.d_ext + config.profile.value(t))
@@ -209,7 +238,7 @@ pub fn simulate<C: FnMut(&Sample)>(
             &config.plant,
             profile,
             extra,
-            out.force,
+            applied,
             &mut integrator,
             t,
             state,

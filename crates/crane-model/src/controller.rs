@@ -77,6 +77,41 @@ impl From<ExponentRule> for i32 {
     }
 }
 
+/// How one sample advances the observer; the discriminants are the FMU's `discretization`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Discretization {
+    /// Explicit Euler, the spec's §5 reference algorithm: unstable for large h·|e|^(a1d−1) and
+    /// chattering by (ρd + kd)·h.
+    Explicit = 1,
+    /// Implicit Euler of the stiff observer term and of the set-valued sign, driven by a
+    /// consistent disturbance error: finite for every h > 0, no chatter.
+    #[default]
+    Implicit = 2,
+}
+
+impl TryFrom<i32> for Discretization {
+    type Error = SelectorError;
+
+    fn try_from(value: i32) -> Result<Self, Self::Error> {
+        match value {
+            1 => Ok(Self::Explicit),
+            2 => Ok(Self::Implicit),
+            _ => Err(SelectorError {
+                selector: "discretization",
+                value,
+                min: 1,
+                max: 2,
+            }),
+        }
+    }
+}
+
+impl From<Discretization> for i32 {
+    fn from(d: Discretization) -> Self {
+        d as i32
+    }
+}
+
 /// Everything the controller knows: the selected law, its model of the crane and the gains.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ControllerParams {
@@ -84,6 +119,10 @@ pub struct ControllerParams {
     pub law: Law,
     /// Exponent rule for the DOBC law.
     pub exponent_rule: ExponentRule,
+    /// How the observer is advanced over a sample.
+    pub discretization: Discretization,
+    /// Actuator limit on |F| (N); 0 means no limit.
+    pub force_limit: f64,
     /// Trolley mass M (kg) assumed by the law.
     pub trolley_mass: f64,
     /// Payload mass m (kg) assumed by the law.
@@ -138,6 +177,8 @@ impl Default for ControllerParams {
         Self {
             law: Law::Dobc,
             exponent_rule: ExponentRule::Theory,
+            discretization: Discretization::Implicit,
+            force_limit: 0.0,
             trolley_mass: 24.0,
             payload_mass: 12.0,
             cable_length: 2.0,
@@ -237,6 +278,7 @@ impl ControllerParams {
             ("pscdc_kp", self.pscdc_kp),
             ("pscdc_kd", self.pscdc_kd),
             ("theta_limit", self.theta_limit),
+            ("force_limit", self.force_limit),
         ])?;
         require(self.trolley_mass > 0.0, "M", "M > 0", self.trolley_mass)?;
         require(self.payload_mass >= 0.0, "m", "m >= 0", self.payload_mass)?;
@@ -273,6 +315,12 @@ impl ControllerParams {
             "theta_limit",
             "0 < theta_limit < pi/2",
             self.theta_limit,
+        )?;
+        require(
+            self.force_limit >= 0.0,
+            "force_limit",
+            "force_limit >= 0 (0 = no limit)",
+            self.force_limit,
         )?;
         require(self.edc_kp > 0.0, "edc_kp", "edc_kp > 0", self.edc_kp)?;
         require(self.edc_kd > 0.0, "edc_kd", "edc_kd > 0", self.edc_kd)?;
@@ -326,6 +374,60 @@ pub fn sig(y: f64, a: f64) -> f64 {
 fn sgn(y: f64) -> f64 {
     if y == 0.0 { 0.0 } else { y.signum() }
 }
+
+/// The unique root `e*` of `e* + h (c1 sig(e*)^a1 + c2 sig(e*)^a2) = r` for h, c1, c2 > 0,
+/// a1 ≥ 1, 0 < a2 < 1: one implicit Euler step of the observer's stiff term.
+///
+/// The left side is odd and strictly increasing, so `sgn e* = sgn r` and `|e*| ≤ |r|`. For
+/// `y = |e*|` it is convex and increasing in `v = ln y`, so Newton's method in v started at the
+/// upper bracket (each of the three terms alone reaching |r|) descends monotonically; the lower
+/// bracket uses |r|/3 (at the root the largest term is at least |r|/3), and an iterate that
+/// leaves the bracket (rounding) is replaced by bisection. Non-finite `r` gives NaN.
+pub fn implicit_observer_error(r: f64, h: f64, c1: f64, a1: f64, c2: f64, a2: f64) -> f64 {
+    if r == 0.0 || !r.is_finite() {
+        return if r == 0.0 { 0.0 } else { f64::NAN };
+    }
+    let s = r.abs();
+    let ln_s = s.ln();
+    let ln_a = (h * c1).ln();
+    let ln_b = (h * c2).ln();
+    let bound = |l: f64| l.min((l - ln_a) / a1).min((l - ln_b) / a2);
+    let mut hi = bound(ln_s);
+    let mut lo = bound(ln_s - LN_3);
+    let mut v = hi;
+    for _ in 0..IMPLICIT_MAX_ITERATIONS {
+        let t0 = v.exp();
+        let t1 = (ln_a + a1 * v).exp();
+        let t2 = (ln_b + a2 * v).exp();
+        let excess = t0 + t1 + t2 - s;
+        if excess > 0.0 {
+            hi = v;
+        } else if excess < 0.0 {
+            lo = v;
+        } else {
+            break;
+        }
+        let slope = t0 + a1 * t1 + a2 * t2;
+        let mut next = v - excess / slope;
+        if !(next >= lo && next <= hi) {
+            next = 0.5 * (lo + hi);
+        }
+        let converged = (next - v).abs() <= IMPLICIT_TOLERANCE;
+        v = next;
+        if converged || hi - lo <= IMPLICIT_TOLERANCE {
+            break;
+        }
+    }
+    r.signum() * v.exp()
+}
+
+/// ln 3, for the lower bracket.
+const LN_3: f64 = 1.098_612_288_668_109_8;
+/// A change of v = ln|e*| this small is a relative change of |e*| below 1e-14; Newton is then
+/// past its quadratic phase, so the next iterate would not differ in f64.
+const IMPLICIT_TOLERANCE: f64 = 1e-14;
+/// Bisection alone would reach the tolerance within this many halvings of any f64 bracket.
+const IMPLICIT_MAX_ITERATIONS: usize = 200;
 
 /// The sampled inputs of one controller step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -394,6 +496,12 @@ pub struct ControllerState {
     pub phi_d_hat: f64,
     /// ∫ sinθ dt for EDC and PSCDC.
     pub integral_sin: f64,
+    /// Implicit scheme: the observer correction fe* the last step applied.
+    pub fe_applied: f64,
+    /// Implicit scheme: cos²θ/g of the last step, which turns its e_d into a φd error.
+    pub c2g_prev: f64,
+    /// Implicit scheme: the φ̂d the last step predicted with.
+    pub phi_d_hat_prev: f64,
 }
 
 /// What one sample produces.
@@ -590,6 +698,7 @@ impl Controller {
         let tr = transform(p, m);
         let [xi1, xi2, xi3, xi4] = tr.xi;
         let g = p.gravity;
+        let implicit = p.discretization == Discretization::Implicit;
 
         // Step 2: first-step initialisation (virtual until committed).
         let (zeta, e_prev, integral_mu, phi_d_hat) = if state.started {
@@ -598,9 +707,14 @@ impl Controller {
             (xi4, 0.0, 0.0, 0.0)
         };
 
-        // Step 3: observer error and the sliding variable ed.
+        // Step 3: observer error and the sliding variable ed. The implicit scheme's ed adds the
+        // correction the last step really applied, which makes it consistent (see the FMU page).
         let e = zeta - xi4;
-        let fe = p.c1d * sig(e, p.a1d) + p.c2d * sig(e, p.a2d);
+        let fe = if implicit {
+            0.0 // not needed: its ζ update solves for the new correction
+        } else {
+            p.c1d * sig(e, p.a1d) + p.c2d * sig(e, p.a2d)
+        };
         let e_dot = if state.started {
             if !(state.h_prev.is_finite() && state.h_prev > 0.0) {
                 return Err(InputError::StepSize { h: state.h_prev });
@@ -609,7 +723,7 @@ impl Controller {
         } else {
             0.0
         };
-        let ed = e_dot + fe;
+        let ed = e_dot + if implicit { state.fe_applied } else { fe };
 
         // Step 4: control law (39)-(46) with the current estimate.
         let mu =
@@ -621,32 +735,79 @@ impl Controller {
         let sin = m.theta.sin();
         let inertia = p.trolley_mass + p.payload_mass * sin * sin;
         let phi_u = -inertia * p.cable_length * tr.sec;
-        let force = phi_u * u
-            - p.payload_mass * p.cable_length * m.theta_dot * m.theta_dot * sin
-            - (p.trolley_mass + p.payload_mass) * g * tr.tan;
+        let swing = p.payload_mass * p.cable_length * m.theta_dot * m.theta_dot * sin;
+        let gravity = (p.trolley_mass + p.payload_mass) * g * tr.tan;
+        let force_cmd = finite(phi_u * u - swing - gravity, "F")?;
+
+        // Actuator limit: the observer must see the u of the force actually applied, or it
+        // reads the cut-off part as disturbance; ∫μ must not wind further into the limit
+        // (∂F/∂I = −φu κ cos²θ/g > 0, so μ of the limit's sign deepens it).
+        let limit = p.force_limit;
+        let (force, u_applied, integrate) = if limit > 0.0 && force_cmd.abs() > limit {
+            let force = limit.copysign(force_cmd);
+            (
+                force,
+                (force + swing + gravity) / phi_u,
+                mu * force_cmd <= 0.0,
+            )
+        } else {
+            (force_cmd, u, true)
+        };
 
         let output = ControlOutput {
-            force: finite(force, "F")?,
+            force,
             phi_d_hat,
             d_hat: finite(phi_d_hat * phi_u, "d_hat")?,
             w: finite(w, "w")?,
             e: finite(e, "e")?,
         };
 
-        // Step 5: explicit Euler over h with this step's u and φ̂d.
-        let next = match h {
-            None => *state,
-            Some(h) => {
-                let zeta_dot = -g * tr.sec * tr.sec * (u + phi_d_hat + curvature) - fe;
-                ControllerState {
-                    started: true,
-                    zeta: finite(zeta + h * zeta_dot, "zeta")?,
-                    e_prev: e,
-                    h_prev: h,
-                    integral_mu: finite(integral_mu + h * mu, "integral_mu")?,
-                    phi_d_hat: finite(phi_d_hat + h * (p.rho_d + p.k_d) * sgn(ed), "phi_d_hat")?,
-                    integral_sin: state.integral_sin,
-                }
+        // Step 5: advance the states over h with this step's applied u and φ̂d.
+        let Some(h) = h else {
+            return Ok(Evaluation {
+                output,
+                next: *state,
+            });
+        };
+        let predicted_rate = -g * tr.sec * tr.sec * (u_applied + phi_d_hat + curvature);
+        let integral_mu = if integrate {
+            integral_mu + h * mu
+        } else {
+            integral_mu
+        };
+        let gain = p.rho_d + p.k_d;
+        let next = if implicit {
+            // ζ' = b − fe(ζ − ξ4) by implicit Euler with ξ4 frozen at t_k: e* + h fe(e*) = r.
+            let r = e + h * predicted_rate;
+            let e_star = implicit_observer_error(r, h, p.c1d, p.a1d, p.c2d, p.a2d);
+            // φd − φ̂d as the last step measured it, minus how far φ̂d has moved since.
+            let phi_gap = if state.started {
+                state.phi_d_hat_prev + state.c2g_prev * ed - phi_d_hat
+            } else {
+                0.0
+            };
+            ControllerState {
+                started: true,
+                zeta: finite(xi4 + e_star, "zeta")?,
+                e_prev: e,
+                h_prev: h,
+                integral_mu: finite(integral_mu, "integral_mu")?,
+                phi_d_hat: finite(phi_d_hat + phi_gap.clamp(-h * gain, h * gain), "phi_d_hat")?,
+                integral_sin: state.integral_sin,
+                fe_applied: finite((r - e_star) / h, "fe_applied")?,
+                c2g_prev: c2g,
+                phi_d_hat_prev: phi_d_hat,
+            }
+        } else {
+            let zeta_dot = predicted_rate - fe;
+            ControllerState {
+                started: true,
+                zeta: finite(zeta + h * zeta_dot, "zeta")?,
+                e_prev: e,
+                h_prev: h,
+                integral_mu: finite(integral_mu, "integral_mu")?,
+                phi_d_hat: finite(phi_d_hat + h * gain * sgn(ed), "phi_d_hat")?,
+                ..*state
             }
         };
         Ok(Evaluation { output, next })
@@ -940,7 +1101,7 @@ mod tests {
                     h_prev: 1e-3,
                     integral_mu: rng.uniform(-1.0, 1.0),
                     phi_d_hat: rng.uniform(-0.2, 0.2),
-                    integral_sin: 0.0,
+                    ..ControllerState::default()
                 };
                 let d = rng.uniform(-10.0, 10.0);
                 let out = c.output(&state, &m).unwrap();
@@ -968,7 +1129,10 @@ mod tests {
 
     #[test]
     fn step_follows_section_5() {
-        let p = ControllerParams::default();
+        let p = ControllerParams {
+            discretization: Discretization::Explicit,
+            ..ControllerParams::default()
+        };
         let c = Controller::new(p).unwrap();
         let m = Measurement {
             x: 0.3,

@@ -10,7 +10,9 @@
 //! checks what changes without it.
 
 use crane_model::closed_loop::{ClosedLoopConfig, simulate};
-use crane_model::controller::{Controller, ControllerState, ExponentRule, Law, Measurement};
+use crane_model::controller::{
+    Controller, ControllerState, Discretization, ExponentRule, Law, Measurement,
+};
 use crane_model::disturbance::Profile;
 use crane_model::integrator::{Dopri5, advance_plant};
 use crane_model::metrics::{Metrics, MetricsRecorder};
@@ -29,15 +31,27 @@ struct Run {
     metrics: Metrics,
 }
 
+/// The §5 reference algorithm (explicit Euler): what the spec's "equations" rows were made with.
 fn config(scenario: Scenario, law: Law, rule: ExponentRule, hold: bool) -> ClosedLoopConfig {
-    ClosedLoopConfig {
+    let mut config = ClosedLoopConfig {
         disturbance_hold: hold,
         ..ClosedLoopConfig::for_scenario(scenario, law, rule)
-    }
+    };
+    config.controller.discretization = Discretization::Explicit;
+    config
 }
 
 fn run(scenario: Scenario, law: Law, rule: ExponentRule, hold: bool) -> Run {
-    let config = config(scenario, law, rule, hold);
+    run_config(config(scenario, law, rule, hold), scenario, law, rule, hold)
+}
+
+fn run_config(
+    config: ClosedLoopConfig,
+    scenario: Scenario,
+    law: Law,
+    rule: ExponentRule,
+    hold: bool,
+) -> Run {
     let mut recorder = MetricsRecorder::new(config.target);
     let outcome = simulate(&config, H, T_END, |s| recorder.record(s)).expect("closed loop");
     assert_eq!(outcome.steps, 20_000);
@@ -231,6 +245,38 @@ fn g22_phi_error_matches_the_spec_cell() {
 fn g22_residual_swing_matches_the_paper_cell() {
     let m = find(Scenario::G2_2, Law::Dobc, ExponentRule::Published, true);
     within("G2.2 θres", m.theta_residual_deg, 0.21, 0.01);
+}
+
+/// The implicit consistent observer (the FMU's default) reproduces every cell of the three DOBC
+/// "equations" rows but φ̃max, which it lowers: it does not chatter (G1 0.0013 and G2.1 0.0010,
+/// against the explicit 0.0030 and 0.0028), except in G2.2, where φ̃max is the lag behind the
+/// disturbance's jumps and stays at the spec's 0.2234 ± 0.002.
+#[test]
+fn implicit_observer_reproduces_the_equation_rows_with_less_phi_error() {
+    for row in equations_table().iter().filter(|r| r.law == Law::Dobc) {
+        let mut config = config(row.scenario, Law::Dobc, ExponentRule::Published, true);
+        config.controller.discretization = Discretization::Implicit;
+        let implicit = run_config(
+            config,
+            row.scenario,
+            Law::Dobc,
+            ExponentRule::Published,
+            true,
+        )
+        .metrics;
+        let explicit = find(row.scenario, Law::Dobc, ExponentRule::Published, true);
+        let g22 = row.scenario == Scenario::G2_2;
+        check_equations_row(row, &implicit, "implicit, d held", g22);
+        if !g22 {
+            assert!(
+                implicit.phi_d_error_max < 0.5 * explicit.phi_d_error_max,
+                "{}: implicit φ̃max {} vs explicit {}",
+                row.scenario.name(),
+                implicit.phi_d_error_max,
+                explicit.phi_d_error_max
+            );
+        }
+    }
 }
 
 /// With d(t) continuous (the plant FMU's default) every cell of the "equations" rows still

@@ -1,7 +1,9 @@
 //! State that an FMU snapshot must carry survives serialization exactly, and a deserialized
 //! controller is validated.
 
-use crane_model::controller::{Controller, ControllerParams, ControllerState, ExponentRule, Law};
+use crane_model::controller::{
+    Controller, ControllerParams, ControllerState, Discretization, ExponentRule, Law,
+};
 use crane_model::integrator::Dopri5;
 use crane_model::plant::{PlantParams, PlantState};
 
@@ -25,11 +27,16 @@ fn snapshots_round_trip() {
         integral_mu: 0.25,
         phi_d_hat: 0.031,
         integral_sin: 0.0,
+        fe_applied: -2e-4,
+        c2g_prev: 0.1,
+        phi_d_hat_prev: 0.03,
     };
     assert_eq!(round_trip(&state), state);
     let params = ControllerParams {
         law: Law::Pscdc,
         exponent_rule: ExponentRule::Published,
+        discretization: Discretization::Explicit,
+        force_limit: 40.0,
         ..ControllerParams::default()
     };
     assert_eq!(round_trip(&params), params);
