@@ -3,7 +3,10 @@
 //!
 //! The runs use `disturbance_hold = 1` on the plant (d sampled at each step start and held,
 //! as a Simulink discrete source would; it is what reproduces the G2.2 row) and, for the rows
-//! compared with the paper, `exponent_rule = 2` (published). The paper's cells come from
+//! compared with the paper, `exponent_rule = 2` (published). The controller runs
+//! `discretization = 1` (explicit, the spec's §5 algorithm): that is what reproduces every cell,
+//! φ̃max included; the FMU's default implicit scheme matches the other cells but removes the
+//! observer chatter the paper's φ̃max column shows. The paper's cells come from
 //! `crane_model::scenario::paper_table1`, the spec's from `equations_table`.
 
 use std::fmt::Write as _;
@@ -125,6 +128,7 @@ impl PaperRun {
         spec.h = h;
         spec.set(Which::Controller, "law", i32::from(self.law));
         spec.set(Which::Controller, "exponent_rule", i32::from(self.rule));
+        spec.set(Which::Controller, "discretization", 1);
         spec.set(Which::Plant, "disturbance_hold", hold);
         spec
     }
@@ -227,8 +231,10 @@ pub fn table(results: &[PaperResult], h: f64, hold: i32) -> String {
     );
     let _ = writeln!(
         out,
-        "Plant disturbance_hold = {hold} ({}); rows compared with the paper use \
-         exponent_rule = 2 (published: ξ1 exponent = a3); theory rows use eq. (42).",
+        "Plant disturbance_hold = {hold} ({}); controller discretization = 1 (explicit §5, \
+         which reproduces every cell; the default implicit scheme lowers φ̃max); rows compared \
+         with the paper use exponent_rule = 2 (published: ξ1 exponent = a3); theory rows use \
+         eq. (42).",
         if hold == 1 {
             "d sampled at each step start and held, which the paper's G2.2 row needs"
         } else {
