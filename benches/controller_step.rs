@@ -17,12 +17,17 @@ use std::time::{Duration, Instant};
 use crane_dobc_fmu::fmu::Fmu;
 use crane_dobc_fmu::{capture, controller_fmu};
 use crane_model::controller::{
-    Controller, ControllerParams, ControllerState, ExponentRule, Measurement,
+    Controller, ControllerParams, ControllerState, Discretization, ExponentRule, Measurement,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 use fmi::fmi2::instance::{CoSimulation, Common};
 
 const H: f64 = 1e-3;
+/// Both observer schemes, by the names the figures print.
+const SCHEMES: [(Discretization, &str); 2] = [
+    (Discretization::Implicit, "implicit"),
+    (Discretization::Explicit, "explicit"),
+];
 const N_INPUTS: usize = 4096;
 /// Samples per fresh controller run.
 const CHUNK: u64 = 100_000;
@@ -57,68 +62,75 @@ fn bench(c: &mut Criterion) {
         .unwrap();
     let vr_out = fmu.real_vrs(["F", "phi_d_hat", "d_hat"]).unwrap();
     let rule = fmu.require("exponent_rule").unwrap().vr;
+    let discretization = fmu.require("discretization").unwrap().vr;
     let mut out = [0.0f64; 3];
-    group.bench_function("fmi2_set_step_get", |b| {
-        b.iter_custom(|iters| {
-            let mut total = Duration::ZERO;
-            let mut done = 0;
-            while done < iters {
-                // A fresh run every CHUNK samples (untimed), because the periodic input is
-                // not a closed loop and the integral state drifts over millions of samples.
-                inst.reset().unwrap();
-                inst.setup_experiment(None, 0.0, None).unwrap();
-                inst.enter_initialization_mode().unwrap();
-                inst.set_integer(&[rule], &[2]).unwrap();
-                inst.set_real(&vr_in, &u[0]).unwrap();
-                inst.exit_initialization_mode().unwrap();
-                let n = CHUNK.min(iters - done);
-                let start = Instant::now();
-                for k in 0..n as usize {
-                    let x = &u[k % N_INPUTS];
-                    inst.set_real(&vr_in, black_box(x)).unwrap();
-                    if inst.do_step(k as f64 * H, H, true).is_err() {
-                        panic!("fmi2DoStep at sample {k} failed: {:?}", capture::take());
+    for (scheme, name) in SCHEMES {
+        group.bench_function(format!("fmi2_set_step_get_{name}"), |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                let mut done = 0;
+                while done < iters {
+                    // A fresh run every CHUNK samples (untimed), because the periodic input is
+                    // not a closed loop and the integral state drifts over millions of samples.
+                    inst.reset().unwrap();
+                    inst.setup_experiment(None, 0.0, None).unwrap();
+                    inst.enter_initialization_mode().unwrap();
+                    inst.set_integer(&[rule, discretization], &[2, i32::from(scheme)])
+                        .unwrap();
+                    inst.set_real(&vr_in, &u[0]).unwrap();
+                    inst.exit_initialization_mode().unwrap();
+                    let n = CHUNK.min(iters - done);
+                    let start = Instant::now();
+                    for k in 0..n as usize {
+                        let x = &u[k % N_INPUTS];
+                        inst.set_real(&vr_in, black_box(x)).unwrap();
+                        if inst.do_step(k as f64 * H, H, true).is_err() {
+                            panic!("fmi2DoStep at sample {k} failed: {:?}", capture::take());
+                        }
+                        inst.get_real(&vr_out, &mut out).unwrap();
+                        black_box(out[0]);
                     }
-                    inst.get_real(&vr_out, &mut out).unwrap();
-                    black_box(out[0]);
+                    total += start.elapsed();
+                    done += n;
                 }
-                total += start.elapsed();
-                done += n;
-            }
-            total
-        })
-    });
+                total
+            })
+        });
+    }
 
-    let law = Controller::new(ControllerParams {
-        exponent_rule: ExponentRule::Published,
-        ..ControllerParams::default()
-    })
-    .unwrap();
-    group.bench_function("rust_law_step", |b| {
-        b.iter_custom(|iters| {
-            let mut total = Duration::ZERO;
-            let mut done = 0;
-            while done < iters {
-                let mut state = ControllerState::default();
-                let n = CHUNK.min(iters - done);
-                let start = Instant::now();
-                for k in 0..n as usize {
-                    let x = &u[k % N_INPUTS];
-                    let m = Measurement {
-                        x: x[0],
-                        x_dot: x[1],
-                        theta: x[2],
-                        theta_dot: x[3],
-                        p_d: x[4],
-                    };
-                    black_box(law.step(&mut state, black_box(&m), H).unwrap().force);
-                }
-                total += start.elapsed();
-                done += n;
-            }
-            total
+    for (scheme, name) in SCHEMES {
+        let law = Controller::new(ControllerParams {
+            exponent_rule: ExponentRule::Published,
+            discretization: scheme,
+            ..ControllerParams::default()
         })
-    });
+        .unwrap();
+        group.bench_function(format!("rust_law_step_{name}"), |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                let mut done = 0;
+                while done < iters {
+                    let mut state = ControllerState::default();
+                    let n = CHUNK.min(iters - done);
+                    let start = Instant::now();
+                    for k in 0..n as usize {
+                        let x = &u[k % N_INPUTS];
+                        let m = Measurement {
+                            x: x[0],
+                            x_dot: x[1],
+                            theta: x[2],
+                            theta_dot: x[3],
+                            p_d: x[4],
+                        };
+                        black_box(law.step(&mut state, black_box(&m), H).unwrap().force);
+                    }
+                    total += start.elapsed();
+                    done += n;
+                }
+                total
+            })
+        });
+    }
     group.finish();
 }
 

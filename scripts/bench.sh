@@ -73,8 +73,10 @@ def median_ns(group, name):
     est = json.loads((Path(crit) / group / name / "new" / "estimates.json").read_text())
     return est["median"]["point_estimate"]
 
-ffi = median_ns("controller_step", "fmi2_set_step_get")
-law = median_ns("controller_step", "rust_law_step")
+ffi = median_ns("controller_step", "fmi2_set_step_get_implicit")
+law = median_ns("controller_step", "rust_law_step_implicit")
+ffi_explicit = median_ns("controller_step", "fmi2_set_step_get_explicit")
+law_explicit = median_ns("controller_step", "rust_law_step_explicit")
 loop_ms = median_ns("closed_loop_G1_20s", "native_master_fmus") / 1e6
 load_ms = median_ns("closed_loop_G1_20s", "native_master_load_and_run") / 1e6
 pure_ms = median_ns("closed_loop_G1_20s", "pure_rust_closed_loop") / 1e6
@@ -91,8 +93,10 @@ def ok(c):
     return "ok" if c else "MISSED"
 
 rows = [
-    ("controller fmi2SetReal+fmi2DoStep+fmi2GetReal, C ABI (median)", f"{ffi:.0f} ns", "<= 500 ns", ok(ffi <= 500)),
-    ("controller law step in process, Controller::step (median)", f"{law:.0f} ns", "-", f"FFI layer {ffi - law:.0f} ns"),
+    ("controller fmi2SetReal+fmi2DoStep+fmi2GetReal, C ABI, implicit (default)", f"{ffi:.0f} ns", "<= 500 ns", ok(ffi <= 500)),
+    ("  same, explicit (discretization = 1)", f"{ffi_explicit:.0f} ns", "<= 500 ns", ok(ffi_explicit <= 500)),
+    ("controller law step in process, Controller::step, implicit", f"{law:.0f} ns", "-", f"FFI layer {ffi - law:.0f} ns"),
+    ("  same, explicit", f"{law_explicit:.0f} ns", "-", f"implicit costs {law - law_explicit:+.0f} ns"),
     ("G1 20 s @ 1 ms, native master: instantiate+init+20000 steps", f"{loop_ms:.2f} ms", "<= 40 ms", ok(loop_ms <= 40)),
     ("  same incl. extracting+loading both FMUs", f"{load_ms:.2f} ms", "-", ""),
     ("  same loop in pure Rust (crane_model::closed_loop, no FMI)", f"{pure_ms:.2f} ms", "-", "the FMUs' own work"),
