@@ -3,7 +3,7 @@
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
 use crane_model::controller::{
-    Controller, ControllerParams, ControllerState, ExponentRule, Measurement,
+    Controller, ControllerParams, ControllerState, Discretization, ExponentRule, Measurement,
 };
 use fmi_export::State;
 use fmi_export::testing::Driver;
@@ -55,35 +55,66 @@ fn wrong_guid_is_refused() {
     assert!(Ctrl::with_guid("{00000000-0000-0000-0000-000000000000}").is_none());
 }
 
+/// Every combination of the observer scheme and the force limit, through the FMU's parameters,
+/// equals the model crate's law bit for bit (so the FMU reads both parameters).
 #[test]
 fn outputs_follow_the_model_crate_step_by_step() {
-    let c = published();
-    let params = ControllerParams {
-        exponent_rule: ExponentRule::Published,
-        ..ControllerParams::default()
-    };
-    let law = Controller::new(params).unwrap();
-    let mut state = ControllerState::default();
-    let h = 1e-3;
-    for k in 0..2000 {
-        let t = k as f64 * h;
-        let m = measured(t);
-        c.set_reals(&INPUTS, &m);
-        assert_eq!(c.step(t, h), Fmi2Status::Ok);
-        let meas = Measurement {
-            x: m[0],
-            x_dot: m[1],
-            theta: m[2],
-            theta_dot: m[3],
-            p_d: 15.0,
+    for (discretization, force_limit) in [
+        (Discretization::Implicit, 0.0),
+        (Discretization::Explicit, 0.0),
+        (Discretization::Implicit, 20.0),
+        (Discretization::Explicit, 20.0),
+    ] {
+        let c = Ctrl::new();
+        let st = c.initialize(|c| {
+            assert_eq!(
+                c.set_integers(
+                    &[vr::exponent_rule.0, vr::discretization.0],
+                    &[2, i32::from(discretization)]
+                ),
+                Fmi2Status::Ok
+            );
+            assert_eq!(
+                c.set_reals(&[vr::force_limit.0], &[force_limit]),
+                Fmi2Status::Ok
+            );
+        });
+        assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
+        let params = ControllerParams {
+            exponent_rule: ExponentRule::Published,
+            discretization,
+            force_limit,
+            ..ControllerParams::default()
         };
-        let want = law.step(&mut state, &meas, h).unwrap();
-        let got = outputs(&c);
-        assert_eq!(
-            got,
-            [want.force, want.phi_d_hat, want.d_hat, want.w, want.e],
-            "step {k}"
-        );
+        let law = Controller::new(params).unwrap();
+        let mut state = ControllerState::default();
+        let h = 1e-3;
+        let mut clipped = 0;
+        for k in 0..2000 {
+            let t = k as f64 * h;
+            let m = measured(t);
+            c.set_reals(&INPUTS, &m);
+            assert_eq!(c.step(t, h), Fmi2Status::Ok);
+            let meas = Measurement {
+                x: m[0],
+                x_dot: m[1],
+                theta: m[2],
+                theta_dot: m[3],
+                p_d: 15.0,
+            };
+            let want = law.step(&mut state, &meas, h).unwrap();
+            let got = outputs(&c);
+            assert_eq!(
+                got,
+                [want.force, want.phi_d_hat, want.d_hat, want.w, want.e],
+                "{discretization:?}, limit {force_limit}: step {k}"
+            );
+            if force_limit > 0.0 {
+                assert!(got[0].abs() <= force_limit);
+                clipped += usize::from(got[0].abs() == force_limit);
+            }
+        }
+        assert!(force_limit == 0.0 || clipped > 100, "the limit acted");
     }
 }
 
@@ -123,7 +154,8 @@ fn outputs_after_initialization_reflect_init_mode_inputs() {
 
 #[test]
 fn invalid_parameters_are_refused_with_their_name() {
-    let cases: [(&str, u32, f64); 6] = [
+    let cases: [(&str, u32, f64); 7] = [
+        ("force_limit", vr::force_limit.0, -1.0),
         ("k2", vr::k2.0, -1.0),
         ("alpha", vr::alpha.0, 1.5),
         ("a2d", vr::a2d.0, 1.0),
@@ -144,6 +176,7 @@ fn invalid_parameters_are_refused_with_their_name() {
     for (name, r, v) in [
         ("law", vr::law.0, 4),
         ("exponent_rule", vr::exponent_rule.0, 0),
+        ("discretization", vr::discretization.0, 3),
     ] {
         let c = Ctrl::new();
         let st = c.initialize(|c| assert_eq!(c.set_integers(&[r], &[v]), Fmi2Status::Ok));
