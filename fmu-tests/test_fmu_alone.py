@@ -36,10 +36,12 @@ INPUTS = ("x", "x_dot", "theta", "theta_dot", "p_d")
 RTOL_IMPLICIT = 1e-9
 
 
-def _reference_constant_inputs(n: int, h: float, **params) -> np.ndarray:
-    """F_0 .. F_{n-1} of the reference at constant start-value inputs."""
+def _reference_constant_inputs(n: int, h, **params) -> np.ndarray:
+    """F_0 .. F_{n-1} of the reference at constant start-value inputs, step
+    sizes h (a number or n of them)."""
     c = R.Controller(R.ControllerParams(**params))
-    return np.array([c.step(*START.values(), h).F for _ in range(n)])
+    hs = np.broadcast_to(np.asarray(h, dtype=float), (n,))
+    return np.array([c.step(*START.values(), float(hk)).F for hk in hs])
 
 
 def test_fmpy_cli_default_run(controller_fmu, tmp_path):
@@ -53,18 +55,22 @@ def test_fmpy_cli_default_run(controller_fmu, tmp_path):
     assert done.returncode == 0, done.stdout + done.stderr
     data = np.genfromtxt(out, delimiter=",", names=True)
     assert set(data.dtype.names) >= {"time", "F", "phi_d_hat", "d_hat"}
-    assert data["time"][-1] == pytest.approx(20.0)
-    assert len(data) == 20001
+    t = data["time"]
+    assert t[-1] == pytest.approx(20.0)
     for name in ("F", "phi_d_hat", "d_hat"):
         assert np.all(np.isfinite(data[name])), name
-    # row j + 1 holds the output of the step at t_j (FMPy samples after doStep)
-    want = _reference_constant_inputs(20000, 1e-3)
+    # FMPy's default communication step is its automatic output interval (32 ms
+    # for 20 s), not the DefaultExperiment's 1 ms. Row j + 1 holds the output of
+    # the step at t_j (FMPy samples after doStep).
+    hs = np.diff(t)
+    want = _reference_constant_inputs(len(hs), hs)
     got = data["F"][1:]
     np.testing.assert_allclose(got, want, rtol=RTOL_IMPLICIT,
                                atol=RTOL_IMPLICIT * np.max(np.abs(want)))
     REPORT.setdefault("controller FMU alone", []).append(
-        f"fmpy simulate (defaults, 20 s): exit 0, F(20 s) = {got[-1]:.2f} N, "
-        f"max |FMU - reference| {np.max(np.abs(got - want)):.1e} N")
+        f"fmpy simulate (no options: 20 s, {len(hs)} steps of {np.median(hs) * 1e3:g} ms): "
+        f"exit 0, F(20 s) = {got[-1]:.2f} N, max |FMU - reference| "
+        f"{np.max(np.abs(got - want)):.1e} N")
 
 
 def _signal(kind: str, t_end: float = 20.0) -> np.ndarray:
