@@ -710,7 +710,10 @@ def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
         THD[k] = thd
         D[k] = d
         PD[k] = phi_d_true(d, th, M, m, l)
-        o = step(x, xd, th, thd, p_d, h)
+        try:
+            o = step(x, xd, th, thd, p_d, h)
+        except ControllerError as exc:
+            raise ControllerError(f"{exc} at k={k} (t={t})") from None
         FF[k] = o.F
         PH[k] = o.phi_d_hat
         DH[k] = o.d_hat
