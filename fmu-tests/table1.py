@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Reproduce the paper's Table 1 (simulation part) with the FMUs through FMPy.
 
-    python fmu-tests/table1.py [--out DIR] [--h 0.001] [--hold {0,1}] [--reference]
+    python fmu-tests/table1.py [--out DIR] [--h 0.001] [--hold {0,1}] [--discretization {1,2}]
+                               [--reference]
 
 Runs G1, G2.1, G2.2 with DOBC (exponent_rule 2 = published and 1 = theory)
 and EDC, PSCDC on G1 (Gauss-Seidel co-simulation of target/fmu/CraneController.fmu
@@ -15,6 +16,10 @@ it is what reproduces the paper's G2.2 row and the spec's "equations" rows).
 Below the table the DOBC rows are printed again with the other setting
 (by default: d continuous in time, the plant FMU's default) for comparison;
 their CSVs get the suffix _hold0 / _hold1.
+--discretization sets the controller's discretization (default 1, explicit:
+the section-5 algorithm, which reproduces every Table 1 cell; 2, the FMU's
+default, gives G2.1 / G2.2 F_max 0.085 / 0.094 N below the paper's, outside
+its rounding, and a smaller phi_err_max without the sign chatter).
 --reference uses the pure-Python reference loop instead of the FMUs.
 """
 
@@ -63,6 +68,9 @@ def main(argv=None) -> int:
     ap.add_argument("--hold", type=int, choices=(0, 1), default=1,
                     help="plant disturbance_hold for the table: 1 = d(t_k) held over each "
                          "step (default, reproduces the paper), 0 = d(t) continuous")
+    ap.add_argument("--discretization", type=int, choices=(1, 2), default=1,
+                    help="controller discretization: 1 = explicit, section 5 (default, "
+                         "reproduces Table 1), 2 = implicit consistent (the FMU default)")
     ap.add_argument("--reference", action="store_true",
                     help="use the pure-Python reference loop instead of the FMUs")
     ap.add_argument("--controller-fmu", type=Path, default=None)
@@ -85,16 +93,20 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         if args.reference:
             rec, p_d = cosim.reference_scenario(sc, law, rule, h=args.h, t_end=args.t_end,
-                                                disturbance_hold=hold)
+                                                disturbance_hold=hold,
+                                                discretization=args.discretization)
         else:
             rec, p_d = cosim.run_scenario(sc, law, rule, h=args.h, t_end=args.t_end,
                                           disturbance_hold=hold,
+                                          discretization=args.discretization,
                                           controller_fmu=args.controller_fmu,
                                           plant_fmu=args.plant_fmu)
         return rec, p_d, metrics(rec, p_d), time.perf_counter() - t0
 
     print(f"Table 1 (simulation), {src}, h = {args.h:g} s, t_end = {args.t_end:g} s")
     print(f"disturbance_hold = {args.hold}: {HOLD_TEXT[args.hold]}")
+    print(f"controller discretization = {args.discretization} "
+          f"({'explicit, section 5' if args.discretization == 1 else 'implicit consistent'})")
     print("tr: first t with x >= p_d - 0.02 m; tr_strict: x >= p_d; theta_res, e_max: t >= 10 s;")
     print("phi_err_max: max |phi_d_hat - phi_d| (estimate used at t_k vs plant at t_k)\n")
     print(table_header(COLS, W))

@@ -249,3 +249,52 @@ def test_fmu_state_roundtrip(plant_fmu):
         inst.slave.freeFMUstate(s2)
     np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(a, c)
+
+
+# ---------------------------------------------------------------------------
+# random cranes with Coulomb friction (issue 9: tests must see every parameter)
+# ---------------------------------------------------------------------------
+
+N_RANDOM_PLANTS = 6
+T_RANDOM_PLANT = 6.0
+
+
+def _random_plant_case(i):
+    import randomized as Z
+
+    rng = np.random.default_rng(Z.SEED + 100 + i)
+    pp = replace(Z.random_plant_params(rng), disturbance=1 + i % 3, disturbance_hold=i % 2)
+    F = _random_force(seed=Z.SEED + 200 + i, t_end=T_RANDOM_PLANT,
+                      amp=float(rng.uniform(1.0, 3.0)) * (pp.M + pp.m), hold=0.3)
+    return pp, F
+
+
+@pytest.mark.parametrize("i", range(N_RANDOM_PLANTS))
+def test_random_plant_vs_dop853(plant_fmu, i):
+    """A random crane (M, m, l, g, initial state, viscous b_x and Coulomb F_c > 0,
+    a disturbance profile, continuous or held) under a random force, against
+    DOP853 (rtol = atol = 1e-12). The same run without the Coulomb term, and for
+    held d the profile sampled at t + h instead of t, would be far outside the
+    bounds (checked on the reference, so the comparison can see those bugs)."""
+    pp, F = _random_plant_case(i)
+    out = drive_plant(plant_fmu, R.params_dict(pp), F, H_RANDOM)
+    Y = R.ivp_simulate(F, H_RANDOM, pp)
+    ex = np.max(np.abs(out[:, 0] - Y[:, 0]))
+    eth = np.max(np.abs(out[:, 2] - Y[:, 2]))
+    REPORT.setdefault(f"plant FMU vs DOP853, random cranes with friction, h = 10 ms, "
+                      f"{T_RANDOM_PLANT:g} s", []).append(
+        f"crane {i}: F_c {pp.F_c:.2f} N, b_x {pp.b_x:.2f}, disturbance {pp.disturbance}, "
+        f"hold {pp.disturbance_hold}: max|dx| {ex:.1e} m, max|dtheta| {eth:.1e} rad")
+    assert ex < 1e-6 and eth < 1e-7, (ex, eth)
+    t = np.arange(len(out)) * H_RANDOM
+    _check_d(out[:, 4], pp.disturbance, t)
+    # the bounds would see a plant without Coulomb friction (mutant 7) ...
+    Y0 = R.ivp_simulate(F, H_RANDOM, replace(pp, F_c=0.0))
+    assert np.max(np.abs(Y0[:, 0] - Y[:, 0])) > 100 * 1e-6  # 100 x the bound
+    # ... and a held disturbance sampled at t + h (mutant 9): the held plant is the
+    # undisturbed one driven by F_k + d(t_k); the mutant by F_k + d(t_k + h)
+    if pp.disturbance_hold == 1:
+        d_late = np.array([R.disturbance(pp.disturbance, (k + 1) * H_RANDOM)
+                           for k in range(len(F))])
+        Ym = R.ivp_simulate(F + d_late, H_RANDOM, replace(pp, disturbance=R.DIST_NONE))
+        assert np.max(np.abs(Ym[:, 0] - Y[:, 0])) > 100 * 1e-6

@@ -437,3 +437,140 @@ def test_validate_controller_params():
         ["discretization"]
     assert R.validate_controller_params(R.ControllerParams(force_limit=-1.0)) == \
         ["force_limit"]
+
+
+# ---------------------------------------------------------------------------
+# discretization 2 (implicit consistent observer) and the force limit, from
+# the "Discretization" and "Force limit and anti-windup" sections of
+# modelDescription/documentation/CraneController.html
+# ---------------------------------------------------------------------------
+
+
+def test_implicit_root_solves_its_equation():
+    """e* + h fe(e*) = r over 12 decades of r and random gains: sgn e* = sgn r,
+    |e*| <= |r|, and e* is the root to a few ulp (the residual, whose slope in
+    e* is >= 1, bounds the error of e*)."""
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(2000):
+        r = float(rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-6, 6))
+        h = float(10.0 ** rng.uniform(-4, 0))
+        c1, a1 = rng.uniform(0.1, 5.0), rng.uniform(1.0, 40.0)
+        c2, a2 = rng.uniform(0.1, 5.0), rng.uniform(0.1, 0.95)
+        y = R.implicit_observer_root(r, h, c1, a1, c2, a2)
+        assert (y > 0) == (r > 0) and abs(y) <= abs(r)
+        res = y + h * (c1 * R.sig(y, a1) + c2 * R.sig(y, a2)) - r
+        worst = max(worst, abs(res) / abs(r))
+    assert worst < 1e-14, worst
+    assert R.implicit_observer_root(0.0, 1e-3, 2, 30, 2, 0.5) == 0.0
+    # odd
+    assert R.implicit_observer_root(-1.7, 1e-3, 2, 30, 2, 0.5) == \
+        -R.implicit_observer_root(1.7, 1e-3, 2, 30, 2, 0.5)
+
+
+def test_implicit_steps_by_hand():
+    """Three steps of discretization 2 written out from the documentation."""
+    p = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED, discretization=R.DISC_IMPLICIT)
+    c = R.Controller(p)
+    g, K = p.g, p.rho_d + p.k_d
+    inputs = [(1.0, 0.4, 0.1, -0.05, 15.0, 1e-3), (1.0004, 0.41, 0.0999, 0.3, 15.0, 2e-3),
+              (1.0012, 0.42, 0.0995, 0.1, 15.0, 1e-3)]
+    zeta = I = phi = 0.0
+    prev = None
+    for k, (x, xd, th, thd, pd, h) in enumerate(inputs):
+        o = c.step(x, xd, th, thd, pd, h)
+        sec, tan, cos2 = 1 / math.cos(th), math.tan(th), math.cos(th) ** 2
+        xi4 = -g * sec ** 2 * thd
+        if k == 0:
+            zeta = xi4
+        e = zeta - xi4
+        a1, a2, a3, a4 = p.exponents()
+        xi1 = x + p.l * math.log(sec + tan) - pd
+        xi2 = xd + p.l * thd * sec
+        xi3 = -g * tan
+        mu = (-p.k4 * R.sig(xi4, a4) - p.k3 * R.sig(xi3, a3) - p.k2 * R.sig(xi2, a2)
+              - p.k1 * R.sig(xi1, a1))
+        u = -phi - 2 * thd ** 2 * tan + p.kappa * (cos2 / g) * (xi4 - I) - (cos2 / g) * mu
+        assert o.e == pytest.approx(e, abs=1e-15)
+        assert o.phi_d_hat == phi
+        b = -g * sec ** 2 * (u + phi + 2 * thd ** 2 * tan)
+        r = e + h * b
+        es = R.implicit_observer_root(r, h, p.c1d, p.a1d, p.c2d, p.a2d)
+        if k == 0:
+            phit = 0.0
+        else:
+            bp, xi4p, hp, cp_, phip = prev
+            phit = phip + cp_ * (bp - (xi4 - xi4p) / hp) - phi
+        prev = (b, xi4, h, cos2 / g, phi)
+        zeta = xi4 + es
+        phi = phi + min(max(phit, -h * K), h * K)
+        I = I + h * mu
+        assert c.state.zeta == pytest.approx(zeta, rel=1e-15, abs=1e-15)
+        assert c.state.phi_d_hat == pytest.approx(phi, rel=1e-15, abs=1e-18)
+        assert c.state.I == pytest.approx(I, rel=1e-15)
+    # the step in theta_dot at k = 1 makes the measured xi4 change far from the
+    # predicted one: the estimate is clamped to h K
+    assert abs(c.state.phi_d_hat) > 0
+
+
+def test_implicit_tends_to_explicit_as_h_goes_to_0():
+    """Consistency: G1 closed loop (10 s) with discretization 1 and 2 at
+    h = 2, 1, 0.5 ms: the two differ by O(h) in x, F and phi_d_hat (measured:
+    x 2.7e-4, 1.3e-4, 5.1e-5 m)."""
+    diffs = []
+    for h in (2e-3, 1e-3, 5e-4):
+        recs = []
+        for disc in (R.DISC_EXPLICIT, R.DISC_IMPLICIT):
+            cp, pp, p_d = R.scenario_params("G1", disturbance_hold=1, discretization=disc)
+            recs.append(R.closed_loop(cp, pp, h, 10.0, p_d))
+        a, b = recs
+        diffs.append([float(np.max(np.abs(a[k] - b[k]))) for k in ("x", "F", "phi_d_hat")])
+    REPORT.setdefault("discretization 1 vs 2, G1 10 s: max |x|, |F|, |phi_d_hat| differences",
+                      []).extend(f"h = {h:g} ms: " + "  ".join(f"{v:.2e}" for v in d)
+                                 for h, d in zip((2, 1, 0.5), diffs))
+    for coarse, fine in zip(diffs, diffs[1:]):
+        for c_, f_ in zip(coarse, fine):
+            assert f_ < 0.65 * c_, (coarse, fine)
+    assert diffs[-1][0] < 1e-4 and diffs[-1][2] < 2e-3
+
+
+def test_force_limit_step_by_hand():
+    """A saturated step: F = the limit, the integral does not move (mu pushes
+    deeper into the saturation), and the observer is fed u^a of the applied F,
+    for both discretizations; 'integral' feeds the unsaturated u, 'none' also
+    integrates."""
+    inputs = (0.0, 0.0, 0.05, 0.02, 15.0)  # xi1 = -15: mu > 0, F_cmd > 0
+    h = 1e-3
+    for disc in (R.DISC_EXPLICIT, R.DISC_IMPLICIT):
+        free = R.Controller(R.ControllerParams(discretization=disc))
+        F_cmd = free.output(*inputs).F
+        lim = 0.5 * F_cmd
+        assert lim > 0
+        p = R.ControllerParams(discretization=disc, force_limit=lim)
+        full, integ, none = (R.Controller(p, antiwindup=a) for a in ("full", "integral", "none"))
+        for c in (full, integ, none):
+            c.step(*inputs, h)
+        o = R.Controller(p).step(*inputs, h)
+        assert o.F == lim
+        assert full.state.I == 0.0 and integ.state.I == 0.0
+        assert none.state.I > 0.0
+        # the observer's prediction: zeta' = -G (u^a + phi_hat + 2 theta'^2 tan) (- fe(0) = 0)
+        M, m, l, g = p.M, p.m, p.l, p.g
+        th, thd = inputs[2], inputs[3]
+        s, c_ = math.sin(th), math.cos(th)
+        phi_u = -(M + m * s * s) * l / c_
+        ua = (lim + m * l * thd ** 2 * s + (M + m) * g * math.tan(th)) / phi_u
+        u = (F_cmd + m * l * thd ** 2 * s + (M + m) * g * math.tan(th)) / phi_u
+        xi4 = -g / c_ ** 2 * thd
+        for ctrl, uu in ((full, ua), (integ, u)):
+            zdot = -g / c_ ** 2 * (uu + 2 * thd ** 2 * math.tan(th))
+            if disc == R.DISC_EXPLICIT:
+                assert ctrl.state.zeta == pytest.approx(xi4 + h * zdot, rel=1e-12)
+            else:
+                es = R.implicit_observer_root(h * zdot, h, p.c1d, p.a1d, p.c2d, p.a2d)
+                assert ctrl.state.zeta == pytest.approx(xi4 + es, rel=1e-12)
+    # the limit clamps the comparison laws' F too
+    for law in (R.LAW_EDC, R.LAW_PSCDC):
+        F = R.Controller(R.ControllerParams(law=law)).output(*inputs).F
+        o = R.Controller(R.ControllerParams(law=law, force_limit=abs(F) / 3)).output(*inputs)
+        assert o.F == math.copysign(abs(F) / 3, F)
