@@ -40,7 +40,7 @@ COLS = ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max", "x20")
 FMT = dict(tr="{:.2f}", theta_max="{:.2f}", theta_res="{:.3f}", e_max="{:.4f}",
            F_max="{:.2f}", phi_err_max="{:.4f}", x20="{:.4f}")
 HEAD = dict(tr="tr (s)", theta_max="θmax (°)", theta_res="θres (°)", e_max="emax (m)",
-            F_max="Fmax (N)", phi_err_max="φ̃max", x20="|x(20)−p_d| (m)")
+            F_max="Fmax (N)", phi_err_max="φ̃max", x20="\\|x(20) − p_d\\| (m)")
 
 
 def run_case(coupling: str, disc: int | None, rule: int, h: float, source: str = "fmu",

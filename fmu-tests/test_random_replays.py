@@ -11,13 +11,14 @@ with c1d != c2d or with |e| around 1 survived. Here:
   1e-12 relative as the default-gain replays do; the inputs are scaled down
   until explicit Euler of the c1d term is stable on them
   (max h c1d a1d |e|^(a1d-1) < 1) and still reach |e| > 1. discretization = 2
-  (implicit) gets steps in theta_dot 8x larger (|e| up to about 5, where the
-  explicit update would diverge) and must agree to 1e-9 relative: F,
+  (implicit) gets steps in theta_dot 8x larger (max |e| 2.3 to 9.9 per set,
+  where the explicit update would diverge) and must agree to 1e-9 relative: F,
   phi_d_hat and w do not depend on the root e* at all (the consistent
   disturbance error uses b_{k-1} and the measured xi4), e does, through two
   root solvers (brentq here, the FMU's safeguarded Newton) that each reach
   about 1e-15 relative, and cancellation in e = zeta - xi4 and in the measured
-  change of xi4 costs at most a few 1e-13 (measured, printed in the summary).
+  change of xi4 costs at most a few 1e-13 (measured: at most 5e-14 of each
+  output's peak, printed in the summary).
 * 10 random EDC (law 2) and 10 PSCDC (law 3) gain sets, 1e-12.
 * 12 force-limit cases (6 per discretization): limit = half the peak of the
   unlimited command, so the clamp, the conditional integration and the
