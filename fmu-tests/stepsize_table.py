@@ -110,7 +110,7 @@ def markdown(rows) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for coupling, disc, rule, h, r in rows:
         cells = [coupling, f"{disc} {DISC_NAME[disc]}", RULE_NAME[rule], f"{h * 1e3:g}"]
-        cells += [_cell(c, r[c]) for c in COLS] + [r["outcome"]]
+        cells += [_cell(c, r[c]) for c in COLS] + [r["outcome"].replace("|", "\\|")]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
