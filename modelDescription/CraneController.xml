@@ -119,7 +119,9 @@
       <Integer start="1" min="1" max="2"/></ScalarVariable>
     <!-- 36 --><ScalarVariable name="force_limit" valueReference="33" causality="parameter" variability="fixed" initial="exact" description="Actuator force limit: |F| never exceeds it; the integral of mu stops winding into the limit and the observer is fed the applied force. 0 = no limit (the default)">
       <Real unit="N" start="0" min="0"/></ScalarVariable>
-    <!-- 37 --><ScalarVariable name="discretization" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="Discretization of the observer: 1 = explicit Euler (the reference algorithm of the paper's equations, unstable for large steps or large observer errors), 2 = implicit and consistent (cannot blow up for any step size; the default)">
+    <!-- 37 --><ScalarVariable name="soft_start_time" valueReference="34" causality="parameter" variability="fixed" initial="exact" description="Soft cart start (Remark 4 of the paper): the target moves from the initial trolley position to p_d along a 9th-order polynomial over this time, so the swing of a long transfer stays small. 0 = off (the default; a step to p_d)">
+      <Real unit="s" start="0" min="0"/></ScalarVariable>
+    <!-- 38 --><ScalarVariable name="discretization" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="Discretization of the observer: 1 = explicit Euler (the reference algorithm of the paper's equations, unstable for large steps or large observer errors), 2 = implicit and consistent (cannot blow up for any step size; the default)">
       <Integer start="2" min="1" max="2"/></ScalarVariable>
   </ModelVariables>
 

@@ -42,6 +42,7 @@ fn parameters(vars: &Variables, log: &mut Logger) -> Result<ControllerParams, Re
         exponent_rule,
         discretization,
         force_limit: vars.real(vr::force_limit),
+        soft_start_time: vars.real(vr::soft_start_time),
         trolley_mass: vars.real(vr::M),
         payload_mass: vars.real(vr::m),
         cable_length: vars.real(vr::l),
@@ -135,9 +136,9 @@ impl Model for CraneController {
         let p = controller.params();
         let a = controller.exponents();
         log.event(format_args!(
-            "law {:?}, exponent_rule {:?} (mu exponents a1..a4 = {:.4}, {:.4}, {:.4}, {:.4}), discretization {:?}, force_limit {} N (0 = off), M {} kg, m {} kg, l {} m, g {} m/s2",
+            "law {:?}, exponent_rule {:?} (mu exponents a1..a4 = {:.4}, {:.4}, {:.4}, {:.4}), discretization {:?}, force_limit {} N (0 = off), soft_start_time {} s (0 = off), M {} kg, m {} kg, l {} m, g {} m/s2",
             p.law, p.exponent_rule, a[0], a[1], a[2], a[3], p.discretization,
-            p.force_limit, p.trolley_mass, p.payload_mass, p.cable_length, p.gravity
+            p.force_limit, p.soft_start_time, p.trolley_mass, p.payload_mass, p.cable_length, p.gravity
         ));
         self.controller = Some(controller);
         self.state = state;

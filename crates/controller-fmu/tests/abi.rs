@@ -55,15 +55,17 @@ fn wrong_guid_is_refused() {
     assert!(Ctrl::with_guid("{00000000-0000-0000-0000-000000000000}").is_none());
 }
 
-/// Every combination of the observer scheme and the force limit, through the FMU's parameters,
-/// equals the model crate's law bit for bit (so the FMU reads both parameters).
+/// Every combination of the observer scheme, the force limit and the soft start, through the
+/// FMU's parameters, equals the model crate's law bit for bit (so the FMU reads all three).
 #[test]
 fn outputs_follow_the_model_crate_step_by_step() {
-    for (discretization, force_limit) in [
-        (Discretization::Implicit, 0.0),
-        (Discretization::Explicit, 0.0),
-        (Discretization::Implicit, 20.0),
-        (Discretization::Explicit, 20.0),
+    for (discretization, force_limit, soft_start_time) in [
+        (Discretization::Implicit, 0.0, 0.0),
+        (Discretization::Explicit, 0.0, 0.0),
+        (Discretization::Implicit, 20.0, 0.0),
+        (Discretization::Explicit, 20.0, 0.0),
+        (Discretization::Implicit, 0.0, 1.5),
+        (Discretization::Explicit, 20.0, 1.5),
     ] {
         let c = Ctrl::new();
         let st = c.initialize(|c| {
@@ -75,7 +77,10 @@ fn outputs_follow_the_model_crate_step_by_step() {
                 Fmi2Status::Ok
             );
             assert_eq!(
-                c.set_reals(&[vr::force_limit.0], &[force_limit]),
+                c.set_reals(
+                    &[vr::force_limit.0, vr::soft_start_time.0],
+                    &[force_limit, soft_start_time]
+                ),
                 Fmi2Status::Ok
             );
         });
@@ -84,6 +89,7 @@ fn outputs_follow_the_model_crate_step_by_step() {
             exponent_rule: ExponentRule::Published,
             discretization,
             force_limit,
+            soft_start_time,
             ..ControllerParams::default()
         };
         let law = Controller::new(params).unwrap();
@@ -154,8 +160,9 @@ fn outputs_after_initialization_reflect_init_mode_inputs() {
 
 #[test]
 fn invalid_parameters_are_refused_with_their_name() {
-    let cases: [(&str, u32, f64); 7] = [
+    let cases: [(&str, u32, f64); 8] = [
         ("force_limit", vr::force_limit.0, -1.0),
+        ("soft_start_time", vr::soft_start_time.0, -2.0),
         ("k2", vr::k2.0, -1.0),
         ("alpha", vr::alpha.0, 1.5),
         ("a2d", vr::a2d.0, 1.0),

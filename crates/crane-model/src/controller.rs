@@ -123,6 +123,9 @@ pub struct ControllerParams {
     pub discretization: Discretization,
     /// Actuator limit on |F| (N); 0 means no limit.
     pub force_limit: f64,
+    /// Soft cart start (Remark 4): the time Ts (s) over which the target moves from the initial
+    /// trolley position to p_d; 0 means off (a step to p_d, the paper's law).
+    pub soft_start_time: f64,
     /// Trolley mass M (kg) assumed by the law.
     pub trolley_mass: f64,
     /// Payload mass m (kg) assumed by the law.
@@ -179,6 +182,7 @@ impl Default for ControllerParams {
             exponent_rule: ExponentRule::Theory,
             discretization: Discretization::Implicit,
             force_limit: 0.0,
+            soft_start_time: 0.0,
             trolley_mass: 24.0,
             payload_mass: 12.0,
             cable_length: 2.0,
@@ -279,6 +283,7 @@ impl ControllerParams {
             ("pscdc_kd", self.pscdc_kd),
             ("theta_limit", self.theta_limit),
             ("force_limit", self.force_limit),
+            ("soft_start_time", self.soft_start_time),
         ])?;
         require(self.trolley_mass > 0.0, "M", "M > 0", self.trolley_mass)?;
         require(self.payload_mass >= 0.0, "m", "m >= 0", self.payload_mass)?;
@@ -321,6 +326,12 @@ impl ControllerParams {
             "force_limit",
             "force_limit >= 0 (0 = no limit)",
             self.force_limit,
+        )?;
+        require(
+            self.soft_start_time == 0.0 || self.soft_start_time >= MIN_SOFT_START_TIME,
+            "soft_start_time",
+            "soft_start_time = 0 (off) or >= 1e-6 s",
+            self.soft_start_time,
         )?;
         require(self.edc_kp > 0.0, "edc_kp", "edc_kp > 0", self.edc_kp)?;
         require(self.edc_kd > 0.0, "edc_kd", "edc_kd > 0", self.edc_kd)?;
@@ -429,6 +440,39 @@ const IMPLICIT_TOLERANCE: f64 = 1e-14;
 /// Bisection alone would reach the tolerance within this many halvings of any f64 bracket.
 const IMPLICIT_MAX_ITERATIONS: usize = 200;
 
+/// Below this the profile's snap, (p_d − x0)/Ts⁴, is not a number a crane can follow (and
+/// overflows f64 long before Ts reaches 0).
+const MIN_SOFT_START_TIME: f64 = 1e-6;
+
+/// The soft-start target and its first four time derivatives `[p_r, ṗ_r, p̈_r, p⃛_r, p⁗_r]`
+/// at time `t` after the start: `p_r = x0 + (p_d − x0) s(t/Ts)` with the 9th-order
+/// `s(τ) = 126τ⁵ − 420τ⁶ + 540τ⁷ − 315τ⁸ + 70τ⁹`, whose derivatives up to the fourth vanish at
+/// τ = 0 and τ = 1, so that the law, which needs p⁗_r, starts and ends without a force step.
+/// With `Ts = 0` or `t ≥ Ts` it is `[p_d, 0, 0, 0, 0]`.
+pub fn soft_start_reference(ts: f64, x0: f64, p_d: f64, t: f64) -> [f64; 5] {
+    if !(ts > 0.0 && t < ts) {
+        return [p_d, 0.0, 0.0, 0.0, 0.0];
+    }
+    let tau = t.max(0.0) / ts;
+    let q = tau * (1.0 - tau);
+    let slope = 1.0 - 2.0 * tau;
+    let d = p_d - x0;
+    // With q = τ(1 − τ): s' = 630 q⁴, s'' = 2520 q³(1 − 2τ), s⁽³⁾ = 2520 q²(3 − 14q),
+    // s⁽⁴⁾ = 15120 q(1 − 2τ)(1 − 7q); all vanish at both ends because q does.
+    let s0 = tau.powi(5) * (126.0 + tau * (-420.0 + tau * (540.0 + tau * (-315.0 + tau * 70.0))));
+    let s1 = 630.0 * q.powi(4);
+    let s2 = 2520.0 * q.powi(3) * slope;
+    let s3 = 2520.0 * q * q * (3.0 - 14.0 * q);
+    let s4 = 15120.0 * q * slope * (1.0 - 7.0 * q);
+    [
+        x0 + d * s0,
+        d * s1 / ts,
+        d * s2 / (ts * ts),
+        d * s3 / (ts * ts * ts),
+        d * s4 / (ts * ts * ts * ts),
+    ]
+}
+
 /// The sampled inputs of one controller step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Measurement {
@@ -502,6 +546,10 @@ pub struct ControllerState {
     pub c2g_prev: f64,
     /// Implicit scheme: the φ̂d the last step predicted with.
     pub phi_d_hat_prev: f64,
+    /// Soft start: the trolley position at the first step, where the target starts.
+    pub start_x: f64,
+    /// Soft start: time since the first step (the sum of the step sizes).
+    pub elapsed: f64,
 }
 
 /// What one sample produces.
@@ -695,21 +743,48 @@ impl Controller {
     ) -> Result<Evaluation, InputError> {
         let p = &self.params;
         let [a1, a2, a3, a4] = self.exponents;
-        let tr = transform(p, m);
-        let [xi1, xi2, xi3, xi4] = tr.xi;
         let g = p.gravity;
         let implicit = p.discretization == Discretization::Implicit;
+        let (start_x, elapsed) = if state.started {
+            (state.start_x, state.elapsed)
+        } else {
+            (m.x, 0.0)
+        };
+        // Soft start: the transformed states track the moving target p_r and its derivatives
+        // (ξ1 = χ1 − p_r, ξ2 = χ2 − ṗ_r, ξ3 = χ3 − p̈_r, ξ4 = χ4 − p⃛_r); off, p_r = p_d.
+        let soft = p.soft_start_time > 0.0 && elapsed < p.soft_start_time;
+        let reference = soft_start_reference(p.soft_start_time, start_x, m.p_d, elapsed);
+        let tr = transform(
+            p,
+            &Measurement {
+                p_d: reference[0],
+                ..*m
+            },
+        );
+        // The observer works on χ4, which does not depend on the target.
+        let chi4 = tr.xi[3];
+        let [xi1, xi2, xi3, xi4] = if soft {
+            let [xi1, chi2, chi3, chi4] = tr.xi;
+            [
+                xi1,
+                chi2 - reference[1],
+                chi3 - reference[2],
+                chi4 - reference[3],
+            ]
+        } else {
+            tr.xi
+        };
 
         // Step 2: first-step initialisation (virtual until committed).
         let (zeta, e_prev, integral_mu, phi_d_hat) = if state.started {
             (state.zeta, state.e_prev, state.integral_mu, state.phi_d_hat)
         } else {
-            (xi4, 0.0, 0.0, 0.0)
+            (chi4, 0.0, 0.0, 0.0)
         };
 
         // Step 3: observer error and the sliding variable ed. The implicit scheme's ed adds the
         // correction the last step really applied, which makes it consistent (see the FMU page).
-        let e = zeta - xi4;
+        let e = zeta - chi4;
         let fe = if implicit {
             0.0 // not needed: its ζ update solves for the new correction
         } else {
@@ -731,7 +806,11 @@ impl Controller {
         let w = xi4 - integral_mu;
         let c2g = tr.cos2 / g;
         let curvature = 2.0 * m.theta_dot * m.theta_dot * tr.tan;
-        let u = -phi_d_hat - curvature + p.kappa * c2g * w - c2g * mu;
+        let mut u = -phi_d_hat - curvature + p.kappa * c2g * w - c2g * mu;
+        if soft {
+            // w' = −κw − ed needs ξ4' = χ4' − p⁗_r, so u also feeds the target's snap forward.
+            u -= c2g * reference[4];
+        }
         let sin = m.theta.sin();
         let inertia = p.trolley_mass + p.payload_mass * sin * sin;
         let phi_u = -inertia * p.cable_length * tr.sec;
@@ -788,7 +867,7 @@ impl Controller {
             };
             ControllerState {
                 started: true,
-                zeta: finite(xi4 + e_star, "zeta")?,
+                zeta: finite(chi4 + e_star, "zeta")?,
                 e_prev: e,
                 h_prev: h,
                 integral_mu: finite(integral_mu, "integral_mu")?,
@@ -797,6 +876,8 @@ impl Controller {
                 fe_applied: finite((r - e_star) / h, "fe_applied")?,
                 c2g_prev: c2g,
                 phi_d_hat_prev: phi_d_hat,
+                start_x,
+                elapsed: elapsed + h,
             }
         } else {
             let zeta_dot = predicted_rate - fe;
@@ -807,6 +888,8 @@ impl Controller {
                 h_prev: h,
                 integral_mu: finite(integral_mu, "integral_mu")?,
                 phi_d_hat: finite(phi_d_hat + h * gain * sgn(ed), "phi_d_hat")?,
+                start_x,
+                elapsed: elapsed + h,
                 ..*state
             }
         };
