@@ -136,8 +136,9 @@ impl Model for CraneController {
         let p = controller.params();
         let a = controller.exponents();
         log.event(format_args!(
-            "law {:?}, exponent_rule {:?} (mu exponents a1..a4 = {:.4}, {:.4}, {:.4}, {:.4}), discretization {:?}, force_limit {} N (0 = off), soft_start_time {} s (0 = off), M {} kg, m {} kg, l {} m, g {} m/s2",
-            p.law, p.exponent_rule, a[0], a[1], a[2], a[3], p.discretization,
+            "law {:?}, exponent_rule {:?} (mu exponents a1..a4 = {:.4}, {:.4}, {:.4}, {:.4}; Hurwitz margin of the k1..k4 polynomial {:.4} 1/s), discretization {:?}, force_limit {} N (0 = off), soft_start_time {} s (0 = off), M {} kg, m {} kg, l {} m, g {} m/s2",
+            p.law, p.exponent_rule, a[0], a[1], a[2], a[3],
+            crane_model::controller::hurwitz_margin(p.k1, p.k2, p.k3, p.k4), p.discretization,
             p.force_limit, p.soft_start_time, p.trolley_mass, p.payload_mass, p.cable_length, p.gravity
         ));
         self.controller = Some(controller);

@@ -254,6 +254,26 @@ pub fn routh_hurwitz(k1: f64, k2: f64, k3: f64, k4: f64) -> Result<(), &'static 
     }
 }
 
+/// The Hurwitz margin of `s⁴ + k4 s³ + k3 s² + k2 s + k1`: minus the largest real part of its
+/// roots (the eigenvalues of its companion matrix). Positive exactly when the Routh test
+/// passes; how far the slowest mode of the ideal chain ξ4' = μ is from instability (1/s).
+pub fn hurwitz_margin(k1: f64, k2: f64, k3: f64, k4: f64) -> f64 {
+    // Companion matrix of the monic quartic: ones on the subdiagonal, −coefficients in the
+    // last column.
+    let companion = nalgebra::Matrix4::new(
+        0.0, 0.0, 0.0, -k1, //
+        1.0, 0.0, 0.0, -k2, //
+        0.0, 1.0, 0.0, -k3, //
+        0.0, 0.0, 1.0, -k4,
+    );
+    let largest = companion
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    -largest
+}
+
 impl ControllerParams {
     /// Rejects parameters outside the conditions of Theorem 1 and §4, or for which the law is
     /// undefined; names are the controller FMU's variables.
@@ -1040,6 +1060,11 @@ mod tests {
             }
             let hurwitz = routh_hurwitz(k[0], k[1], k[2], k[3]).is_ok();
             assert_eq!(hurwitz, max_re < 0.0, "k = {k:?}, max Re = {max_re}");
+            let margin = hurwitz_margin(k[0], k[1], k[2], k[3]);
+            assert!(
+                (margin + max_re).abs() < 1e-6 * (1.0 + max_re.abs()),
+                "k = {k:?}: margin {margin} vs Durand-Kerner max Re {max_re}"
+            );
             if hurwitz {
                 stable += 1;
             } else {
@@ -1053,6 +1078,11 @@ mod tests {
         assert!(
             routh_hurwitz(1.0, 3.0, 3.4, 1.7).is_ok(),
             "the paper's gains"
+        );
+        let paper = hurwitz_margin(1.0, 3.0, 3.4, 1.7);
+        assert!(
+            (0.05..0.5).contains(&paper),
+            "the paper's gains: margin {paper}"
         );
         assert_eq!(routh_hurwitz(1.0, 6.0, 3.4, 1.7), Err("k4 k3 > k2"));
         assert_eq!(
