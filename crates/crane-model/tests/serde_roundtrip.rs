@@ -30,6 +30,8 @@ fn snapshots_round_trip() {
         fe_applied: -2e-4,
         c2g_prev: 0.1,
         phi_d_hat_prev: 0.03,
+        start_x: -1.5,
+        elapsed: 2.25,
     };
     assert_eq!(round_trip(&state), state);
     let params = ControllerParams {
@@ -37,6 +39,7 @@ fn snapshots_round_trip() {
         exponent_rule: ExponentRule::Published,
         discretization: Discretization::Explicit,
         force_limit: 40.0,
+        soft_start_time: 6.5,
         ..ControllerParams::default()
     };
     assert_eq!(round_trip(&params), params);

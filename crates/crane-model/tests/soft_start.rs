@@ -21,14 +21,13 @@ fn reference_derivatives_match_finite_differences() {
     for k in 1..70 {
         let t = k as f64 * 0.1;
         let r = soft_start_reference(ts, x0, pd, t);
-        for order in 1..5 {
+        for (order, derivative) in r.iter().enumerate().skip(1) {
             let f = |t: f64| soft_start_reference(ts, x0, pd, t)[order - 1];
             let fd = (f(t + step) - f(t - step)) / (2.0 * step);
             let scale = 30.0 / ts.powi(order as i32) * 10.0;
             assert!(
-                (fd - r[order]).abs() < 1e-6 * scale,
-                "t {t}, derivative {order}: {} vs {fd}",
-                r[order]
+                (fd - derivative).abs() < 1e-6 * scale,
+                "t {t}, derivative {order}: {derivative} vs {fd}"
             );
         }
     }

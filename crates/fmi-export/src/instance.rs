@@ -227,12 +227,12 @@ impl<M: Model> Instance<M> {
                 "fmi2SetupExperiment: startTime {start} is not finite"
             )));
         }
-        if let Some(stop) = stop {
-            if !(stop.is_finite() && stop >= start) {
-                return Err(self.logger.error(format_args!(
-                    "fmi2SetupExperiment: stopTime {stop} must be finite and not before startTime {start}"
-                )));
-            }
+        if let Some(stop) = stop
+            && !(stop.is_finite() && stop >= start)
+        {
+            return Err(self.logger.error(format_args!(
+                "fmi2SetupExperiment: stopTime {stop} must be finite and not before startTime {start}"
+            )));
         }
         if let Some(tol) = tolerance {
             self.logger.event(format_args!(
@@ -417,12 +417,12 @@ impl<M: Model> Instance<M> {
                 "fmi2DoStep: a step of {h:?} s from t = {t:?} s does not advance time in double precision"
             )));
         }
-        if let Some(stop) = clock.stop {
-            if end > stop + Clock::tolerance(stop) {
-                return Err(self.logger.error(format_args!(
-                    "fmi2DoStep: the step from {t:?} s to {end:?} s ends after stopTime {stop:?} s"
-                )));
-            }
+        if let Some(stop) = clock.stop
+            && end > stop + Clock::tolerance(stop)
+        {
+            return Err(self.logger.error(format_args!(
+                "fmi2DoStep: the step from {t:?} s to {end:?} s ends after stopTime {stop:?} s"
+            )));
         }
         let core = &mut self.core;
         core.model.do_step(&mut core.vars, t, h, &mut self.logger)?;

@@ -202,13 +202,13 @@ fn check(raw: ModelDescription) -> Result<CheckedDescription, Error> {
         if !names.insert(v.name.clone()) {
             bail!("variable name {:?} is used twice", v.name);
         }
-        if let Some(unit) = &v.unit {
-            if !units.contains(unit.as_str()) {
-                bail!(
-                    "variable {:?}: unit {unit:?} is not in UnitDefinitions",
-                    v.name
-                );
-            }
+        if let Some(unit) = &v.unit
+            && !units.contains(unit.as_str())
+        {
+            bail!(
+                "variable {:?}: unit {unit:?} is not in UnitDefinitions",
+                v.name
+            );
         }
         if let Some(du) = &v.display_unit {
             let Some(unit) = &v.unit else {
@@ -366,25 +366,25 @@ fn check_variable(index: usize, sv: &model::ScalarVariable) -> Result<Variable, 
             "variable {name:?}: a start value is not allowed (initial calculated or independent)"
         );
     }
-    if let (Some(Value::Real(lo)), Some(Value::Real(s))) = (min, start) {
-        if s < lo {
-            bail!("variable {name:?}: start {s} is below min {lo}");
-        }
+    if let (Some(Value::Real(lo)), Some(Value::Real(s))) = (min, start)
+        && s < lo
+    {
+        bail!("variable {name:?}: start {s} is below min {lo}");
     }
-    if let (Some(Value::Real(hi)), Some(Value::Real(s))) = (max, start) {
-        if s > hi {
-            bail!("variable {name:?}: start {s} is above max {hi}");
-        }
+    if let (Some(Value::Real(hi)), Some(Value::Real(s))) = (max, start)
+        && s > hi
+    {
+        bail!("variable {name:?}: start {s} is above max {hi}");
     }
-    if let (Some(Value::Integer(lo)), Some(Value::Integer(s))) = (min, start) {
-        if s < lo {
-            bail!("variable {name:?}: start {s} is below min {lo}");
-        }
+    if let (Some(Value::Integer(lo)), Some(Value::Integer(s))) = (min, start)
+        && s < lo
+    {
+        bail!("variable {name:?}: start {s} is below min {lo}");
     }
-    if let (Some(Value::Integer(hi)), Some(Value::Integer(s))) = (max, start) {
-        if s > hi {
-            bail!("variable {name:?}: start {s} is above max {hi}");
-        }
+    if let (Some(Value::Integer(hi)), Some(Value::Integer(s))) = (max, start)
+        && s > hi
+    {
+        bail!("variable {name:?}: start {s} is above max {hi}");
     }
     if var_type != VarType::Real && (attrs.unit.is_some() || attrs.display_unit.is_some()) {
         bail!("variable {name:?}: only Real variables carry units");
@@ -472,12 +472,12 @@ fn check_model_structure(raw: &ModelDescription, vars: &[Variable]) -> Result<()
                     }
                     last = *d;
                 }
-                if let Some(kind) = &u.dependencies_kind {
-                    if kind.split_whitespace().count() != parsed.len() {
-                        bail!(
-                            "ModelStructure/{what}: dependenciesKind length differs from dependencies"
-                        );
-                    }
+                if let Some(kind) = &u.dependencies_kind
+                    && kind.split_whitespace().count() != parsed.len()
+                {
+                    bail!(
+                        "ModelStructure/{what}: dependenciesKind length differs from dependencies"
+                    );
                 }
             } else if u.dependencies_kind.is_some() {
                 bail!("ModelStructure/{what}: dependenciesKind without dependencies");
