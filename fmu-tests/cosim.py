@@ -453,6 +453,17 @@ fmi2SetRealInputDerivatives fmi2SetString fmi2SetupExperiment fmi2Terminate
 """.split())
 assert len(FMI2_CS_EXPORTS) == 34
 
+FMI2_ME_EXPORTS = frozenset("""
+fmi2EnterEventMode fmi2NewDiscreteStates fmi2EnterContinuousTimeMode
+fmi2CompletedIntegratorStep fmi2SetTime fmi2SetContinuousStates fmi2GetDerivatives
+fmi2GetEventIndicators fmi2GetContinuousStates fmi2GetNominalsOfContinuousStates
+""".split())
+assert len(FMI2_ME_EXPORTS) == 10
+
+# One binary serves both interfaces: the 25 common, 9 CS and 10 ME functions.
+FMI2_EXPORTS = FMI2_CS_EXPORTS | FMI2_ME_EXPORTS
+assert len(FMI2_EXPORTS) == 44
+
 
 def exported_symbols(fmu_path, model_identifier: str) -> dict[str, str]:
     """{symbol: nm type} of `nm -D --defined-only` on binaries/linux64/<id>.so."""
@@ -480,18 +491,20 @@ def exported_symbols(fmu_path, model_identifier: str) -> dict[str, str]:
     return syms
 
 
-def assert_exports_exactly_fmi2_cs(fmu_path, model_identifier: str) -> None:
-    """The binary defines the 34 FMI 2.0 CS functions as text symbols and no other fmi2 one."""
+def assert_exports_exactly_fmi2(fmu_path, model_identifier: str) -> None:
+    """The binary defines the 44 FMI 2.0 functions (common, CS and ME) as text symbols and no
+    other fmi2 one."""
     syms = exported_symbols(fmu_path, model_identifier)
     fmi2_T = {s for s, t in syms.items() if s.startswith("fmi2") and t == "T"}
     fmi2_any = {s for s in syms if s.startswith("fmi2")}
-    assert fmi2_T == FMI2_CS_EXPORTS, (
-        f"missing: {sorted(FMI2_CS_EXPORTS - fmi2_T)}, extra: {sorted(fmi2_T - FMI2_CS_EXPORTS)}")
+    assert fmi2_T == FMI2_EXPORTS, (
+        f"missing: {sorted(FMI2_EXPORTS - fmi2_T)}, extra: {sorted(fmi2_T - FMI2_EXPORTS)}")
     assert fmi2_any == fmi2_T, f"fmi2 symbols not of type T: {sorted(fmi2_any - fmi2_T)}"
 
 
 def assert_cs_interface(fmu_path, model_identifier: str, reals: dict, **approx):
-    """What both FMUs' descriptions must say: FMI 2.0 Co-Simulation only, the capability flags,
+    """What both FMUs' descriptions must say: FMI 2.0 Co-Simulation and Model Exchange with one
+    modelIdentifier, the capability flags,
     the default experiment, the Real variables `reals` ({name: (causality, variability, start
     or None)}, starts compared with pytest.approx(**approx)) and the documentation in the
     archive. Returns the model description and its variables by name."""
@@ -500,9 +513,12 @@ def assert_cs_interface(fmu_path, model_identifier: str, reals: dict, **approx):
     import pytest
 
     md = read_model_description(str(fmu_path))
-    assert md.fmiVersion == "2.0" and md.modelExchange is None
-    cs = md.coSimulation
+    assert md.fmiVersion == "2.0"
+    cs, me = md.coSimulation, md.modelExchange
     assert cs.modelIdentifier == model_identifier
+    assert me is not None and me.modelIdentifier == model_identifier
+    assert me.canGetAndSetFMUstate and me.canSerializeFMUstate
+    assert me.canNotUseMemoryManagementFunctions
     assert cs.canHandleVariableCommunicationStepSize
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
     assert cs.canNotUseMemoryManagementFunctions

@@ -10,7 +10,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 import reference as R
-from cosim import (CTRL_OUT, FMUInstance, assert_cs_interface, assert_exports_exactly_fmi2_cs,
+from cosim import (CTRL_OUT, FMUInstance, assert_cs_interface, assert_exports_exactly_fmi2,
                    inputs_from_record, replay_controller, replay_reference)
 from metrics import REPORT
 
@@ -53,8 +53,8 @@ def test_validate_fmu(controller_fmu):
     assert validate_fmu(str(controller_fmu)) == []
 
 
-def test_exports_exactly_the_34_functions(controller_fmu):
-    assert_exports_exactly_fmi2_cs(controller_fmu, "CraneController")
+def test_exports_exactly_the_44_functions(controller_fmu):
+    assert_exports_exactly_fmi2(controller_fmu, "CraneController")
 
 
 def test_interface(controller_fmu):

@@ -43,7 +43,7 @@ def test_fmutool_check_fails_on_a_broken_copy(plant_fmu, tmp_path):
             data = src.read(item.filename)
             if item.filename == "modelDescription.xml":
                 text = data.decode()
-                new = text.replace('<Unknown index="3" dependencies=""/>', "", 1)
+                new = text.replace('<Unknown index="3" dependencies="3"/>', "", 1)
                 assert new != text
                 data = new.encode()
             dst.writestr(item, data)

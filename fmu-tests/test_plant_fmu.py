@@ -13,7 +13,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 import reference as R
-from cosim import (PLANT_OUT, FMUInstance, assert_cs_interface, assert_exports_exactly_fmi2_cs,
+from cosim import (PLANT_OUT, FMUInstance, assert_cs_interface, assert_exports_exactly_fmi2,
                    drive_plant)
 from metrics import REPORT
 
@@ -39,8 +39,8 @@ def test_validate_fmu(plant_fmu):
     assert validate_fmu(str(plant_fmu)) == []
 
 
-def test_exports_exactly_the_34_functions(plant_fmu):
-    assert_exports_exactly_fmi2_cs(plant_fmu, "CranePlant")
+def test_exports_exactly_the_44_functions(plant_fmu):
+    assert_exports_exactly_fmi2(plant_fmu, "CranePlant")
 
 
 def test_interface(plant_fmu, controller_fmu):

@@ -10,6 +10,16 @@
   variableNamingConvention="flat"
   numberOfEventIndicators="0">
 
+  <ModelExchange
+    modelIdentifier="CraneController"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false"/>
+
   <CoSimulation
     modelIdentifier="CraneController"
     needsExecutionTool="false"
@@ -121,13 +131,20 @@
       <Real unit="N" start="0" min="0"/></ScalarVariable>
     <!-- 37 --><ScalarVariable name="discretization" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="Discretization of the observer: 1 = explicit Euler (the reference algorithm of the paper's equations, unstable for large steps or large observer errors), 2 = implicit and consistent (cannot blow up for any step size; the default)">
       <Integer start="2" min="1" max="2"/></ScalarVariable>
+    <!-- 38 --><ScalarVariable name="sample_period" valueReference="34" causality="parameter" variability="fixed" initial="exact" description="Sample period (s, &gt; 0). Model Exchange: the controller samples its inputs and updates F at the time events t_k = startTime + k sample_period. Co-Simulation: not used; the communication step is the sample period">
+      <Real unit="s" start="0.001" min="0"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
+    <!-- One structure for both interfaces. F, phi_d_hat and d_hat are discrete: they change only
+         at the controller's sample events (ME) or in fmi2DoStep (CS), from the inputs set before
+         the event, hence dependenciesKind="discrete" on the five inputs. Between events (ME
+         Continuous-Time Mode) and for a CS master they do not depend on the inputs' current
+         values, so no algebraic loop arises. -->
     <Outputs>
-      <Unknown index="6" dependencies=""/>
-      <Unknown index="7" dependencies=""/>
-      <Unknown index="8" dependencies=""/>
+      <Unknown index="6" dependencies="1 2 3 4 5" dependenciesKind="discrete discrete discrete discrete discrete"/>
+      <Unknown index="7" dependencies="1 2 3 4 5" dependenciesKind="discrete discrete discrete discrete discrete"/>
+      <Unknown index="8" dependencies="1 2 3 4 5" dependenciesKind="discrete discrete discrete discrete discrete"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="6"/>

@@ -10,6 +10,16 @@
   variableNamingConvention="flat"
   numberOfEventIndicators="0">
 
+  <ModelExchange
+    modelIdentifier="CranePlant"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false"/>
+
   <CoSimulation
     modelIdentifier="CranePlant"
     needsExecutionTool="false"
@@ -48,18 +58,18 @@
   <DefaultExperiment startTime="0" stopTime="20" stepSize="0.001"/>
 
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="F" valueReference="0" causality="input" variability="continuous" description="Force on the trolley, held constant over each communication step">
+    <!-- 1 --><ScalarVariable name="F" valueReference="0" causality="input" variability="continuous" description="Force on the trolley (Co-Simulation: held constant over each communication step)">
       <Real unit="N" start="0"/></ScalarVariable>
-    <!-- 2 --><ScalarVariable name="d_ext" valueReference="1" causality="input" variability="continuous" description="Extra disturbance force on the trolley, added to the profile and held over each step">
+    <!-- 2 --><ScalarVariable name="d_ext" valueReference="1" causality="input" variability="continuous" description="Extra disturbance force on the trolley, added to the profile (Co-Simulation: held over each step)">
       <Real unit="N" start="0"/></ScalarVariable>
-    <!-- 3 --><ScalarVariable name="x" valueReference="2" causality="output" variability="continuous" initial="calculated" description="Trolley position">
-      <Real unit="m"/></ScalarVariable>
-    <!-- 4 --><ScalarVariable name="x_dot" valueReference="3" causality="output" variability="continuous" initial="calculated" description="Trolley velocity">
-      <Real unit="m/s"/></ScalarVariable>
-    <!-- 5 --><ScalarVariable name="theta" valueReference="4" causality="output" variability="continuous" initial="calculated" description="Payload swing angle from the vertical">
-      <Real unit="rad" displayUnit="deg"/></ScalarVariable>
-    <!-- 6 --><ScalarVariable name="theta_dot" valueReference="5" causality="output" variability="continuous" initial="calculated" description="Payload swing rate">
-      <Real unit="rad/s"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="x" valueReference="2" causality="output" variability="continuous" initial="calculated" description="Trolley position (a continuous state in Model Exchange)">
+      <Real unit="m" nominal="10"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="x_dot" valueReference="3" causality="output" variability="continuous" initial="calculated" description="Trolley velocity (a continuous state in Model Exchange)">
+      <Real unit="m/s" nominal="1"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="theta" valueReference="4" causality="output" variability="continuous" initial="calculated" description="Payload swing angle from the vertical (a continuous state in Model Exchange)">
+      <Real unit="rad" displayUnit="deg" nominal="0.1"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="theta_dot" valueReference="5" causality="output" variability="continuous" initial="calculated" description="Payload swing rate (a continuous state in Model Exchange)">
+      <Real unit="rad/s" nominal="0.1"/></ScalarVariable>
     <!-- 7 --><ScalarVariable name="d" valueReference="6" causality="output" variability="continuous" initial="calculated" description="Total disturbance force acting on the trolley now (profile + d_ext)">
       <Real unit="N"/></ScalarVariable>
     <!-- 8 --><ScalarVariable name="phi_d" valueReference="7" causality="output" variability="continuous" initial="calculated" description="True lumped disturbance seen by the swing dynamics, -d cos(theta) / ((M + m sin^2 theta) l), for observer checks">
@@ -88,19 +98,37 @@
       <Real start="1e-9" min="0" max="0.001"/></ScalarVariable>
     <!-- 20 --><ScalarVariable name="disturbance" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="Disturbance profile d(t): 0 = none, 1 = G1 eq. (60) 5 sin(0.4 pi t), 2 = G2.1 eq. (61) 10 sin(t)/(1 + 0.5 t^2), 3 = G2.2 eq. (62) step, ramp and periodic; all are 0 after t = 20 s">
       <Integer start="0" min="0" max="3"/></ScalarVariable>
-    <!-- 21 --><ScalarVariable name="disturbance_hold" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="How the profile acts within a step: 0 = d(t) evaluated continuously in time (default, the physical plant); 1 = d sampled at the start of each communication step and held over it (zero-order hold, like a discrete source block; this reproduces the paper's Table 1)">
+    <!-- 21 --><ScalarVariable name="disturbance_hold" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="How the profile acts within a step: 0 = d(t) evaluated continuously in time (default, the physical plant); 1 = d sampled at the start of each communication step and held over it (zero-order hold, like a discrete source block; this reproduces the paper's Table 1). Co-Simulation only: Model Exchange has no communication step and refuses 1 at initialization">
       <Integer start="0" min="0" max="1"/></ScalarVariable>
+    <!-- 22 --><ScalarVariable name="der_x" valueReference="19" causality="local" variability="continuous" initial="calculated" description="Time derivative of x (Model Exchange)">
+      <Real unit="m/s" derivative="3"/></ScalarVariable>
+    <!-- 23 --><ScalarVariable name="der_x_dot" valueReference="20" causality="local" variability="continuous" initial="calculated" description="Time derivative of x_dot, the trolley acceleration (Model Exchange)">
+      <Real unit="m/s2" derivative="4"/></ScalarVariable>
+    <!-- 24 --><ScalarVariable name="der_theta" valueReference="21" causality="local" variability="continuous" initial="calculated" description="Time derivative of theta (Model Exchange)">
+      <Real unit="rad/s" derivative="5"/></ScalarVariable>
+    <!-- 25 --><ScalarVariable name="der_theta_dot" valueReference="22" causality="local" variability="continuous" initial="calculated" description="Time derivative of theta_dot, the swing acceleration (Model Exchange)">
+      <Real unit="1/s2" derivative="6"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
+    <!-- One structure for both interfaces. The outputs x..theta_dot are the continuous states
+         themselves (no input reaches them directly); d = profile(t) + d_ext and
+         phi_d = -d cos(theta) / ((M + m sin^2 theta) l) depend directly on d_ext (phi_d also
+         on the state theta). -->
     <Outputs>
-      <Unknown index="3" dependencies=""/>
-      <Unknown index="4" dependencies=""/>
-      <Unknown index="5" dependencies=""/>
-      <Unknown index="6" dependencies=""/>
-      <Unknown index="7" dependencies=""/>
-      <Unknown index="8" dependencies=""/>
+      <Unknown index="3" dependencies="3"/>
+      <Unknown index="4" dependencies="4"/>
+      <Unknown index="5" dependencies="5"/>
+      <Unknown index="6" dependencies="6"/>
+      <Unknown index="7" dependencies="2"/>
+      <Unknown index="8" dependencies="2 5"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="22" dependencies="4"/>
+      <Unknown index="23" dependencies="1 2 4 5 6"/>
+      <Unknown index="24" dependencies="6"/>
+      <Unknown index="25" dependencies="1 2 4 5 6"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="3"/>
       <Unknown index="4"/>
@@ -108,6 +136,10 @@
       <Unknown index="6"/>
       <Unknown index="7"/>
       <Unknown index="8"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="25"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

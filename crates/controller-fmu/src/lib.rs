@@ -1,15 +1,21 @@
 //! CraneController: the sampled-data DOBC anti-sway controller of Wu, Xu & He (2020) as an
-//! FMI 2.0 Co-Simulation FMU, with the EDC and PSCDC comparison laws selectable by `law`.
+//! FMI 2.0 FMU for Co-Simulation and Model Exchange, with the EDC and PSCDC comparison laws
+//! selectable by `law`.
 //!
-//! One `fmi2DoStep(t_k, h)` samples the inputs once, outputs the force F_k computed from them
-//! (held by the master over the step) and advances the observer and integral states by
-//! explicit Euler over h (`../shared/spec/controller.md` §5). The step size is the sample
+//! Co-Simulation: one `fmi2DoStep(t_k, h)` samples the inputs once, outputs the force F_k
+//! computed from them (held by the master over the step) and advances the observer and
+//! integral states over h (`../shared/spec/controller.md` §5). The step size is the sample
 //! period: any h > 0 is accepted.
+//!
+//! Model Exchange: no continuous states; time events at t_k = startTime + k·sample_period. At
+//! each, `fmi2NewDiscreteStates` makes exactly the update one `fmi2DoStep(t_k, sample_period)`
+//! makes (the same `Controller::step`), once: the next k is part of the FMU state, so Event
+//! Mode entered at other instants and repeated calls at one instant change nothing.
 
 use crane_model::controller::{
     ControlOutput, Controller, ControllerParams, ControllerState, ExponentRule, Law, Measurement,
 };
-use fmi_export::{Logger, Model, ModelInfo, Reject, Variables};
+use fmi_export::{Clock, EventUpdate, Logger, Model, ModelInfo, Reject, Variables};
 use serde::{Deserialize, Serialize};
 
 /// The variable table generated from `modelDescription/CraneController.xml`.
@@ -23,6 +29,55 @@ use md::vr;
 pub struct CraneController {
     controller: Option<Controller>,
     state: ControllerState,
+    /// Model Exchange only: the sample times are `start + k·period`, `next_sample` the next k.
+    sampling: Option<Sampling>,
+}
+
+/// The sample clock of a Model Exchange instance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Sampling {
+    start: f64,
+    period: f64,
+    next_sample: u64,
+}
+
+impl Sampling {
+    fn time(&self, k: u64) -> f64 {
+        self.start + k as f64 * self.period
+    }
+
+    /// The first k whose sample time is after `t` (within the clock tolerance, so that an
+    /// importer's rounding of t_k does not count as being before it); `None` where sample times
+    /// are no longer apart by more than that tolerance.
+    fn first_after(&self, t: f64) -> Option<u64> {
+        let target = t + Clock::tolerance(t);
+        let k = ((target - self.start) / self.period).floor().max(0.0);
+        // Beyond 2^52 samples the sample times are no longer distinct doubles.
+        if !(k < 4.5e15) {
+            return None;
+        }
+        let mut k = k as u64;
+        for _ in 0..4 {
+            if self.time(k) > target {
+                return Some(k);
+            }
+            k += 1;
+        }
+        None
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let ok = self.start.is_finite()
+            && self.period.is_finite()
+            && self.period > 0.0
+            && self.start + self.period > self.start
+            && self.time(self.next_sample).is_finite();
+        if ok {
+            Ok(())
+        } else {
+            Err(format!("sample clock {self:?} is not valid"))
+        }
+    }
 }
 
 fn parameters(vars: &Variables, log: &mut Logger) -> Result<ControllerParams, Reject> {
@@ -85,6 +140,9 @@ fn write_outputs(vars: &mut Variables, out: &ControlOutput) {
 }
 
 impl Model for CraneController {
+    /// 2: the sample clock of Model Exchange was added.
+    const STATE_VERSION: u32 = 2;
+
     fn info() -> &'static ModelInfo {
         &md::MODEL_INFO
     }
@@ -93,6 +151,7 @@ impl Model for CraneController {
         CraneController {
             controller: None,
             state: ControllerState::default(),
+            sampling: None,
         }
     }
 
@@ -133,6 +192,81 @@ impl Model for CraneController {
         Ok(())
     }
 
+    fn exit_initialization_me(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let sampling = Sampling {
+            start: t,
+            period: vars.real(vr::sample_period),
+            next_sample: 0,
+        };
+        if let Err(why) = sampling.check() {
+            return Err(log.error(format_args!(
+                "invalid parameter: sample_period = {} must be finite, > 0 and advance time from startTime {t} s ({why})",
+                sampling.period
+            )));
+        }
+        self.exit_initialization(vars, t, log)?;
+        self.sampling = Some(sampling);
+        Ok(())
+    }
+
+    fn check_restored(&self) -> Result<(), String> {
+        self.sampling.as_ref().map_or(Ok(()), Sampling::check)
+    }
+
+    fn update_discrete_states(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        log: &mut Logger,
+    ) -> Result<EventUpdate, Reject> {
+        let (Some(controller), Some(sampling)) = (&self.controller, self.sampling) else {
+            return Err(log.error(format_args!(
+                "fmi2NewDiscreteStates: the controller was not initialized"
+            )));
+        };
+        let Some(after) = sampling.first_after(t) else {
+            return Err(log.error(format_args!(
+                "fmi2NewDiscreteStates: at t = {t:?} s the sample times startTime {} s + k {} s are no longer apart in double precision",
+                sampling.start, sampling.period
+            )));
+        };
+        let due = sampling.time(sampling.next_sample);
+        if t + Clock::tolerance(due) >= due {
+            // The sample t_k: exactly one fmi2DoStep(t_k, sample_period).
+            let out = controller
+                .step(&mut self.state, &measurement(vars), sampling.period)
+                .map_err(|e| {
+                    log.error(format_args!(
+                        "fmi2NewDiscreteStates at sample {} (t = {t} s): {e}; nothing was changed",
+                        sampling.next_sample
+                    ))
+                })?;
+            write_outputs(vars, &out);
+            let next = after.max(sampling.next_sample + 1);
+            if next > sampling.next_sample + 1 {
+                log.warning(format_args!(
+                    "fmi2NewDiscreteStates at t = {t} s: samples {}..{} were passed without an event; the controller samples once now",
+                    sampling.next_sample + 1,
+                    next - 1
+                ));
+            }
+            self.sampling = Some(Sampling {
+                next_sample: next,
+                ..sampling
+            });
+        }
+        let next = self.sampling.map(|s| s.time(s.next_sample));
+        Ok(EventUpdate {
+            next_event_time: next,
+            states_changed: false,
+        })
+    }
+
     fn do_step(
         &mut self,
         vars: &mut Variables,
@@ -157,4 +291,4 @@ impl Model for CraneController {
     }
 }
 
-fmi_export::export_fmi2_cs!(crate::CraneController);
+fmi_export::export_fmi2!(crate::CraneController);

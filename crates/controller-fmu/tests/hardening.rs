@@ -1,5 +1,5 @@
 //! Hardening of the controller FMU through its FMI functions, in process (shared checks in
-//! `fmi_export::testing::hardening`): every (state, call) pair of the Co-Simulation state table,
+//! `fmi_export::testing::hardening`): every (state, call) pair of the Co-Simulation and Model Exchange state tables,
 //! seeded random call sequences with hostile arguments, and refused calls that must change
 //! nothing and leave the instance recoverable bit for bit.
 //!
@@ -11,6 +11,7 @@ use std::ptr::{null, null_mut};
 
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
+use fmi_export::Interface;
 use fmi_export::ffi;
 use fmi_export::testing::Driver;
 use fmi_export::testing::hardening::{
@@ -44,6 +45,7 @@ fn measured(k: usize) -> Vec<f64> {
 
 fn fixture() -> Fixture<CraneController> {
     Fixture {
+        interface: Interface::CoSimulation,
         configure: |c: &Ctrl| {
             assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
         },
@@ -60,6 +62,17 @@ fn fixture() -> Fixture<CraneController> {
 #[test]
 fn every_state_and_call_of_the_table() {
     assert_whole_state_table(&fixture());
+}
+
+#[test]
+fn every_state_and_call_of_the_model_exchange_table() {
+    assert_whole_state_table(&fixture().for_interface(Interface::ModelExchange));
+}
+
+#[test]
+fn random_model_exchange_call_sequences() {
+    let fx = fixture().for_interface(Interface::ModelExchange);
+    assert_fuzz_clean("CraneController (Model Exchange)", &fx, 0xc0de_0002);
 }
 
 #[test]
@@ -138,7 +151,7 @@ fn refused_sets_gets_and_sequence_errors_change_nothing() {
     });
     check_rejected_call(&fx, "get with unknown vr", nothing, |c| {
         let mut v = [0.0; 2];
-        c.get_reals(&[vr::F.0, 33], &mut v)
+        c.get_reals(&[vr::F.0, 9999], &mut v)
     });
     check_rejected_call(&fx, "SetReal NULL arrays", nothing, |c| {
         // SAFETY: live instance; the pointers are NULL or to locals of

@@ -1,5 +1,5 @@
 //! The C edge. Each FMI function is one generic function here, instantiated per model by
-//! [`export_fmi2_cs!`](crate::export_fmi2_cs). Every one follows the same guard: null checks →
+//! [`export_fmi2!`](crate::export_fmi2). Every one follows the same guard: null checks →
 //! state check → `catch_unwind` → the safe method on [`Instance`] → `fmi2Status`. No panic
 //! crosses into the importer.
 
@@ -8,7 +8,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use crate::instance::{Instance, Model, Snapshot};
 use crate::logger::{Logger, Reject};
-use crate::state::Call;
+use crate::state::{Call, Interface};
 use crate::types::*;
 use crate::uri;
 
@@ -132,12 +132,22 @@ pub unsafe fn instantiate<M: Model>(
             ));
             return std::ptr::null_mut();
         }
-        if fmu_type != FMI2_CO_SIMULATION {
-            let _ = logger.error(format_args!(
-                "fmi2Instantiate ({id}): fmuType {fmu_type} requested, but this FMU supports only Co-Simulation (1)"
-            ));
-            return std::ptr::null_mut();
-        }
+        let info = M::info();
+        let interface = match fmu_type {
+            FMI2_MODEL_EXCHANGE if info.model_exchange => Interface::ModelExchange,
+            FMI2_CO_SIMULATION if info.co_simulation => Interface::CoSimulation,
+            _ => {
+                let _ = logger.error(format_args!(
+                    "fmi2Instantiate ({id}): fmuType {fmu_type} requested, but this FMU supports {}",
+                    match (info.model_exchange, info.co_simulation) {
+                        (true, true) => "Model Exchange (0) and Co-Simulation (1)",
+                        (true, false) => "only Model Exchange (0)",
+                        _ => "only Co-Simulation (1)",
+                    }
+                ));
+                return std::ptr::null_mut();
+            }
+        };
         // SAFETY: as above.
         let given = unsafe { c_str(guid) };
         let expected = M::info().guid;
@@ -156,7 +166,7 @@ pub unsafe fn instantiate<M: Model>(
                 "fmi2Instantiate: resource location {location:?} is not a local file URI; this FMU reads no resources, so it is ignored"
             ));
         }
-        let instance = Box::new(Instance::<M>::new(logger, resources));
+        let instance = Box::new(Instance::<M>::new(logger, resources, interface));
         Box::into_raw(instance) as Fmi2Component
     });
     made.unwrap_or(std::ptr::null_mut())
@@ -571,6 +581,136 @@ pub unsafe fn do_step<M: Model>(
     }
 }
 
+// ---- Model Exchange ----
+
+/// `fmi2EnterEventMode`, `fmi2EnterContinuousTimeMode`: a mode change without arguments.
+///
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn enter_mode<M: Model>(c: Fmi2Component, call: Call) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, call, |inst| match call {
+            Call::EnterEventMode => inst.enter_event_mode(),
+            _ => inst.enter_continuous_time_mode(),
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `info` must be null or point to a writable `fmi2EventInfo`.
+pub unsafe fn new_discrete_states<M: Model>(
+    c: Fmi2Component,
+    info: *mut Fmi2EventInfo,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::NewDiscreteStates, |inst| {
+            let Some(out) = info.as_mut() else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::NewDiscreteStates,
+                    "fmi2EventInfo",
+                ));
+            };
+            let update = inst.new_discrete_states()?;
+            *out = Fmi2EventInfo {
+                new_discrete_states_needed: FMI2_FALSE,
+                terminate_simulation: FMI2_FALSE,
+                nominals_of_continuous_states_changed: FMI2_FALSE,
+                values_of_continuous_states_changed: Fmi2Boolean::from(update.states_changed),
+                next_event_time_defined: Fmi2Boolean::from(update.next_event_time.is_some()),
+                next_event_time: update.next_event_time.unwrap_or(0.0),
+            };
+            Ok(())
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; the two out-pointers must be null or writable.
+pub unsafe fn completed_integrator_step<M: Model>(
+    c: Fmi2Component,
+    _no_set_fmu_state_prior: Fmi2Boolean,
+    enter_event_mode: *mut Fmi2Boolean,
+    terminate_simulation: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::CompletedIntegratorStep, |inst| {
+            let (Some(enter), Some(terminate)) =
+                (enter_event_mode.as_mut(), terminate_simulation.as_mut())
+            else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::CompletedIntegratorStep,
+                    "enterEventMode or terminateSimulation",
+                ));
+            };
+            // No step events: the models' events are time events, announced in advance.
+            *enter = FMI2_FALSE;
+            *terminate = FMI2_FALSE;
+            Ok(())
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`].
+pub unsafe fn set_time<M: Model>(c: Fmi2Component, time: f64) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe { guarded::<M>(c, Call::SetTime, |inst| inst.set_time(time)) }
+}
+
+/// # Safety
+/// See [`guarded`]; `x` must hold `nx` elements.
+pub unsafe fn set_continuous_states<M: Model>(
+    c: Fmi2Component,
+    x: *const f64,
+    nx: usize,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, Call::SetContinuousStates, |inst| {
+            let Some(x) = slice_in(x, nx) else {
+                return Err(null_argument(
+                    &mut inst.logger,
+                    Call::SetContinuousStates,
+                    "x",
+                ));
+            };
+            inst.set_continuous_states(x)
+        })
+    }
+}
+
+/// `fmi2GetDerivatives`, `fmi2GetEventIndicators`, `fmi2GetContinuousStates` and
+/// `fmi2GetNominalsOfContinuousStates`: an output array of `n` Reals.
+///
+/// # Safety
+/// See [`guarded`]; `out` must hold `n` writable elements.
+pub unsafe fn get_real_array<M: Model>(
+    c: Fmi2Component,
+    call: Call,
+    out: *mut f64,
+    n: usize,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, call, |inst| {
+            let Some(out) = slice_out(out, n) else {
+                return Err(null_argument(&mut inst.logger, call, "the array"));
+            };
+            match call {
+                Call::GetDerivatives => inst.get_derivatives(out),
+                Call::GetEventIndicators => inst.get_event_indicators(out),
+                Call::GetContinuousStates => inst.get_continuous_states(out),
+                _ => inst.get_nominals(out),
+            }
+        })
+    }
+}
+
 /// A call this FMU's capability flags say it does not support; logged and refused.
 ///
 /// # Safety
@@ -666,10 +806,10 @@ pub unsafe fn get_other_status<M: Model>(c: Fmi2Component, call: Call, kind: c_i
     unsafe { guarded::<M>(c, call, |inst| Err(status_not_available(inst, call, kind))) }
 }
 
-/// Exports the 34 FMI 2.0 common and Co-Simulation functions for one model type. Use once per
-/// cdylib.
+/// Exports the 44 FMI 2.0 functions (25 common, 9 Co-Simulation, 10 Model Exchange) for one
+/// model type. Use once per cdylib.
 #[macro_export]
-macro_rules! export_fmi2_cs {
+macro_rules! export_fmi2 {
     ($model:ty) => {
         mod fmi2_exports {
             #![allow(non_snake_case, clippy::missing_safety_doc)]
@@ -995,6 +1135,98 @@ macro_rules! export_fmi2_cs {
             ) -> Fmi2Status {
                 // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
                 unsafe { ffi::get_other_status::<Model>(c, Call::GetStringStatus, kind) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::enter_mode::<Model>(c, Call::EnterEventMode) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2NewDiscreteStates(
+                c: Fmi2Component,
+                info: *mut Fmi2EventInfo,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::new_discrete_states::<Model>(c, info) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::enter_mode::<Model>(c, Call::EnterContinuousTimeMode) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+                c: Fmi2Component,
+                no_prior: Fmi2Boolean,
+                enter_event_mode: *mut Fmi2Boolean,
+                terminate: *mut Fmi2Boolean,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe {
+                    ffi::completed_integrator_step::<Model>(
+                        c,
+                        no_prior,
+                        enter_event_mode,
+                        terminate,
+                    )
+                }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetTime(c: Fmi2Component, time: f64) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::set_time::<Model>(c, time) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetContinuousStates(
+                c: Fmi2Component,
+                x: *const Fmi2Real,
+                nx: usize,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::set_continuous_states::<Model>(c, x, nx) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetDerivatives(
+                c: Fmi2Component,
+                dx: *mut Fmi2Real,
+                nx: usize,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_real_array::<Model>(c, Call::GetDerivatives, dx, nx) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetEventIndicators(
+                c: Fmi2Component,
+                z: *mut Fmi2Real,
+                ni: usize,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_real_array::<Model>(c, Call::GetEventIndicators, z, ni) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetContinuousStates(
+                c: Fmi2Component,
+                x: *mut Fmi2Real,
+                nx: usize,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { ffi::get_real_array::<Model>(c, Call::GetContinuousStates, x, nx) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
+                c: Fmi2Component,
+                x_nominal: *mut Fmi2Real,
+                nx: usize,
+            ) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe {
+                    ffi::get_real_array::<Model>(
+                        c,
+                        Call::GetNominalsOfContinuousStates,
+                        x_nominal,
+                        nx,
+                    )
+                }
             }
         }
         pub use fmi2_exports::*;

@@ -41,14 +41,31 @@ pub struct VariableInfo<T: 'static> {
     pub max: Option<T>,
 }
 
+/// One continuous state of a Model Exchange FMU: a Real variable and the variable that is its
+/// time derivative (`derivative="..."` in the XML, in the order of `<Derivatives>`).
+#[derive(Debug, Clone, Copy)]
+pub struct ContinuousState {
+    pub state: RealRef,
+    pub derivative: RealRef,
+    /// The state variable's `nominal` (1 if the XML gives none).
+    pub nominal: f64,
+}
+
 /// Identity and variables of one FMU.
 #[derive(Debug)]
 pub struct ModelInfo {
     pub model_identifier: &'static str,
     pub guid: &'static str,
+    /// Which interfaces the model description declares (`<ModelExchange>`, `<CoSimulation>`).
+    pub model_exchange: bool,
+    pub co_simulation: bool,
     pub reals: &'static [VariableInfo<f64>],
     pub integers: &'static [VariableInfo<i32>],
     pub booleans: &'static [VariableInfo<bool>],
+    /// The continuous states, in the order of `<ModelStructure><Derivatives>`.
+    pub continuous_states: &'static [ContinuousState],
+    /// `numberOfEventIndicators`.
+    pub event_indicators: usize,
     pub log_categories: &'static [&'static str],
 }
 

@@ -9,8 +9,8 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::info::ModelInfo;
-use crate::logger::{Logger, Reject};
-use crate::state::{Call, State};
+use crate::logger::{EvalError, Logger, Reject};
+use crate::state::{Call, Interface, State};
 use crate::types::Fmi2Status;
 use crate::variables::{Variables, check_set};
 
@@ -61,6 +61,79 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
         h: f64,
         log: &mut Logger,
     ) -> Result<(), Reject>;
+
+    // ---- Model Exchange (FMI 2.0 chapter 3). The defaults fit a model without continuous
+    // ---- states, event indicators or events. None of these may allocate; on `Err` neither
+    // ---- `self` nor `vars` may have changed.
+
+    /// `fmi2ExitInitializationMode` of a Model Exchange instance: like
+    /// [`Model::exit_initialization`] unless a parameter means something only in
+    /// Co-Simulation.
+    fn exit_initialization_me(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        self.exit_initialization(vars, t, log)
+    }
+
+    /// Model Exchange, Event and Continuous-Time Mode: brings the outputs up to date after the
+    /// time, the continuous states (the state variables of [`ModelInfo::continuous_states`],
+    /// which the layer stores in `vars`) or the inputs changed.
+    fn update_outputs(
+        &mut self,
+        _vars: &mut Variables,
+        _t: f64,
+        _log: &mut Logger,
+    ) -> Result<(), Reject> {
+        Ok(())
+    }
+
+    /// `fmi2GetDerivatives`: writes the derivative variables of
+    /// [`ModelInfo::continuous_states`] for time `t` and the states in `vars`. A point the model
+    /// cannot evaluate is an [`EvalError::Discard`].
+    fn derivatives(
+        &mut self,
+        _vars: &mut Variables,
+        _t: f64,
+        _log: &mut Logger,
+    ) -> Result<(), EvalError> {
+        Ok(())
+    }
+
+    /// `fmi2GetEventIndicators`: `z` has [`ModelInfo::event_indicators`] elements.
+    fn event_indicators(
+        &mut self,
+        _vars: &Variables,
+        _t: f64,
+        _z: &mut [f64],
+        _log: &mut Logger,
+    ) -> Result<(), EvalError> {
+        Ok(())
+    }
+
+    /// `fmi2NewDiscreteStates` at time `t`: updates the discrete states and outputs and says
+    /// when the next time event is. The importer may call it more than once at one instant
+    /// and enter Event Mode at instants that are not the model's own events: a model must
+    /// update at most once per own event.
+    fn update_discrete_states(
+        &mut self,
+        _vars: &mut Variables,
+        _t: f64,
+        _log: &mut Logger,
+    ) -> Result<EventUpdate, Reject> {
+        Ok(EventUpdate::default())
+    }
+}
+
+/// What a model's [`Model::update_discrete_states`] reports; the layer fills `fmi2EventInfo`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EventUpdate {
+    /// The next time event (strictly after now), if any.
+    pub next_event_time: Option<f64>,
+    /// Whether a continuous state jumped (`valuesOfContinuousStatesChanged`).
+    pub states_changed: bool,
 }
 
 /// Experiment time as set by `fmi2SetupExperiment` and advanced by `fmi2DoStep`.
@@ -165,6 +238,9 @@ impl<M: Model> Snapshot<M> {
 /// One instance created by `fmi2Instantiate`.
 pub struct Instance<M: Model> {
     tag: u64,
+    /// Fixed at instantiation; not part of the FMU state, which is refused by an instance of
+    /// the other interface.
+    pub interface: Interface,
     pub core: Core<M>,
     pub logger: Logger,
     /// Local folder of the unzipped `resources/`, if the importer gave a usable one.
@@ -172,13 +248,15 @@ pub struct Instance<M: Model> {
 }
 
 const BLOB_MAGIC: &[u8; 8] = b"FMI2CORE";
-const BLOB_FORMAT: u32 = 1;
+/// 2: Model Exchange (Event and Continuous-Time Mode in the state machine).
+const BLOB_FORMAT: u32 = 2;
 
 impl<M: Model> Instance<M> {
     /// A new instance in the `Instantiated` state.
-    pub fn new(logger: Logger, resources: Option<PathBuf>) -> Self {
+    pub fn new(logger: Logger, resources: Option<PathBuf>, interface: Interface) -> Self {
         Instance {
             tag: INSTANCE_TAG,
+            interface,
             core: Core::fresh(),
             logger,
             resources,
@@ -196,8 +274,14 @@ impl<M: Model> Instance<M> {
 
     /// Refuses a call the state table does not allow here.
     pub fn check_state(&mut self, call: Call) -> Result<(), Reject> {
-        if call.allowed_in(self.core.state) {
+        if call.allowed(self.interface, self.core.state) {
             Ok(())
+        } else if let Some(other) = call.interface().filter(|i| *i != self.interface) {
+            Err(self.logger.error(format_args!(
+                "{}: illegal call sequence: a {other:?} function, but this instance was instantiated for {:?}",
+                call.name(),
+                self.interface
+            )))
         } else {
             let state = self.core.state;
             Err(self.logger.error(format_args!(
@@ -262,12 +346,24 @@ impl<M: Model> Instance<M> {
     pub fn exit_initialization_mode(&mut self) -> Result<(), Reject> {
         let core = &mut self.core;
         let t = core.clock.now;
-        core.model
-            .exit_initialization(&mut core.vars, t, &mut self.logger)?;
+        match self.interface {
+            Interface::CoSimulation => {
+                core.model
+                    .exit_initialization(&mut core.vars, t, &mut self.logger)?;
+                core.state = State::StepComplete;
+                self.logger
+                    .event(format_args!("initialized at t = {t} s; ready to step"));
+            }
+            Interface::ModelExchange => {
+                core.model
+                    .exit_initialization_me(&mut core.vars, t, &mut self.logger)?;
+                core.state = State::EventMode;
+                self.logger.event(format_args!(
+                    "initialized at t = {t} s; in Event Mode (Model Exchange)"
+                ));
+            }
+        }
         core.outputs_dirty = false;
-        core.state = State::StepComplete;
-        self.logger
-            .event(format_args!("initialized at t = {t} s; ready to step"));
         Ok(())
     }
 
@@ -284,13 +380,23 @@ impl<M: Model> Instance<M> {
     }
 
     fn refresh_outputs(&mut self) -> Result<(), Reject> {
-        if self.core.state == State::InitializationMode && self.core.outputs_dirty {
-            let core = &mut self.core;
-            let t = core.clock.now;
-            core.model
-                .calculate_outputs(&mut core.vars, t, &mut self.logger)?;
-            core.outputs_dirty = false;
+        if !self.core.outputs_dirty {
+            return Ok(());
         }
+        let core = &mut self.core;
+        let t = core.clock.now;
+        match core.state {
+            State::InitializationMode => {
+                core.model
+                    .calculate_outputs(&mut core.vars, t, &mut self.logger)?;
+            }
+            State::EventMode | State::ContinuousTimeMode => {
+                core.model
+                    .update_outputs(&mut core.vars, t, &mut self.logger)?;
+            }
+            _ => return Ok(()),
+        }
+        core.outputs_dirty = false;
         Ok(())
     }
 
@@ -431,6 +537,146 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    // ---- Model Exchange ----
+
+    pub fn enter_event_mode(&mut self) -> Result<(), Reject> {
+        self.core.state = State::EventMode;
+        Ok(())
+    }
+
+    pub fn enter_continuous_time_mode(&mut self) -> Result<(), Reject> {
+        self.core.state = State::ContinuousTimeMode;
+        Ok(())
+    }
+
+    /// `fmi2NewDiscreteStates`: the model's update at the current time.
+    pub fn new_discrete_states(&mut self) -> Result<EventUpdate, Reject> {
+        let core = &mut self.core;
+        let t = core.clock.now;
+        let update = core
+            .model
+            .update_discrete_states(&mut core.vars, t, &mut self.logger)?;
+        if let Some(next) = update
+            .next_event_time
+            .filter(|n| !(n.is_finite() && *n > t))
+        {
+            // A model bug, not the importer's; reported instead of announced.
+            return Err(self.logger.error(format_args!(
+                "fmi2NewDiscreteStates at t = {t:?} s: the model announced its next event at {next:?} s, which is not after now"
+            )));
+        }
+        core.outputs_dirty = true;
+        Ok(update)
+    }
+
+    /// `fmi2SetTime`.
+    pub fn set_time(&mut self, t: f64) -> Result<(), Reject> {
+        if !t.is_finite() {
+            return Err(self
+                .logger
+                .error(format_args!("fmi2SetTime: time {t:?} is not finite")));
+        }
+        if let Some(stop) = self.core.clock.stop {
+            if t > stop + Clock::tolerance(stop) {
+                return Err(self.logger.error(format_args!(
+                    "fmi2SetTime: time {t:?} s is after stopTime {stop:?} s"
+                )));
+            }
+        }
+        self.core.clock.now = t;
+        self.core.outputs_dirty = true;
+        Ok(())
+    }
+
+    /// Refuses an array whose length is not the model's number of states (or indicators).
+    fn check_count(
+        &mut self,
+        call: Call,
+        what: &str,
+        n: usize,
+        declared: usize,
+    ) -> Result<(), Reject> {
+        if n == declared {
+            Ok(())
+        } else {
+            Err(self.logger.error(format_args!(
+                "{}: {what} = {n}, but this FMU has {declared}",
+                call.name()
+            )))
+        }
+    }
+
+    /// `fmi2SetContinuousStates`: stored in the state variables; any finite values are
+    /// accepted (whether the model can evaluate them is `fmi2GetDerivatives`' question).
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), Reject> {
+        let states = M::info().continuous_states;
+        self.check_count(Call::SetContinuousStates, "nx", x.len(), states.len())?;
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            let name = M::info().reals[states[i].state.0 as usize].name;
+            return Err(self.logger.error(format_args!(
+                "fmi2SetContinuousStates: {name} = {:?} is not finite; nothing was changed",
+                x[i]
+            )));
+        }
+        for (s, v) in states.iter().zip(x) {
+            self.core.vars.set_real(s.state, *v);
+        }
+        self.core.outputs_dirty = true;
+        Ok(())
+    }
+
+    /// `fmi2GetContinuousStates`.
+    pub fn get_continuous_states(&mut self, out: &mut [f64]) -> Result<(), Reject> {
+        let states = M::info().continuous_states;
+        self.check_count(Call::GetContinuousStates, "nx", out.len(), states.len())?;
+        self.refresh_outputs()?;
+        for (s, o) in states.iter().zip(out) {
+            *o = self.core.vars.real(s.state);
+        }
+        Ok(())
+    }
+
+    /// `fmi2GetNominalsOfContinuousStates`: the XML's `nominal` of each state.
+    pub fn get_nominals(&mut self, out: &mut [f64]) -> Result<(), Reject> {
+        let states = M::info().continuous_states;
+        self.check_count(
+            Call::GetNominalsOfContinuousStates,
+            "nx",
+            out.len(),
+            states.len(),
+        )?;
+        for (s, o) in states.iter().zip(out) {
+            *o = s.nominal;
+        }
+        Ok(())
+    }
+
+    /// `fmi2GetDerivatives`: the model may discard a point it cannot evaluate.
+    pub fn get_derivatives(&mut self, out: &mut [f64]) -> Result<(), Reject> {
+        let states = M::info().continuous_states;
+        self.check_count(Call::GetDerivatives, "nx", out.len(), states.len())?;
+        let core = &mut self.core;
+        let t = core.clock.now;
+        core.model
+            .derivatives(&mut core.vars, t, &mut self.logger)
+            .map_err(EvalError::into_reject)?;
+        for (s, o) in states.iter().zip(out) {
+            *o = core.vars.real(s.derivative);
+        }
+        Ok(())
+    }
+
+    /// `fmi2GetEventIndicators`.
+    pub fn get_event_indicators(&mut self, out: &mut [f64]) -> Result<(), Reject> {
+        let n = M::info().event_indicators;
+        self.check_count(Call::GetEventIndicators, "ni", out.len(), n)?;
+        let core = &mut self.core;
+        let t = core.clock.now;
+        core.model
+            .event_indicators(&core.vars, t, out, &mut self.logger)
+            .map_err(EvalError::into_reject)
+    }
+
     /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`.
     pub fn last_successful_time(&self) -> f64 {
         self.core.clock.now
@@ -495,6 +741,12 @@ impl<M: Model> Instance<M> {
         if !s.is_valid() {
             return Err(self.logger.error(format_args!(
                 "fmi2SetFMUstate: the state was not made by this FMU or was freed"
+            )));
+        }
+        if !self.interface.states().contains(&s.core.state) {
+            return Err(self.logger.error(format_args!(
+                "fmi2SetFMUstate: the state is in {:?}, which an instance for {:?} cannot be in (it was taken from an instance of the other interface)",
+                s.core.state, self.interface
             )));
         }
         self.core.clone_from(&s.core);

@@ -1,8 +1,9 @@
-//! A generic FMI 2.0 Co-Simulation export layer.
+//! A generic FMI 2.0 export layer for Co-Simulation and Model Exchange.
 //!
 //! A model implements [`Model`] (start values come from the generated [`ModelInfo`]); the
-//! [`export_fmi2_cs!`] macro then exports the 34 common and Co-Simulation functions that every
-//! importer resolves. The layer knows nothing of any particular model: the state machine,
+//! [`export_fmi2!`] macro then exports the 44 common, Co-Simulation and Model Exchange
+//! functions that importers resolve. One binary serves both interfaces; `fmi2Instantiate`'s
+//! `fmuType` decides which one an instance is. The layer knows nothing of any particular model: the state machine,
 //! variable access rules, time keeping, logging and FMU state are the same for every FMU built
 //! on it.
 
@@ -18,10 +19,11 @@ pub mod uri;
 pub mod variables;
 
 pub use info::{
-    BooleanRef, Causality, Initial, IntegerRef, ModelInfo, RealRef, Variability, VariableInfo,
+    BooleanRef, Causality, ContinuousState, Initial, IntegerRef, ModelInfo, RealRef, Variability,
+    VariableInfo,
 };
-pub use instance::{Clock, Core, Instance, Model, Snapshot};
-pub use logger::{Category, Logger, Reject};
-pub use state::{Call, State};
+pub use instance::{Clock, Core, EventUpdate, Instance, Model, Snapshot};
+pub use logger::{Category, Discard, EvalError, Logger, Reject};
+pub use state::{Call, Interface, State};
 pub use types::Fmi2Status;
 pub use variables::Variables;

@@ -64,6 +64,49 @@ impl Reject {
     }
 }
 
+/// Proof that a Model Exchange evaluation (`fmi2GetDerivatives`, `fmi2GetEventIndicators`) was
+/// discarded with a logged reason: the solver's trial point cannot be evaluated, and the importer
+/// should retry with a smaller step. Only [`Logger::discard`] makes one, and only the evaluation
+/// hooks of [`crate::Model`] can return one ([`EvalError`]): every other call can fail only with
+/// a [`Reject`] of status Error or Fatal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[must_use]
+pub struct Discard(());
+
+/// Why a Model Exchange evaluation did not give values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[must_use]
+pub enum EvalError {
+    /// The point cannot be evaluated (not an error: the importer retries).
+    Discard(Discard),
+    /// An error, as for any other call.
+    Reject(Reject),
+}
+
+impl From<Reject> for EvalError {
+    fn from(r: Reject) -> Self {
+        EvalError::Reject(r)
+    }
+}
+
+impl From<Discard> for EvalError {
+    fn from(d: Discard) -> Self {
+        EvalError::Discard(d)
+    }
+}
+
+impl EvalError {
+    /// The layer's status token for this outcome.
+    pub(crate) fn into_reject(self) -> Reject {
+        match self {
+            EvalError::Discard(_) => Reject {
+                status: Fmi2Status::Discard,
+            },
+            EvalError::Reject(r) => r,
+        }
+    }
+}
+
 /// The logger of one instance.
 pub struct Logger {
     callback: Option<Fmi2CallbackLogger>,
@@ -203,8 +246,10 @@ impl Logger {
         self.log(Fmi2Status::Warning, Category::Warning, args);
     }
 
-    /// Logs why a call fails and returns the token that lets it fail.
-    pub fn reject(&mut self, status: Fmi2Status, args: fmt::Arguments<'_>) -> Reject {
+    /// Logs why a call fails and returns the token that lets it fail. Crate-private: a model
+    /// fails with [`Logger::error`] or [`Logger::fatal`], and discards only through
+    /// [`Logger::discard`].
+    pub(crate) fn reject(&mut self, status: Fmi2Status, args: fmt::Arguments<'_>) -> Reject {
         let status = match status {
             Fmi2Status::Ok | Fmi2Status::Pending => Fmi2Status::Error,
             s => s,
@@ -213,9 +258,20 @@ impl Logger {
         Reject { status }
     }
 
-    /// Shorthand for `reject(Fmi2Status::Error, ..)`.
+    /// Logs why a call fails with fmi2Error.
     pub fn error(&mut self, args: fmt::Arguments<'_>) -> Reject {
         self.reject(Fmi2Status::Error, args)
+    }
+
+    /// Logs why a call fails with fmi2Fatal (the instance is unusable afterwards).
+    pub fn fatal(&mut self, args: fmt::Arguments<'_>) -> Reject {
+        self.reject(Fmi2Status::Fatal, args)
+    }
+
+    /// Logs why a Model Exchange evaluation is discarded (`logStatusDiscard`).
+    pub fn discard(&mut self, args: fmt::Arguments<'_>) -> Discard {
+        self.log(Fmi2Status::Discard, Category::Discard, args);
+        Discard(())
     }
 }
 

@@ -1,4 +1,10 @@
-//! The Co-Simulation state machine of FMI 2.0 (section 4.2.4), as one table.
+//! The state machines of FMI 2.0 Co-Simulation (section 4.2.4) and Model Exchange (section
+//! 3.2.3), as one table.
+//!
+//! Both interfaces share Instantiated, Initialization Mode, Terminated, Error and Fatal;
+//! StepComplete is Co-Simulation's, Event Mode and Continuous-Time Mode are Model Exchange's.
+//! [`Call::allowed`] first asks whether a function belongs to the instance's interface at all,
+//! then looks the (state, function) pair up in [`Call::allowed_in`].
 //!
 //! `stepFailed`, `stepCanceled` and `stepInProgress` are absent on purpose: the export layer
 //! never returns `fmi2Discard` from `fmi2DoStep` and never steps asynchronously, so those states
@@ -6,12 +12,49 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The interface an instance was made for (`fmuType` of `fmi2Instantiate`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Interface {
+    ModelExchange,
+    CoSimulation,
+}
+
+impl Interface {
+    /// The states an instance of this interface can be in.
+    pub fn states(self) -> &'static [State] {
+        match self {
+            Interface::CoSimulation => &[
+                State::Instantiated,
+                State::InitializationMode,
+                State::StepComplete,
+                State::Terminated,
+                State::Error,
+                State::Fatal,
+            ],
+            Interface::ModelExchange => &[
+                State::Instantiated,
+                State::InitializationMode,
+                State::EventMode,
+                State::ContinuousTimeMode,
+                State::Terminated,
+                State::Error,
+                State::Fatal,
+            ],
+        }
+    }
+}
+
 /// Where an instance is in its life cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum State {
     Instantiated,
     InitializationMode,
+    /// Co-Simulation, after initialization and between steps.
     StepComplete,
+    /// Model Exchange: discrete states are updated here (`fmi2NewDiscreteStates`).
+    EventMode,
+    /// Model Exchange: the importer's solver integrates the continuous states.
+    ContinuousTimeMode,
     Terminated,
     /// After a call returned `fmi2Error`: only inspection, `fmi2SetFMUstate`, `fmi2Reset` and
     /// `fmi2FreeInstance` remain.
@@ -21,11 +64,13 @@ pub enum State {
 }
 
 impl State {
-    /// Every state, for tests that walk the whole table.
-    pub const ALL: [State; 6] = [
+    /// Every state of both interfaces, for tests that walk the whole table.
+    pub const ALL: [State; 8] = [
         State::Instantiated,
         State::InitializationMode,
         State::StepComplete,
+        State::EventMode,
+        State::ContinuousTimeMode,
         State::Terminated,
         State::Error,
         State::Fatal,
@@ -66,11 +111,21 @@ pub enum Call {
     GetIntegerStatus,
     GetBooleanStatus,
     GetStringStatus,
+    EnterEventMode,
+    NewDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    SetTime,
+    SetContinuousStates,
+    GetDerivatives,
+    GetEventIndicators,
+    GetContinuousStates,
+    GetNominalsOfContinuousStates,
 }
 
 impl Call {
     /// Every call, for tests that walk the whole table.
-    pub const ALL: [Call; 31] = [
+    pub const ALL: [Call; 41] = [
         Call::SetDebugLogging,
         Call::FreeInstance,
         Call::SetupExperiment,
@@ -102,6 +157,16 @@ impl Call {
         Call::GetIntegerStatus,
         Call::GetBooleanStatus,
         Call::GetStringStatus,
+        Call::EnterEventMode,
+        Call::NewDiscreteStates,
+        Call::EnterContinuousTimeMode,
+        Call::CompletedIntegratorStep,
+        Call::SetTime,
+        Call::SetContinuousStates,
+        Call::GetDerivatives,
+        Call::GetEventIndicators,
+        Call::GetContinuousStates,
+        Call::GetNominalsOfContinuousStates,
     ];
 
     /// The C name, for log messages.
@@ -138,14 +203,64 @@ impl Call {
             Call::GetIntegerStatus => "fmi2GetIntegerStatus",
             Call::GetBooleanStatus => "fmi2GetBooleanStatus",
             Call::GetStringStatus => "fmi2GetStringStatus",
+            Call::EnterEventMode => "fmi2EnterEventMode",
+            Call::NewDiscreteStates => "fmi2NewDiscreteStates",
+            Call::EnterContinuousTimeMode => "fmi2EnterContinuousTimeMode",
+            Call::CompletedIntegratorStep => "fmi2CompletedIntegratorStep",
+            Call::SetTime => "fmi2SetTime",
+            Call::SetContinuousStates => "fmi2SetContinuousStates",
+            Call::GetDerivatives => "fmi2GetDerivatives",
+            Call::GetEventIndicators => "fmi2GetEventIndicators",
+            Call::GetContinuousStates => "fmi2GetContinuousStates",
+            Call::GetNominalsOfContinuousStates => "fmi2GetNominalsOfContinuousStates",
         }
     }
 
-    /// The state table: may this call be made in this state? Per-variable conditions of the
-    /// get and set functions are checked separately, in [`crate::variables`].
+    /// The interface a function belongs to, or `None` for the common functions.
+    pub fn interface(self) -> Option<Interface> {
+        use Call as C;
+        match self {
+            C::SetRealInputDerivatives
+            | C::GetRealOutputDerivatives
+            | C::DoStep
+            | C::CancelStep
+            | C::GetStatus
+            | C::GetRealStatus
+            | C::GetIntegerStatus
+            | C::GetBooleanStatus
+            | C::GetStringStatus => Some(Interface::CoSimulation),
+            C::EnterEventMode
+            | C::NewDiscreteStates
+            | C::EnterContinuousTimeMode
+            | C::CompletedIntegratorStep
+            | C::SetTime
+            | C::SetContinuousStates
+            | C::GetDerivatives
+            | C::GetEventIndicators
+            | C::GetContinuousStates
+            | C::GetNominalsOfContinuousStates => Some(Interface::ModelExchange),
+            _ => None,
+        }
+    }
+
+    /// May this call be made on an instance of `interface` in `state`? The one check every
+    /// guarded function makes.
+    pub fn allowed(self, interface: Interface, state: State) -> bool {
+        self.interface().is_none_or(|i| i == interface) && self.allowed_in(state)
+    }
+
+    /// The state table: may this call be made in this state (by an instance of the interface
+    /// it belongs to)? Per-variable conditions of the get and set functions are checked
+    /// separately, in [`crate::variables`].
     pub fn allowed_in(self, state: State) -> bool {
         use Call as C;
         use State as S;
+        // After initialization and before termination: StepComplete (CS), Event Mode and
+        // Continuous-Time Mode (ME).
+        let running = matches!(
+            state,
+            S::StepComplete | S::EventMode | S::ContinuousTimeMode
+        );
         match self {
             // Freeing must always be possible (masters need not call Terminate since 2.0.5).
             C::FreeInstance => true,
@@ -159,22 +274,20 @@ impl Call {
             | C::DeSerializeFmuState => true,
             C::SetupExperiment | C::EnterInitializationMode => state == S::Instantiated,
             C::ExitInitializationMode => state == S::InitializationMode,
-            C::Terminate => state == S::StepComplete,
+            C::Terminate => running,
             C::GetReal
             | C::GetInteger
             | C::GetBoolean
             | C::GetString
-            | C::GetDirectionalDerivative => {
-                matches!(
-                    state,
-                    S::InitializationMode | S::StepComplete | S::Terminated | S::Error
-                )
+            | C::GetDirectionalDerivative
+            | C::GetEventIndicators
+            | C::GetContinuousStates => {
+                running || matches!(state, S::InitializationMode | S::Terminated | S::Error)
             }
-            C::SetReal
-            | C::SetInteger
-            | C::SetBoolean
-            | C::SetString
-            | C::SetRealInputDerivatives => {
+            C::SetReal | C::SetInteger | C::SetBoolean | C::SetString => {
+                running || matches!(state, S::Instantiated | S::InitializationMode)
+            }
+            C::SetRealInputDerivatives => {
                 matches!(
                     state,
                     S::Instantiated | S::InitializationMode | S::StepComplete
@@ -190,6 +303,21 @@ impl Call {
             | C::GetIntegerStatus
             | C::GetBooleanStatus
             | C::GetStringStatus => matches!(state, S::StepComplete | S::Terminated),
+            C::EnterEventMode | C::SetTime => {
+                matches!(state, S::EventMode | S::ContinuousTimeMode)
+            }
+            C::NewDiscreteStates | C::EnterContinuousTimeMode => state == S::EventMode,
+            C::CompletedIntegratorStep | C::SetContinuousStates => state == S::ContinuousTimeMode,
+            C::GetDerivatives => {
+                matches!(
+                    state,
+                    S::EventMode | S::ContinuousTimeMode | S::Terminated | S::Error
+                )
+            }
+            C::GetNominalsOfContinuousStates => matches!(
+                state,
+                S::Instantiated | S::EventMode | S::ContinuousTimeMode | S::Terminated | S::Error
+            ),
         }
     }
 }

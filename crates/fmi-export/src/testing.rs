@@ -11,6 +11,7 @@ use std::ptr::{null, null_mut};
 
 use crate::ffi;
 use crate::instance::{Model, Snapshot};
+use crate::state::{Call, Interface};
 use crate::types::*;
 
 /// One message the FMU sent to the logger.
@@ -108,25 +109,45 @@ impl FmuState {
 pub struct Driver<M: Model> {
     pub c: Fmi2Component,
     pub log: Box<Recorder>,
+    pub interface: Interface,
     model: PhantomData<M>,
 }
 
 impl<M: Model> Driver<M> {
-    /// Instantiates with the model's own GUID and logging on.
+    /// A Co-Simulation instance with the model's own GUID and logging on.
     pub fn new() -> Self {
-        Self::with_guid(M::info().guid).expect("fmi2Instantiate returned NULL")
+        Self::for_interface(Interface::CoSimulation)
     }
 
-    /// Instantiates with the given GUID; `None` if the FMU refused.
+    /// A Model Exchange instance with the model's own GUID and logging on.
+    pub fn new_me() -> Self {
+        Self::for_interface(Interface::ModelExchange)
+    }
+
+    /// An instance of `interface` with the model's own GUID and logging on.
+    pub fn for_interface(interface: Interface) -> Self {
+        Self::instantiate(M::info().guid, interface).expect("fmi2Instantiate returned NULL")
+    }
+
+    /// A Co-Simulation instance with the given GUID; `None` if the FMU refused.
     pub fn with_guid(guid: &str) -> Option<Self> {
+        Self::instantiate(guid, Interface::CoSimulation)
+    }
+
+    /// An instance of `interface` with the given GUID; `None` if the FMU refused.
+    pub fn instantiate(guid: &str, interface: Interface) -> Option<Self> {
         let log = Box::new(Recorder::default());
         let f = callbacks(&log);
         let guid = CString::new(guid).ok()?;
+        let ty = match interface {
+            Interface::ModelExchange => FMI2_MODEL_EXCHANGE,
+            Interface::CoSimulation => FMI2_CO_SIMULATION,
+        };
         // SAFETY: valid strings and callbacks for the duration of the call.
         let c = unsafe {
             ffi::instantiate::<M>(
                 c"instance1".as_ptr(),
-                FMI2_CO_SIMULATION,
+                ty,
                 guid.as_ptr(),
                 c"file:///tmp/fmu/resources".as_ptr(),
                 &f,
@@ -137,8 +158,108 @@ impl<M: Model> Driver<M> {
         (!c.is_null()).then_some(Driver {
             c,
             log,
+            interface,
             model: PhantomData,
         })
+    }
+
+    /// fmi2SetTime.
+    pub fn set_time(&self, t: f64) -> Fmi2Status {
+        // SAFETY: live instance.
+        unsafe { ffi::set_time::<M>(self.c, t) }
+    }
+
+    /// fmi2EnterEventMode.
+    pub fn enter_event_mode(&self) -> Fmi2Status {
+        // SAFETY: live instance.
+        unsafe { ffi::enter_mode::<M>(self.c, Call::EnterEventMode) }
+    }
+
+    /// fmi2EnterContinuousTimeMode.
+    pub fn enter_continuous_time_mode(&self) -> Fmi2Status {
+        // SAFETY: live instance.
+        unsafe { ffi::enter_mode::<M>(self.c, Call::EnterContinuousTimeMode) }
+    }
+
+    /// fmi2NewDiscreteStates once: the status and the event info.
+    pub fn new_discrete_states(&self) -> (Fmi2Status, Fmi2EventInfo) {
+        let mut info = Fmi2EventInfo {
+            new_discrete_states_needed: -1,
+            terminate_simulation: -1,
+            nominals_of_continuous_states_changed: -1,
+            values_of_continuous_states_changed: -1,
+            next_event_time_defined: -1,
+            next_event_time: f64::NAN,
+        };
+        // SAFETY: live instance; a writable event info.
+        let st = unsafe { ffi::new_discrete_states::<M>(self.c, &mut info) };
+        (st, info)
+    }
+
+    /// fmi2CompletedIntegratorStep: the status and (enterEventMode, terminateSimulation).
+    pub fn completed_integrator_step(&self) -> (Fmi2Status, (Fmi2Boolean, Fmi2Boolean)) {
+        let (mut enter, mut terminate) = (-1, -1);
+        // SAFETY: live instance; writable booleans.
+        let st =
+            unsafe { ffi::completed_integrator_step::<M>(self.c, 1, &mut enter, &mut terminate) };
+        (st, (enter, terminate))
+    }
+
+    /// fmi2SetContinuousStates.
+    pub fn set_continuous_states(&self, x: &[f64]) -> Fmi2Status {
+        // SAFETY: live instance; `x.len()` elements.
+        unsafe { ffi::set_continuous_states::<M>(self.c, x.as_ptr(), x.len()) }
+    }
+
+    /// One of the four ME array getters into `out`.
+    pub fn get_array(&self, call: Call, out: &mut [f64]) -> Fmi2Status {
+        // SAFETY: live instance; `out.len()` writable elements.
+        unsafe { ffi::get_real_array::<M>(self.c, call, out.as_mut_ptr(), out.len()) }
+    }
+
+    /// One Model Exchange "step" as a simple importer makes it, from Event Mode at the current
+    /// time to Event Mode at `t + h`: the inputs set, fmi2NewDiscreteStates until no more are
+    /// needed, Continuous-Time Mode, one explicit Euler step of the continuous states
+    /// (fmi2GetContinuousStates, fmi2GetDerivatives, fmi2SetTime(t + h),
+    /// fmi2SetContinuousStates), fmi2CompletedIntegratorStep, fmi2EnterEventMode. The first
+    /// status that is not OK, or OK.
+    pub fn me_step(&self, inputs: &[u32], values: &[f64], h: f64) -> Fmi2Status {
+        let t = {
+            // SAFETY: live instance, read only, no FMI call while the reference is held.
+            let inst = unsafe { &*(self.c as *const crate::instance::Instance<M>) };
+            inst.core.clock.now
+        };
+        let n = M::info().continuous_states.len();
+        let mut x = vec![0.0; n];
+        let mut dx = vec![0.0; n];
+        macro_rules! ok {
+            ($e:expr) => {
+                match $e {
+                    Fmi2Status::Ok => {}
+                    st => return st,
+                }
+            };
+        }
+        ok!(self.set_reals(inputs, values));
+        let mut updates = 0;
+        loop {
+            let (st, info) = self.new_discrete_states();
+            ok!(st);
+            updates += 1;
+            if info.new_discrete_states_needed == FMI2_FALSE || updates == 10 {
+                break;
+            }
+        }
+        ok!(self.enter_continuous_time_mode());
+        ok!(self.get_array(Call::GetContinuousStates, &mut x));
+        ok!(self.get_array(Call::GetDerivatives, &mut dx));
+        ok!(self.set_time(t + h));
+        for (x, dx) in x.iter_mut().zip(&dx) {
+            *x += h * dx;
+        }
+        ok!(self.set_continuous_states(&x));
+        ok!(self.completed_integrator_step().0);
+        self.enter_event_mode()
     }
 
     /// fmi2SetupExperiment(start, optional stop).
@@ -329,7 +450,6 @@ impl<M: Model> Drop for Driver<M> {
 pub mod toy {
     use serde::{Deserialize, Serialize};
 
-    use crate::types::Fmi2Status;
     use crate::{
         BooleanRef, Causality, Initial, IntegerRef, Logger, Model, ModelInfo, RealRef, Reject,
         Variability, VariableInfo, Variables,
@@ -410,13 +530,18 @@ pub mod toy {
         reals: &'static [VariableInfo<f64>],
         model_identifier: &'static str,
         guid: &'static str,
+        model_exchange: bool,
     ) -> ModelInfo {
         ModelInfo {
             model_identifier,
             guid,
+            model_exchange,
+            co_simulation: true,
             reals,
             integers: INTEGERS,
             booleans: BOOLEANS,
+            continuous_states: &[],
+            event_indicators: 0,
             log_categories: &[
                 "logEvents",
                 "logStatusWarning",
@@ -428,8 +553,11 @@ pub mod toy {
         }
     }
 
-    static FIXED_K_INFO: ModelInfo = info(FIXED_K_REALS, "Toy", "{toy-guid}");
-    static TUNABLE_K_INFO: ModelInfo = info(TUNABLE_K_REALS, "Integrator", "{fuzz-integrator}");
+    /// The fixed-k flavour is Co-Simulation only (so that refusing the other interface is
+    /// tested); the tunable one declares both, without continuous states or events.
+    static FIXED_K_INFO: ModelInfo = info(FIXED_K_REALS, "Toy", "{toy-guid}", false);
+    static TUNABLE_K_INFO: ModelInfo =
+        info(TUNABLE_K_REALS, "Integrator", "{fuzz-integrator}", true);
 
     /// With `TUNABLE_K` (what the fuzzer drives) k may change while stepping, and initialization
     /// refuses a non-finite k or flag = true; otherwise k is fixed and must be > 0.
@@ -494,7 +622,7 @@ pub mod toy {
                 panic!("forced panic at t = {t}");
             }
             if u == -FORCED {
-                return Err(log.reject(Fmi2Status::Fatal, format_args!("forced fatal at t = {t}")));
+                return Err(log.fatal(format_args!("forced fatal at t = {t}")));
             }
             if !u.is_finite() {
                 return Err(log.error(format_args!("input u = {u} is not finite")));
@@ -652,7 +780,7 @@ pub mod hardening {
     use crate::info::ModelInfo;
     use crate::instance::{Clock, Core, Instance, Model, Snapshot};
     use crate::logger::MESSAGE_CAPACITY;
-    use crate::state::{Call, State};
+    use crate::state::{Call, Interface, State};
     use crate::types::*;
     use crate::variables::check_set;
     use crate::{BooleanRef, IntegerRef, RealRef};
@@ -742,6 +870,9 @@ pub mod hardening {
 
     /// What the generic checks need to know about one model.
     pub struct Fixture<M: Model> {
+        /// The interface every instance of the checks is made for. In Model Exchange a clean
+        /// "step" is [`Driver::me_step`].
+        pub interface: Interface,
         /// Called in Initialization Mode of every clean run: sets the parameters (and initial
         /// inputs) of a well-defined run. Must only make calls that succeed there.
         pub configure: fn(&Driver<M>),
@@ -783,6 +914,49 @@ pub mod hardening {
             );
         }
 
+        /// The same for this fixture's interface: the same fixture, made for `interface`.
+        pub fn for_interface(&self, interface: Interface) -> Self {
+            Fixture {
+                interface,
+                configure: self.configure,
+                inputs: self.inputs,
+                input_values: self.input_values,
+                outputs: self.outputs,
+                h: self.h,
+                may_panic: self.may_panic,
+                may_fail_fatally: self.may_fail_fatally,
+                huge_steps_per_mille: self.huge_steps_per_mille,
+            }
+        }
+
+        /// A fresh instance for this fixture's interface.
+        pub fn driver(&self) -> Driver<M> {
+            Driver::for_interface(self.interface)
+        }
+
+        /// The state a clean run is in between steps: StepComplete, or Event Mode.
+        pub fn running(&self) -> State {
+            match self.interface {
+                Interface::CoSimulation => State::StepComplete,
+                Interface::ModelExchange => State::EventMode,
+            }
+        }
+
+        /// One clean step from `t` over `h` with inputs `values`: fmi2DoStep, or
+        /// [`Driver::me_step`].
+        pub fn advance(&self, d: &Driver<M>, values: &[f64], t: f64, h: f64) -> Fmi2Status {
+            match self.interface {
+                Interface::CoSimulation => {
+                    let st = d.set_reals(self.inputs, values);
+                    if st != Fmi2Status::Ok {
+                        return st;
+                    }
+                    d.step(t, h)
+                }
+                Interface::ModelExchange => d.me_step(self.inputs, values, h),
+            }
+        }
+
         /// Clean steps `k` in `ks` at t = k h: the output bits after each, concatenated.
         /// Panics unless every call succeeds.
         pub fn steps(&self, d: &Driver<M>, ks: Range<usize>) -> Vec<u64> {
@@ -790,11 +964,7 @@ pub mod hardening {
             let mut y = vec![0.0; self.outputs.len()];
             for k in ks {
                 let t = k as f64 * self.h;
-                assert_eq!(
-                    d.set_reals(self.inputs, &(self.input_values)(k)),
-                    Fmi2Status::Ok
-                );
-                let st = d.step(t, self.h);
+                let st = self.advance(d, &(self.input_values)(k), t, self.h);
                 assert_eq!(st, Fmi2Status::Ok, "clean step {k}: {:?}", d.log.take());
                 assert_eq!(d.get_reals(self.outputs, &mut y), Fmi2Status::Ok);
                 out.extend(y.iter().map(|v| v.to_bits()));
@@ -804,7 +974,7 @@ pub mod hardening {
 
         /// A fresh instance initialized and stepped `n` times: its output bits.
         pub fn clean_run(&self, n: usize) -> Vec<u64> {
-            let d = Driver::<M>::new();
+            let d = self.driver();
             self.init(&d);
             self.steps(&d, 0..n)
         }
@@ -827,10 +997,7 @@ pub mod hardening {
             let mut t = clock.now;
             let mut y = vec![0.0; self.outputs.len()];
             for k in 0..n {
-                let mut st = d.set_reals(self.inputs, &(self.input_values)(k));
-                if st == Fmi2Status::Ok {
-                    st = d.step(t, h);
-                }
+                let mut st = self.advance(d, &(self.input_values)(k), t, h);
                 if st == Fmi2Status::Ok {
                     st = d.get_reals(self.outputs, &mut y);
                 }
@@ -848,7 +1015,7 @@ pub mod hardening {
         /// (StepComplete), then terminated, failed by a step of size -1 (Error) or forced
         /// fatal.
         pub fn in_state(&self, state: State) -> Driver<M> {
-            let d = Driver::<M>::new();
+            let d = self.driver();
             match state {
                 State::Instantiated => assert_eq!(d.setup(0.0, None), Fmi2Status::Ok),
                 State::InitializationMode => {
@@ -860,14 +1027,23 @@ pub mod hardening {
                     self.init(&d);
                     self.steps(&d, 0..WALK_STEPS);
                     match state {
+                        State::ContinuousTimeMode => {
+                            assert_eq!(d.new_discrete_states().0, Fmi2Status::Ok);
+                            assert_eq!(d.enter_continuous_time_mode(), Fmi2Status::Ok);
+                        }
                         State::Terminated => {
                             // SAFETY: live instance.
                             let st = unsafe { ffi::terminate::<M>(d.c) };
                             assert_eq!(st, Fmi2Status::Ok);
                         }
-                        State::Error => {
-                            assert_eq!(d.step(d.clock().now, -1.0), Fmi2Status::Error)
-                        }
+                        State::Error => match self.interface {
+                            Interface::CoSimulation => {
+                                assert_eq!(d.step(d.clock().now, -1.0), Fmi2Status::Error)
+                            }
+                            Interface::ModelExchange => {
+                                assert_eq!(d.set_time(f64::NAN), Fmi2Status::Error)
+                            }
+                        },
                         State::Fatal => d.force_fatal(),
                         _ => {}
                     }
@@ -1020,7 +1196,7 @@ pub mod hardening {
                 | Call::SerializeFmuState
                 | Call::DeSerializeFmuState => {
                     // A state of another instance of the same model is valid here.
-                    let other = fx.in_state(State::StepComplete);
+                    let other = fx.in_state(fx.running());
                     let s = other.snapshot();
                     let blob = other.serialize(&s);
                     let st = match call {
@@ -1076,6 +1252,31 @@ pub mod hardening {
                 Call::GetBooleanStatus => {
                     ffi::get_boolean_status::<M>(c, FMI2_TERMINATED, &mut boolean)
                 }
+                Call::EnterEventMode | Call::EnterContinuousTimeMode => {
+                    ffi::enter_mode::<M>(c, call)
+                }
+                Call::NewDiscreteStates => d.new_discrete_states().0,
+                Call::CompletedIntegratorStep => d.completed_integrator_step().0,
+                Call::SetTime => ffi::set_time::<M>(c, d.clock().now),
+                Call::SetContinuousStates => {
+                    let x: Vec<f64> = d.with_core(|core| {
+                        info.continuous_states
+                            .iter()
+                            .map(|s| core.vars.real(s.state))
+                            .collect()
+                    });
+                    d.set_continuous_states(&x)
+                }
+                Call::GetDerivatives
+                | Call::GetContinuousStates
+                | Call::GetNominalsOfContinuousStates => {
+                    let mut out = vec![0.0; info.continuous_states.len()];
+                    d.get_array(call, &mut out)
+                }
+                Call::GetEventIndicators => {
+                    let mut out = vec![0.0; info.event_indicators];
+                    d.get_array(call, &mut out)
+                }
             }
         }
     }
@@ -1093,7 +1294,7 @@ pub mod hardening {
         let expected = fx.clean_run(2 * WALK_STEPS);
         let per_step = fx.outputs.len();
         let mut checked = 0;
-        for state in State::ALL {
+        for &state in fx.interface.states() {
             for call in Call::ALL {
                 if call == Call::FreeInstance {
                     let d = fx.in_state(state);
@@ -1114,7 +1315,7 @@ pub mod hardening {
                 let illegal = msgs
                     .iter()
                     .any(|m| m.text.contains("illegal call sequence"));
-                if !call.allowed_in(state) {
+                if !call.allowed(fx.interface, state) {
                     assert_eq!(status, Fmi2Status::Error, "{what}: must be refused");
                     assert!(illegal, "{what}: no 'illegal call sequence' logged");
                 } else if unsupported(call) {
@@ -1154,7 +1355,7 @@ pub mod hardening {
                         assert_eq!(d.restore(&saved), Fmi2Status::Ok, "{what}: SetFMUstate");
                         assert_eq!(d.state(), state, "{what}: after SetFMUstate");
                         assert!(d.model_bytes() == before, "{what}: after SetFMUstate");
-                        if state == State::StepComplete {
+                        if state == fx.running() {
                             let next = fx.steps(&d, WALK_STEPS..2 * WALK_STEPS);
                             assert!(
                                 next == expected[WALK_STEPS * per_step..],
@@ -1195,7 +1396,7 @@ pub mod hardening {
     ) {
         let clean = fx.clean_run(2 * REJECT_STEPS);
         let split = REJECT_STEPS * fx.outputs.len();
-        let d = Driver::<M>::new();
+        let d = fx.driver();
         fx.init(&d);
         assert!(
             fx.steps(&d, 0..REJECT_STEPS) == clean[..split],
@@ -1203,11 +1404,7 @@ pub mod hardening {
         );
         let saved = d.snapshot();
         prepare(&d);
-        assert_eq!(
-            d.state(),
-            State::StepComplete,
-            "{what}: prepare must succeed"
-        );
+        assert_eq!(d.state(), fx.running(), "{what}: prepare must succeed");
         let before = d.model_bytes();
         d.log.take();
         let st = bad(&d);
@@ -1285,10 +1482,11 @@ pub mod hardening {
         }
     }
 
-    /// [`walk_state_table`], asserting that it checked every (state, call) pair.
+    /// [`walk_state_table`], asserting that it checked every (state, call) pair of the
+    /// fixture's interface.
     pub fn assert_whole_state_table<M: Model>(fx: &Fixture<M>) {
         let n = walk_state_table(fx);
-        assert_eq!(n, State::ALL.len() * Call::ALL.len());
+        assert_eq!(n, fx.interface.states().len() * Call::ALL.len());
     }
 
     /// [`fuzz`] for a model that neither panics nor fails fatally (an FMU crate's): nothing
@@ -1306,19 +1504,25 @@ pub mod hardening {
                 missing.iter().all(|(s, _)| *s == State::Fatal),
                 "{missing:?}"
             );
-            assert!(report.steps_ok > 50_000, "{report}");
+            // A Model Exchange step takes six calls in the right states, a CS step two.
+            let enough = match fx.interface {
+                Interface::CoSimulation => 50_000,
+                Interface::ModelExchange => 15_000,
+            };
+            assert!(report.steps_ok > enough, "{report}");
         }
     }
 
     /// What a fuzz run did.
     #[derive(Debug, Clone)]
     pub struct FuzzReport {
+        pub interface: Interface,
         pub sequences: u64,
         pub calls: u64,
         /// Calls by returned status (OK, Warning, Discard, Error, Fatal, Pending).
         pub by_status: [u64; 6],
         /// Calls by (state before the call, call), indexed as State::ALL × Call::ALL.
-        pub pairs: [[u64; 31]; 6],
+        pub pairs: [[u64; 41]; 8],
         pub steps_ok: u64,
         pub restores_compared: u64,
         pub instantiations: u64,
@@ -1327,12 +1531,13 @@ pub mod hardening {
     }
 
     impl FuzzReport {
-        fn new() -> Self {
+        fn new(interface: Interface) -> Self {
             FuzzReport {
+                interface,
                 sequences: 0,
                 calls: 0,
                 by_status: [0; 6],
-                pairs: [[0; 31]; 6],
+                pairs: [[0; 41]; 8],
                 steps_ok: 0,
                 restores_compared: 0,
                 instantiations: 0,
@@ -1341,10 +1546,13 @@ pub mod hardening {
             }
         }
 
-        /// The (state, call) pairs never made.
+        /// The (state, call) pairs of the fuzzed interface's states never made.
         pub fn missing_pairs(&self) -> Vec<(State, Call)> {
             let mut out = Vec::new();
             for (i, s) in State::ALL.iter().enumerate() {
+                if !self.interface.states().contains(s) {
+                    continue;
+                }
                 for (j, c) in Call::ALL.iter().enumerate() {
                     if self.pairs[i][j] == 0 {
                         out.push((*s, *c));
@@ -1357,12 +1565,13 @@ pub mod hardening {
 
     impl fmt::Display for FuzzReport {
         fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-            let covered = 6 * 31 - self.missing_pairs().len();
+            let all = self.interface.states().len() * Call::ALL.len();
+            let covered = all - self.missing_pairs().len();
             write!(
                 f,
                 "{} sequences, {} calls (OK {}, Discard {}, Error {}, Fatal {}), {} successful steps, \
                  {} restores compared with a clean witness, {} instantiations + {} hostile \
-                 fmi2Instantiate calls, {} panics caught, state-table pairs made {covered}/186",
+                 fmi2Instantiate calls, {} panics caught, state-table pairs made {covered}/{all} ({:?})",
                 self.sequences,
                 self.calls,
                 self.by_status[0],
@@ -1374,6 +1583,7 @@ pub mod hardening {
                 self.instantiations,
                 self.hostile_instantiations,
                 self.panics_caught,
+                self.interface,
             )
         }
     }
@@ -1417,6 +1627,16 @@ pub mod hardening {
         (Call::GetIntegerStatus, 1),
         (Call::GetBooleanStatus, 1),
         (Call::GetStringStatus, 1),
+        (Call::EnterEventMode, 3),
+        (Call::NewDiscreteStates, 5),
+        (Call::EnterContinuousTimeMode, 3),
+        (Call::CompletedIntegratorStep, 2),
+        (Call::SetTime, 6),
+        (Call::SetContinuousStates, 6),
+        (Call::GetDerivatives, 5),
+        (Call::GetEventIndicators, 2),
+        (Call::GetContinuousStates, 2),
+        (Call::GetNominalsOfContinuousStates, 2),
     ];
 
     /// Reals a hostile importer passes.
@@ -1550,10 +1770,10 @@ pub mod hardening {
 
     impl<'a, M: Model> Fuzzer<'a, M> {
         fn new(fx: &'a Fixture<M>, cfg: FuzzConfig) -> Self {
-            let d = Driver::<M>::new();
+            let d = fx.driver();
             let fresh = d.model_bytes();
             let expected = fx.clean_run(1);
-            let witness = Driver::<M>::new();
+            let witness = fx.driver();
             let mut probe: Fmi2FmuState = null_mut();
             // SAFETY: live instance; out-pointer to a null state.
             let st = unsafe { ffi::get_fmu_state::<M>(witness.c, &mut probe) };
@@ -1579,7 +1799,7 @@ pub mod hardening {
                 k: 0,
                 seq: 0,
                 trace: Vec::new(),
-                report: FuzzReport::new(),
+                report: FuzzReport::new(fx.interface),
             }
         }
 
@@ -1616,7 +1836,9 @@ pub mod hardening {
             for _ in 0..len {
                 let state = self.d.state();
                 let progress = match state {
-                    State::StepComplete => 35,
+                    State::StepComplete | State::EventMode | State::ContinuousTimeMode => 35,
+                    // Rarely entered: stay long enough to make every call there.
+                    State::Terminated => 30,
                     State::Fatal => 15,
                     _ => 55,
                 };
@@ -1634,7 +1856,12 @@ pub mod hardening {
                     let choices: Vec<(Call, usize)> = CALL_WEIGHTS
                         .iter()
                         .copied()
-                        .filter(|(c, _)| !legal || c.allowed_in(state))
+                        .filter(|(c, _)| !legal || c.allowed(self.fx.interface, state))
+                        // The other interface's functions are only refused: rarely made.
+                        .map(|(c, w)| match c.interface() {
+                            Some(i) if i != self.fx.interface => (c, 1),
+                            _ => (c, w),
+                        })
                         .collect();
                     let total: usize = choices.iter().map(|(_, w)| w).sum();
                     let mut r = self.rng.below(total);
@@ -1725,7 +1952,7 @@ pub mod hardening {
                     format!("{st:?} without a logged reason: {msgs:?}")
                 });
             }
-            if !call.allowed_in(pre.state) {
+            if !call.allowed(self.fx.interface, pre.state) {
                 self.ensure(st == Fmi2Status::Error, || {
                     "an illegal call was not refused".into()
                 });
@@ -1776,8 +2003,17 @@ pub mod hardening {
                     | Call::GetBooleanStatus
                     | Call::GetStringStatus
                     | Call::GetString
-            ) || (matches!(call, Call::GetReal | Call::GetInteger | Call::GetBoolean)
-                && pre.state != State::InitializationMode);
+                    | Call::GetNominalsOfContinuousStates
+                    | Call::GetEventIndicators
+                    | Call::CompletedIntegratorStep
+            ) || (matches!(
+                call,
+                Call::GetReal | Call::GetInteger | Call::GetBoolean | Call::GetContinuousStates
+            ) && !matches!(
+                // Reads there bring the calculated outputs up to date first.
+                pre.state,
+                State::InitializationMode | State::EventMode | State::ContinuousTimeMode
+            ));
             if st != Fmi2Status::Ok || pure {
                 let bytes = self.bytes();
                 self.ensure(bytes == pre.bytes, || {
@@ -2067,6 +2303,294 @@ pub mod hardening {
                 | Call::GetIntegerStatus
                 | Call::GetBooleanStatus
                 | Call::GetStringStatus => self.get_status(call),
+                Call::EnterEventMode
+                | Call::NewDiscreteStates
+                | Call::EnterContinuousTimeMode
+                | Call::CompletedIntegratorStep
+                | Call::SetTime
+                | Call::SetContinuousStates
+                | Call::GetDerivatives
+                | Call::GetEventIndicators
+                | Call::GetContinuousStates
+                | Call::GetNominalsOfContinuousStates => {
+                    self.me_call(call, true);
+                }
+            }
+        }
+
+        /// The continuous states the core holds now.
+        fn stored_states(&self) -> Vec<f64> {
+            self.d.with_core(|core| {
+                M::info()
+                    .continuous_states
+                    .iter()
+                    .map(|s| core.vars.real(s.state))
+                    .collect()
+            })
+        }
+
+        /// An array length for an ME call that expects `n`: mostly `n`, sometimes wrong.
+        fn me_len(&mut self, n: usize, hostile: bool) -> usize {
+            if !hostile || self.rng.chance(80) {
+                return n;
+            }
+            match self.rng.below(4) {
+                0 => n + 1,
+                1 => n.saturating_sub(1),
+                2 => 0,
+                _ => self.rng.pick(HUGE_COUNTS),
+            }
+        }
+
+        /// One Model Exchange call with checked outcome; `hostile` arguments or those of a
+        /// clean importer (whose time step is `fx.h`).
+        fn me_call(&mut self, call: Call, hostile: bool) -> Fmi2Status {
+            let info = M::info();
+            let c = self.d.c;
+            let nx = info.continuous_states.len();
+            let now = self.d.clock().now;
+            let h = self.fx.h;
+            let no_ptr = hostile && self.rng.chance(5);
+            let pre_state = self.d.state();
+            let expect = match call {
+                Call::EnterEventMode => State::EventMode,
+                Call::EnterContinuousTimeMode => State::ContinuousTimeMode,
+                _ => pre_state,
+            };
+            match call {
+                Call::EnterEventMode | Call::EnterContinuousTimeMode => {
+                    let pre = self.before();
+                    // SAFETY: live instance.
+                    let st = unsafe { ffi::enter_mode::<M>(c, call) };
+                    self.after(call, &pre, st, format!("{call:?}"), expect);
+                    st
+                }
+                Call::NewDiscreteStates => {
+                    let mut ev = Fmi2EventInfo {
+                        new_discrete_states_needed: -1,
+                        terminate_simulation: -1,
+                        nominals_of_continuous_states_changed: -1,
+                        values_of_continuous_states_changed: -1,
+                        next_event_time_defined: -1,
+                        next_event_time: f64::NAN,
+                    };
+                    let p: *mut Fmi2EventInfo = if no_ptr { null_mut() } else { &mut ev };
+                    let pre = self.before();
+                    // SAFETY: live instance; `p` null or a writable event info.
+                    let st = unsafe { ffi::new_discrete_states::<M>(c, p) };
+                    self.after(
+                        call,
+                        &pre,
+                        st,
+                        format!("NewDiscreteStates null {no_ptr}"),
+                        expect,
+                    );
+                    if st == Fmi2Status::Ok {
+                        self.ensure(
+                            ev.new_discrete_states_needed == FMI2_FALSE
+                                && ev.terminate_simulation == FMI2_FALSE
+                                && ev.nominals_of_continuous_states_changed == FMI2_FALSE
+                                && (ev.next_event_time_defined == FMI2_FALSE
+                                    || (ev.next_event_time_defined == FMI2_TRUE
+                                        && ev.next_event_time > now)),
+                            || format!("event info {ev:?} at t = {now}"),
+                        );
+                    }
+                    st
+                }
+                Call::CompletedIntegratorStep => {
+                    let (mut enter, mut term) = (-1, -1);
+                    let pe: *mut Fmi2Boolean = if no_ptr { null_mut() } else { &mut enter };
+                    let pre = self.before();
+                    // SAFETY: live instance; `pe` null or writable, `term` writable.
+                    let st = unsafe { ffi::completed_integrator_step::<M>(c, 1, pe, &mut term) };
+                    self.after(
+                        call,
+                        &pre,
+                        st,
+                        format!("CompletedIntegratorStep null {no_ptr}"),
+                        expect,
+                    );
+                    if st == Fmi2Status::Ok {
+                        self.ensure(enter == FMI2_FALSE && term == FMI2_FALSE, || {
+                            format!("enterEventMode {enter}, terminateSimulation {term}")
+                        });
+                    }
+                    st
+                }
+                Call::SetTime => {
+                    let t = if !hostile {
+                        now + h
+                    } else {
+                        match self.rng.below(10) {
+                            0..=1 => self.rng.pick(NASTY_REALS),
+                            2 => now - h,
+                            3 => now,
+                            _ => now + h * self.rng.pick(&[1.0, 0.5, 2.0, 1e-6]),
+                        }
+                    };
+                    let pre = self.before();
+                    // SAFETY: live instance.
+                    let st = unsafe { ffi::set_time::<M>(c, t) };
+                    self.after(call, &pre, st, format!("SetTime {t:e}"), expect);
+                    if st == Fmi2Status::Ok {
+                        let got = self.d.clock().now;
+                        self.ensure(got.to_bits() == t.to_bits(), || {
+                            format!("clock {got} after SetTime {t}")
+                        });
+                    }
+                    st
+                }
+                Call::SetContinuousStates => {
+                    let mut x = self.stored_states();
+                    if hostile {
+                        for v in x.iter_mut() {
+                            match self.rng.below(10) {
+                                0 => *v = self.rng.pick(NASTY_REALS),
+                                1..=3 => *v += self.rng.uniform(-1.0, 1.0),
+                                _ => {}
+                            }
+                        }
+                    }
+                    let n = self.me_len(nx, hostile);
+                    let mut buf = x.clone();
+                    buf.resize(if n <= nx + 1 { n.max(nx) } else { nx }, 0.0);
+                    let p = if no_ptr || n > buf.len() {
+                        null()
+                    } else {
+                        buf.as_ptr()
+                    };
+                    let pre = self.before();
+                    // SAFETY: live instance; `p` null or `n` readable elements.
+                    let st = unsafe { ffi::set_continuous_states::<M>(c, p, n) };
+                    self.after(
+                        call,
+                        &pre,
+                        st,
+                        format!("SetContinuousStates {x:?} n {n} null {}", p.is_null()),
+                        expect,
+                    );
+                    if st == Fmi2Status::Ok {
+                        let stored = self.stored_states();
+                        let same = stored
+                            .iter()
+                            .zip(&buf)
+                            .all(|(a, b)| a.to_bits() == b.to_bits());
+                        self.ensure(same && n == nx, || {
+                            format!("stored {stored:?} after setting {buf:?}")
+                        });
+                    }
+                    st
+                }
+                _ => {
+                    let want = if call == Call::GetEventIndicators {
+                        info.event_indicators
+                    } else {
+                        nx
+                    };
+                    let n = self.me_len(want, hostile);
+                    let mut out = vec![0.25f64; if n <= want + 1 { n } else { 0 }];
+                    let p = if no_ptr || n > out.len() {
+                        null_mut()
+                    } else {
+                        out.as_mut_ptr()
+                    };
+                    let pre = self.before();
+                    // SAFETY: live instance; `p` null or `n` writable elements.
+                    let st = unsafe { ffi::get_real_array::<M>(c, call, p, n) };
+                    self.after(
+                        call,
+                        &pre,
+                        st,
+                        format!("{call:?} n {n} null {}", p.is_null()),
+                        expect,
+                    );
+                    if st == Fmi2Status::Ok {
+                        self.ensure(n == want, || {
+                            format!("{call:?} accepted n = {n}, expected {want}")
+                        });
+                        match call {
+                            Call::GetContinuousStates => {
+                                let stored = self.stored_states();
+                                self.ensure(stored == out, || {
+                                    format!("read {out:?}, stored {stored:?}")
+                                });
+                            }
+                            Call::GetNominalsOfContinuousStates => {
+                                let nominal: Vec<f64> =
+                                    info.continuous_states.iter().map(|s| s.nominal).collect();
+                                self.ensure(nominal == out, || format!("nominals {out:?}"));
+                            }
+                            _ => self.ensure(out.iter().all(|v| v.is_finite()), || {
+                                format!("{call:?} gave non-finite values {out:?}")
+                            }),
+                        }
+                    }
+                    st
+                }
+            }
+        }
+
+        /// A clean Model Exchange step as [`Driver::me_step`] makes it, call by call with every
+        /// check: from Event Mode through Continuous-Time Mode back to Event Mode at t + h.
+        fn me_progress(&mut self) {
+            let fx = self.fx;
+            match self.d.state() {
+                State::EventMode => {
+                    let mut values = (fx.input_values)(self.k);
+                    if self.rng.chance(10) {
+                        let i = self.rng.below(values.len());
+                        values[i] = self.rng.pick(NASTY_REALS);
+                    }
+                    self.set_reals(fx.inputs.to_vec(), &mut values);
+                    if self.d.state() == State::EventMode
+                        && self.me_call(Call::NewDiscreteStates, false) == Fmi2Status::Ok
+                    {
+                        self.me_call(Call::EnterContinuousTimeMode, false);
+                    }
+                }
+                State::ContinuousTimeMode => {
+                    let nx = M::info().continuous_states.len();
+                    let x = self.stored_states();
+                    let mut dx = vec![0.0; nx];
+                    let pre = self.before();
+                    let st = self.d.get_array(Call::GetDerivatives, &mut dx);
+                    self.after(
+                        Call::GetDerivatives,
+                        &pre,
+                        st,
+                        "GetDerivatives (clean)".into(),
+                        pre.state,
+                    );
+                    if st != Fmi2Status::Ok {
+                        return;
+                    }
+                    if self.me_call(Call::SetTime, false) != Fmi2Status::Ok {
+                        return;
+                    }
+                    let next: Vec<f64> = x.iter().zip(&dx).map(|(x, d)| x + fx.h * d).collect();
+                    let pre = self.before();
+                    let st = self.d.set_continuous_states(&next);
+                    self.after(
+                        Call::SetContinuousStates,
+                        &pre,
+                        st,
+                        format!("SetContinuousStates {next:?} (clean)"),
+                        pre.state,
+                    );
+                    if st != Fmi2Status::Ok
+                        || self.me_call(Call::CompletedIntegratorStep, false) != Fmi2Status::Ok
+                        || self.me_call(Call::EnterEventMode, false) != Fmi2Status::Ok
+                    {
+                        return;
+                    }
+                    self.report.steps_ok += 1;
+                    self.k += 1;
+                    if self.checkpoint.is_none() && self.rng.chance(20) {
+                        self.take_checkpoint();
+                    }
+                }
+                _ => {}
             }
         }
 
@@ -2168,7 +2692,7 @@ pub mod hardening {
             };
             let expect = match call {
                 Call::EnterInitializationMode => State::InitializationMode,
-                Call::ExitInitializationMode => State::StepComplete,
+                Call::ExitInitializationMode => self.fx.running(),
                 Call::Terminate => State::Terminated,
                 _ => State::Instantiated,
             };
@@ -2572,8 +3096,10 @@ pub mod hardening {
             }
             let fp: *const Fmi2CallbackFunctions = if fn_mode == 0 { null() } else { &functions };
             let ptr = |s: Option<&CStr>| s.map_or(null(), CStr::as_ptr);
+            let supported = (ty == FMI2_CO_SIMULATION && M::info().co_simulation)
+                || (ty == FMI2_MODEL_EXCHANGE && M::info().model_exchange);
             let valid = matches!(name, Some(n) if !n.is_empty())
-                && ty == FMI2_CO_SIMULATION
+                && supported
                 && guid.is_some_and(|g| g.to_bytes() == M::info().guid.as_bytes())
                 && fn_mode != 0;
             // SAFETY: every pointer is null or a NUL-terminated string / a callbacks struct
@@ -2616,7 +3142,7 @@ pub mod hardening {
             self.report.pairs[state_index(state)][call_index(Call::FreeInstance)] += 1;
             self.trace
                 .push(format!("[{state:?}] FreeInstance; Instantiate"));
-            self.d = Driver::<M>::new();
+            self.d = self.fx.driver();
             self.report.instantiations += 1;
             self.log_on.iter_mut().for_each(|e| *e = true);
         }
@@ -2655,7 +3181,7 @@ pub mod hardening {
                     }
                     _ => {
                         self.simple(Call::ExitInitializationMode);
-                        if self.d.state() == State::StepComplete && self.rng.chance(50) {
+                        if self.d.state() == fx.running() && self.rng.chance(50) {
                             // Kept for coming back from the error state.
                             let mut s: Fmi2FmuState = null_mut();
                             let pre = self.before();
@@ -2693,6 +3219,7 @@ pub mod hardening {
                         }
                     }
                 }
+                State::EventMode | State::ContinuousTimeMode => self.me_progress(),
                 State::Terminated => self.simple(Call::Reset),
                 State::Error => {
                     let stepping: Vec<Fmi2FmuState> = self
@@ -2701,8 +3228,7 @@ pub mod hardening {
                         .copied()
                         // SAFETY: live states of this model.
                         .filter(|s| {
-                            unsafe { &*(*s as *const Snapshot<M>) }.core().state
-                                == State::StepComplete
+                            unsafe { &*(*s as *const Snapshot<M>) }.core().state == fx.running()
                         })
                         .collect();
                     if !stepping.is_empty() && self.rng.chance(60) {
@@ -2757,7 +3283,7 @@ pub mod hardening {
                 if self.d.state() != State::Fatal {
                     self.set_fmu_state(cp.state);
                     let st = self.d.state();
-                    self.ensure(st == State::StepComplete, || {
+                    self.ensure(st == self.fx.running(), || {
                         format!("restored the checkpoint into {st:?}")
                     });
                     let bytes = self.bytes();

@@ -115,18 +115,23 @@ pub fn check_set<T>(v: &VariableInfo<T>, state: State) -> Result<(), &'static st
         }
         // Condition 3.
         State::InitializationMode => input || (non_constant && exact),
-        // Condition 6.
-        State::StepComplete => {
+        // Condition 6 (CS after initialization; ME Event Mode, ME condition 4).
+        State::StepComplete | State::EventMode => {
             input || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
         }
+        // ME condition 5: only continuous-time inputs between events.
+        State::ContinuousTimeMode => input && v.variability == Variability::Continuous,
         _ => false,
     };
     if ok {
         Ok(())
     } else {
         Err(match state {
-            State::StepComplete => {
+            State::StepComplete | State::EventMode => {
                 "only inputs and tunable parameters can be set after initialization"
+            }
+            State::ContinuousTimeMode => {
+                "only continuous-time inputs can be set in Continuous-Time Mode"
             }
             State::InitializationMode => {
                 "only inputs and variables with initial=\"exact\" can be set in Initialization Mode"

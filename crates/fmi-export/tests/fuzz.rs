@@ -10,7 +10,7 @@ use fmi_export::testing::Driver;
 use fmi_export::testing::hardening::{Fixture, FuzzConfig, assert_whole_state_table, fuzz};
 use fmi_export::testing::toy::{self, K, U, Y};
 use fmi_export::types::Fmi2Status;
-use fmi_export::{Call, State};
+use fmi_export::{Call, Interface, State};
 
 /// k tunable, so that the fuzzer also changes it while stepping.
 type Integrator = toy::Toy<true>;
@@ -36,6 +36,7 @@ fn quiet_forced_panics() {
 fn fixture() -> Fixture<Integrator> {
     quiet_forced_panics();
     Fixture {
+        interface: Interface::CoSimulation,
         configure: |d: &Driver<Integrator>| {
             assert_eq!(d.set_reals(&[K.0], &[0.5]), Fmi2Status::Ok);
         },
@@ -125,23 +126,23 @@ fn allowed_in_is_the_spec_table() {
             seen += 1;
             for (state, mark) in columns.iter().zip(row.chars()) {
                 assert_eq!(
-                    call.allowed_in(*state),
+                    call.allowed(Interface::CoSimulation, *state),
                     mark == 'x',
                     "{call:?} in {state:?}"
                 );
             }
             assert_eq!(
-                call.allowed_in(State::Fatal),
+                call.allowed(Interface::CoSimulation, State::Fatal),
                 *call == Call::FreeInstance,
                 "{call:?} in Fatal"
             );
         }
     }
-    assert_eq!(
-        seen,
-        Call::ALL.len(),
-        "every call is in the transcription once"
-    );
+    let cs_calls = Call::ALL
+        .iter()
+        .filter(|c| c.interface() != Some(Interface::ModelExchange))
+        .count();
+    assert_eq!(seen, cs_calls, "every CS call is in the transcription once");
 }
 
 #[test]
@@ -158,5 +159,75 @@ fn random_call_sequences_on_the_test_model() {
     assert!(report.by_status[Fmi2Status::Fatal as usize] > 0, "{report}");
     if report.sequences >= 100_000 {
         assert_eq!(report.missing_pairs(), vec![], "{report}");
+    }
+}
+
+/// The FMI 2.0 Model Exchange table (section 3.2.3, as in `shared/spec/fmi2-me.md`),
+/// transcribed by hand for the ME functions over instantiated, initializationMode, eventMode,
+/// continuousTimeMode, terminated, error; and the common functions that differ from CS.
+const ME: &[(&[Call], &str)] = &[
+    (&[Call::EnterEventMode, Call::SetTime], "..xx.."),
+    (
+        &[Call::NewDiscreteStates, Call::EnterContinuousTimeMode],
+        "..x...",
+    ),
+    (
+        &[Call::CompletedIntegratorStep, Call::SetContinuousStates],
+        "...x..",
+    ),
+    (
+        &[Call::GetEventIndicators, Call::GetContinuousStates],
+        ".xxxxx",
+    ),
+    (&[Call::GetDerivatives], "..xxxx"),
+    (&[Call::GetNominalsOfContinuousStates], "x.xxxx"),
+    (&[Call::Terminate], "..xx.."),
+    (&[Call::GetReal, Call::GetDirectionalDerivative], ".xxxxx"),
+    (&[Call::SetReal], "xxxx.."),
+    (
+        &[Call::DoStep, Call::GetStatus, Call::SetRealInputDerivatives],
+        "......",
+    ),
+];
+
+#[test]
+fn allowed_is_the_spec_table_for_model_exchange() {
+    let columns = Interface::ModelExchange.states();
+    for (calls, row) in ME {
+        for call in *calls {
+            for (state, mark) in columns.iter().zip(row.chars()) {
+                assert_eq!(
+                    call.allowed(Interface::ModelExchange, *state),
+                    mark == 'x',
+                    "{call:?} in {state:?}"
+                );
+            }
+            assert!(!call.allowed(Interface::ModelExchange, State::Fatal));
+            // No ME function on a Co-Simulation instance.
+            if call.interface() == Some(Interface::ModelExchange) {
+                for state in Interface::CoSimulation.states() {
+                    assert!(!call.allowed(Interface::CoSimulation, *state));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn every_state_and_call_of_the_model_exchange_table_on_the_test_model() {
+    assert_whole_state_table(&fixture().for_interface(Interface::ModelExchange));
+}
+
+#[test]
+fn random_model_exchange_call_sequences_on_the_test_model() {
+    let fx = fixture().for_interface(Interface::ModelExchange);
+    let report = fuzz(&fx, FuzzConfig::from_env(0x1a7e_0002, 100_000));
+    println!("fmi-export test model (ME): {report}");
+    if report.sequences >= 100_000 {
+        let missing = report.missing_pairs();
+        assert!(
+            missing.iter().all(|(s, _)| *s == State::Fatal),
+            "{missing:?}"
+        );
     }
 }

@@ -7,12 +7,12 @@ use fmi_export::testing::hardening::{discards, unsupported};
 use fmi_export::testing::toy::{self, FORCED, K, STEPS, U, Y};
 use fmi_export::testing::{Recorder, callbacks};
 use fmi_export::types::*;
-use fmi_export::{Call, Snapshot, State};
+use fmi_export::{Call, Interface, Snapshot, State};
 
 /// k fixed, so that the rules for setting a fixed parameter are tested too.
 type Toy = toy::Toy<false>;
 
-fmi_export::export_fmi2_cs!(crate::Toy);
+fmi_export::export_fmi2!(crate::Toy);
 
 /// One instance with its recorder; freed on drop.
 struct Fmu {
@@ -130,6 +130,9 @@ fn in_state(state: State) -> Fmu {
                 assert_eq!(f.set(U.0, -FORCED), Fmi2Status::Ok);
                 assert_eq!(f.step(0.0, 0.1), Fmi2Status::Fatal);
             }
+            State::EventMode | State::ContinuousTimeMode => {
+                unreachable!("this toy is Co-Simulation only")
+            }
         }
     }
     f.log.take();
@@ -231,6 +234,25 @@ fn make_call(f: &Fmu, call: Call) -> Fmi2Status {
             Call::GetIntegerStatus => fmi2GetIntegerStatus(c, FMI2_DO_STEP_STATUS, &mut int),
             Call::GetBooleanStatus => fmi2GetBooleanStatus(c, FMI2_TERMINATED, &mut boolean),
             Call::GetStringStatus => fmi2GetStringStatus(c, FMI2_DO_STEP_STATUS, &mut string),
+            // This flavour of the toy is Co-Simulation only: every ME function is refused.
+            Call::EnterEventMode => fmi2EnterEventMode(c),
+            Call::EnterContinuousTimeMode => fmi2EnterContinuousTimeMode(c),
+            Call::NewDiscreteStates => {
+                let mut info = std::mem::zeroed::<Fmi2EventInfo>();
+                fmi2NewDiscreteStates(c, &mut info)
+            }
+            Call::CompletedIntegratorStep => {
+                let (mut a, mut b) = (0, 0);
+                fmi2CompletedIntegratorStep(c, 1, &mut a, &mut b)
+            }
+            Call::SetTime => fmi2SetTime(c, 0.0),
+            Call::SetContinuousStates => fmi2SetContinuousStates(c, null(), 0),
+            Call::GetDerivatives => fmi2GetDerivatives(c, null_mut(), 0),
+            Call::GetEventIndicators => fmi2GetEventIndicators(c, null_mut(), 0),
+            Call::GetContinuousStates => fmi2GetContinuousStates(c, null_mut(), 0),
+            Call::GetNominalsOfContinuousStates => {
+                fmi2GetNominalsOfContinuousStates(c, null_mut(), 0)
+            }
         }
     }
 }
@@ -238,7 +260,8 @@ fn make_call(f: &Fmu, call: Call) -> Fmi2Status {
 #[test]
 fn every_state_and_call_of_the_table() {
     let mut checked = 0;
-    for state in State::ALL {
+    let states = Interface::CoSimulation.states();
+    for &state in states {
         for call in Call::ALL {
             if call == Call::FreeInstance {
                 continue;
@@ -249,7 +272,7 @@ fn every_state_and_call_of_the_table() {
             let illegal = msgs
                 .iter()
                 .any(|m| m.text.contains("illegal call sequence"));
-            if !call.allowed_in(state) {
+            if !call.allowed(Interface::CoSimulation, state) {
                 assert_eq!(
                     status,
                     Fmi2Status::Error,
@@ -285,12 +308,12 @@ fn every_state_and_call_of_the_table() {
             checked += 1;
         }
     }
-    assert_eq!(checked, State::ALL.len() * (Call::ALL.len() - 1));
+    assert_eq!(checked, states.len() * (Call::ALL.len() - 1));
 }
 
 #[test]
 fn free_instance_is_legal_in_every_state_and_null_is_a_no_op() {
-    for state in State::ALL {
+    for &state in Interface::CoSimulation.states() {
         let f = in_state(state);
         // SAFETY: frees the live instance once; the Fmu is forgotten so Drop does not free again.
         unsafe { fmi2FreeInstance(f.c) };

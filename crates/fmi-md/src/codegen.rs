@@ -31,6 +31,29 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
     );
     let _ = writeln!(s, "    model_identifier: {:?},", md.model_identifier);
     let _ = writeln!(s, "    guid: {:?},", md.raw.guid);
+    let _ = writeln!(
+        s,
+        "    model_exchange: {},",
+        md.raw.model_exchange.is_some()
+    );
+    let _ = writeln!(s, "    co_simulation: {},", md.raw.co_simulation.is_some());
+    let _ = writeln!(s, "    continuous_states: &[");
+    for (state, derivative) in &md.continuous_states {
+        let (sv, dv) = (&md.variables[state - 1], &md.variables[derivative - 1]);
+        let _ = writeln!(
+            s,
+            "        ::fmi_export::ContinuousState {{ state: ::fmi_export::RealRef({}), derivative: ::fmi_export::RealRef({}), nominal: {:?}_f64 }},",
+            sv.value_reference,
+            dv.value_reference,
+            sv.nominal.unwrap_or(1.0)
+        );
+    }
+    let _ = writeln!(s, "    ],");
+    let _ = writeln!(
+        s,
+        "    event_indicators: {},",
+        md.raw.number_of_event_indicators.unwrap_or(0)
+    );
     for (field, ty) in [
         ("reals", VarType::Real),
         ("integers", VarType::Integer),

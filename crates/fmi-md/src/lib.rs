@@ -66,6 +66,10 @@ pub struct Variable {
     pub max: Option<Value>,
     pub unit: Option<String>,
     pub display_unit: Option<String>,
+    /// `nominal` of a Real (> 0).
+    pub nominal: Option<f64>,
+    /// `derivative` of a Real: the 1-based index of the state it is the time derivative of.
+    pub derivative_of: Option<usize>,
     pub description: String,
 }
 
@@ -75,6 +79,9 @@ pub struct CheckedDescription {
     pub raw: ModelDescription,
     pub model_identifier: String,
     pub variables: Vec<Variable>,
+    /// The continuous states as (state index, derivative index), 1-based, in the order of
+    /// `<ModelStructure><Derivatives>`.
+    pub continuous_states: Vec<(usize, usize)>,
 }
 
 impl CheckedDescription {
@@ -147,29 +154,66 @@ fn check(raw: ModelDescription) -> Result<CheckedDescription, Error> {
     if raw.guid.trim().is_empty() {
         bail!("guid is empty");
     }
-    if raw.model_exchange.is_some() {
-        bail!("ModelExchange is not supported by the export layer (Co-Simulation only)");
-    }
-    let Some(cs) = &raw.co_simulation else {
-        bail!("no CoSimulation element");
+    let me = raw.model_exchange.as_ref();
+    let cs = raw.co_simulation.as_ref();
+    let model_identifier = match (me, cs) {
+        (None, None) => bail!("neither ModelExchange nor CoSimulation is declared"),
+        (Some(me), Some(cs)) if me.model_identifier != cs.model_identifier => bail!(
+            "ModelExchange and CoSimulation must share one modelIdentifier (one binary serves both), found {:?} and {:?}",
+            me.model_identifier,
+            cs.model_identifier
+        ),
+        (Some(me), _) => me.model_identifier.clone(),
+        (None, Some(cs)) => cs.model_identifier.clone(),
     };
-    let model_identifier = cs.model_identifier.clone();
     if !is_c_identifier(&model_identifier) {
         bail!("modelIdentifier {model_identifier:?} is not a C identifier");
     }
-    if !cs.can_not_use_memory_management_functions {
-        bail!(
-            "canNotUseMemoryManagementFunctions must be true: Rust allocates with its own allocator"
-        );
+    // (element, canNotUseMemoryManagementFunctions, canGetAndSetFMUstate, canSerializeFMUstate,
+    // canBeInstantiatedOnlyOncePerProcess, providesDirectionalDerivative)
+    let mut flags = Vec::new();
+    if let Some(me) = me {
+        flags.push((
+            "ModelExchange",
+            me.can_not_use_memory_management_functions,
+            me.can_get_and_set_fmu_state,
+            me.can_serialize_fmu_state,
+            me.can_be_instantiated_only_once_per_process,
+            me.provides_directional_derivative,
+        ));
     }
-    if cs.can_serialize_fmu_state && !cs.can_get_and_set_fmu_state {
-        bail!("canSerializeFMUstate requires canGetAndSetFMUstate");
+    if let Some(cs) = cs {
+        flags.push((
+            "CoSimulation",
+            cs.can_not_use_memory_management_functions,
+            cs.can_get_and_set_fmu_state,
+            cs.can_serialize_fmu_state,
+            cs.can_be_instantiated_only_once_per_process,
+            cs.provides_directional_derivative,
+        ));
     }
-    if cs.can_be_instantiated_only_once_per_process {
-        bail!("canBeInstantiatedOnlyOncePerProcess must be false: instances share no state");
+    for (element, no_mm, get_set, serialize, once, directional) in flags {
+        if !no_mm {
+            bail!(
+                "{element}: canNotUseMemoryManagementFunctions must be true: Rust allocates with its own allocator"
+            );
+        }
+        if serialize && !get_set {
+            bail!("{element}: canSerializeFMUstate requires canGetAndSetFMUstate");
+        }
+        if once {
+            bail!(
+                "{element}: canBeInstantiatedOnlyOncePerProcess must be false: instances share no state"
+            );
+        }
+        if directional {
+            bail!(
+                "{element}: providesDirectionalDerivative must be false: the export layer does not provide it"
+            );
+        }
     }
-    if cs.provides_directional_derivative {
-        bail!("providesDirectionalDerivative must be false: the export layer does not provide it");
+    if me.is_none() && raw.number_of_event_indicators.unwrap_or(0) != 0 {
+        bail!("numberOfEventIndicators must be 0 without ModelExchange");
     }
 
     let cats = raw
@@ -254,11 +298,12 @@ fn check(raw: ModelDescription) -> Result<CheckedDescription, Error> {
         }
     }
 
-    check_model_structure(&raw, &variables)?;
+    let continuous_states = check_model_structure(&raw, &variables)?;
     Ok(CheckedDescription {
         raw,
         model_identifier,
         variables,
+        continuous_states,
     })
 }
 
@@ -354,6 +399,14 @@ fn check_variable(index: usize, sv: &model::ScalarVariable) -> Result<Variable, 
     let start = parse("start", &attrs.start)?;
     let min = parse("min", &attrs.min)?;
     let max = parse("max", &attrs.max)?;
+    let nominal = match parse("nominal", &attrs.nominal)? {
+        None => None,
+        Some(Value::Real(n)) if n > 0.0 => Some(n),
+        Some(_) => bail!("variable {name:?}: nominal must be a positive Real"),
+    };
+    if attrs.derivative.is_some() && var_type != VarType::Real {
+        bail!("variable {name:?}: only a Real can be a derivative");
+    }
 
     let needs_start = causality == Causality::Input
         || matches!(initial, Some(Initial::Exact) | Some(Initial::Approx));
@@ -403,6 +456,8 @@ fn check_variable(index: usize, sv: &model::ScalarVariable) -> Result<Variable, 
         max,
         unit: attrs.unit.clone(),
         display_unit: attrs.display_unit.clone(),
+        nominal,
+        derivative_of: attrs.derivative,
         description: sv.description.clone().unwrap_or_default(),
     })
 }
@@ -446,9 +501,21 @@ fn effective_initial(
     }
 }
 
-fn check_model_structure(raw: &ModelDescription, vars: &[Variable]) -> Result<(), Error> {
+/// The ModelStructure rules, for both interfaces: `Outputs` lists exactly the outputs,
+/// `Derivatives` exactly the variables with `derivative` (only with ModelExchange), each the
+/// derivative of a continuous Real state; dependencies name knowns only (inputs, and with
+/// ModelExchange the continuous states); `InitialUnknowns` is the set FMI 2.0 prescribes (and
+/// FMPy checks): calculated outputs, calculated parameters and, in ME, calculated states and
+/// derivatives. Returns the (state, derivative) index pairs.
+fn check_model_structure(
+    raw: &ModelDescription,
+    vars: &[Variable],
+) -> Result<Vec<(usize, usize)>, Error> {
     let ms = &raw.model_structure;
     let n = vars.len();
+    let me = raw.model_exchange.is_some();
+    let states: BTreeSet<usize> = vars.iter().filter_map(|v| v.derivative_of).collect();
+    let known = |i: usize| vars[i - 1].causality == Causality::Input || (me && states.contains(&i));
     let check_list = |what: &str, list: &model::UnknownList| -> Result<Vec<usize>, Error> {
         let mut idx = Vec::new();
         for u in &list.unknowns {
@@ -470,6 +537,13 @@ fn check_model_structure(raw: &ModelDescription, vars: &[Variable]) -> Result<()
                             "ModelStructure/{what}: dependencies {deps:?} must be ascending indices in 1..{n}"
                         );
                     }
+                    if what != "InitialUnknowns" && !known(*d) {
+                        bail!(
+                            "ModelStructure/{what}: unknown {} depends on {d} ({:?}), which is neither an input nor a continuous state",
+                            u.index,
+                            vars[*d - 1].name
+                        );
+                    }
                     last = *d;
                 }
                 if let Some(kind) = &u.dependencies_kind {
@@ -477,6 +551,10 @@ fn check_model_structure(raw: &ModelDescription, vars: &[Variable]) -> Result<()
                         bail!(
                             "ModelStructure/{what}: dependenciesKind length differs from dependencies"
                         );
+                    }
+                    let valid = ["dependent", "constant", "fixed", "tunable", "discrete"];
+                    if let Some(k) = kind.split_whitespace().find(|k| !valid.contains(k)) {
+                        bail!("ModelStructure/{what}: unknown dependenciesKind {k:?}");
                     }
                 }
             } else if u.dependencies_kind.is_some() {
@@ -501,26 +579,65 @@ fn check_model_structure(raw: &ModelDescription, vars: &[Variable]) -> Result<()
             "ModelStructure/Outputs must list exactly the outputs {expected:?}, found {outputs:?}"
         );
     }
-    if !ms.derivatives.unknowns.is_empty() {
-        bail!("ModelStructure/Derivatives: this Co-Simulation layer declares no derivatives");
+    let derivatives = check_list("Derivatives", &ms.derivatives)?;
+    if !me && !derivatives.is_empty() {
+        bail!("ModelStructure/Derivatives: continuous states need a ModelExchange element");
+    }
+    let declared: Vec<usize> = vars
+        .iter()
+        .filter(|v| v.derivative_of.is_some())
+        .map(|v| v.index)
+        .collect();
+    if derivatives != declared {
+        bail!(
+            "ModelStructure/Derivatives must list exactly the variables with a derivative attribute {declared:?}, found {derivatives:?}"
+        );
+    }
+    let mut pairs = Vec::new();
+    for &i in &derivatives {
+        let der = &vars[i - 1];
+        let s = der.derivative_of.unwrap_or(0);
+        let Some(state) = s.checked_sub(1).and_then(|k| vars.get(k)) else {
+            bail!(
+                "variable {:?}: derivative=\"{s}\" is out of 1..{n}",
+                der.name
+            );
+        };
+        if state.var_type != VarType::Real
+            || state.variability != Variability::Continuous
+            || der.variability != Variability::Continuous
+            || state.derivative_of.is_some()
+        {
+            bail!(
+                "variable {:?}: a derivative and its state {:?} must be continuous Reals, and the state no derivative itself",
+                der.name,
+                state.name
+            );
+        }
+        pairs.push((s, i));
     }
     let initial = check_list("InitialUnknowns", &ms.initial_unknowns)?;
+    let calculated =
+        |v: &Variable| matches!(v.initial, Some(Initial::Approx) | Some(Initial::Calculated));
+    let in_me = |v: &Variable| {
+        me && (v.derivative_of.is_some() || states.contains(&v.index)) && calculated(v)
+    };
     let expected: BTreeSet<usize> = vars
         .iter()
         .filter(|v| {
-            (v.causality == Causality::Output
-                && matches!(v.initial, Some(Initial::Approx) | Some(Initial::Calculated)))
+            (v.causality == Causality::Output && calculated(v))
                 || v.causality == Causality::CalculatedParameter
+                || in_me(v)
         })
         .map(|v| v.index)
         .collect();
     let found: BTreeSet<usize> = initial.iter().copied().collect();
     if found != expected {
         bail!(
-            "ModelStructure/InitialUnknowns must be exactly {expected:?} (outputs with initial approx or calculated, and calculated parameters), found {found:?}"
+            "ModelStructure/InitialUnknowns must be exactly {expected:?} (outputs with initial approx or calculated, calculated parameters and, in ME, calculated states and derivatives), found {found:?}"
         );
     }
-    Ok(())
+    Ok(pairs)
 }
 
 fn is_c_identifier(s: &str) -> bool {

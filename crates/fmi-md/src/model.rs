@@ -19,10 +19,12 @@ pub struct ModelDescription {
     pub description: Option<String>,
     #[serde(rename = "@version", default)]
     pub version: Option<String>,
+    #[serde(rename = "@numberOfEventIndicators", default)]
+    pub number_of_event_indicators: Option<usize>,
     #[serde(rename = "CoSimulation")]
     pub co_simulation: Option<CoSimulation>,
     #[serde(rename = "ModelExchange")]
-    pub model_exchange: Option<Ignored>,
+    pub model_exchange: Option<ModelExchange>,
     #[serde(rename = "UnitDefinitions", default)]
     pub unit_definitions: UnitDefinitions,
     #[serde(rename = "LogCategories", default)]
@@ -34,10 +36,6 @@ pub struct ModelDescription {
     #[serde(rename = "ModelStructure")]
     pub model_structure: ModelStructure,
 }
-
-/// An element whose content does not matter here.
-#[derive(Debug, Clone, Deserialize)]
-pub struct Ignored {}
 
 /// `CoSimulation` capability flags.
 #[derive(Debug, Clone, Deserialize)]
@@ -56,6 +54,25 @@ pub struct CoSimulation {
     pub can_be_instantiated_only_once_per_process: bool,
     #[serde(rename = "@providesDirectionalDerivative", default)]
     pub provides_directional_derivative: bool,
+}
+
+/// `ModelExchange` capability flags.
+#[derive(Debug, Clone, Deserialize)]
+pub struct ModelExchange {
+    #[serde(rename = "@modelIdentifier")]
+    pub model_identifier: String,
+    #[serde(rename = "@canGetAndSetFMUstate", default)]
+    pub can_get_and_set_fmu_state: bool,
+    #[serde(rename = "@canSerializeFMUstate", default)]
+    pub can_serialize_fmu_state: bool,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions", default)]
+    pub can_not_use_memory_management_functions: bool,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess", default)]
+    pub can_be_instantiated_only_once_per_process: bool,
+    #[serde(rename = "@providesDirectionalDerivative", default)]
+    pub provides_directional_derivative: bool,
+    #[serde(rename = "@completedIntegratorStepNotNeeded", default)]
+    pub completed_integrator_step_not_needed: bool,
 }
 
 /// `UnitDefinitions`.
@@ -156,6 +173,11 @@ pub struct TypeAttributes {
     pub min: Option<String>,
     #[serde(rename = "@max", default)]
     pub max: Option<String>,
+    #[serde(rename = "@nominal", default)]
+    pub nominal: Option<String>,
+    /// `derivative` of a Real: the 1-based index of the state it is the derivative of.
+    #[serde(rename = "@derivative", default)]
+    pub derivative: Option<usize>,
 }
 
 /// `ModelStructure`.

@@ -1,6 +1,13 @@
 //! CranePlant: the 2-D overhead crane (exact nonlinear dynamics (1)-(2), optional trolley
-//! friction) with the paper's disturbance profiles, as an FMI 2.0 Co-Simulation FMU.
+//! friction) with the paper's disturbance profiles, as an FMI 2.0 FMU for Co-Simulation and
+//! Model Exchange.
 //!
+//! Model Exchange: the states x, x_dot, theta, theta_dot are the importer's to integrate; the
+//! profile d(t) is a function of time whose breakpoints are time events (the piece in force is
+//! a discrete state, switched in Event Mode, so the solver never sees a jump within a step);
+//! a trial state with |theta| >= 90 degrees is discarded. `disturbance_hold` is refused there.
+//!
+//! Co-Simulation:
 //! `fmi2DoStep` holds `F` and `d_ext` over the step, evaluates the profile d(t) continuously and
 //! integrates with an adaptive Dormand-Prince 5(4) method to `rtol`, landing exactly on the
 //! profile's breakpoints and on the communication point. With `disturbance_hold = 1` the
@@ -10,8 +17,8 @@
 
 use crane_model::disturbance::Profile;
 use crane_model::integrator::{Dopri5, advance_plant};
-use crane_model::plant::{PlantParams, phi_d};
-use fmi_export::{Logger, Model, ModelInfo, Reject, Variables};
+use crane_model::plant::{PlantParams, derivatives, phi_d};
+use fmi_export::{EvalError, EventUpdate, Logger, Model, ModelInfo, Reject, Variables};
 use serde::{Deserialize, Serialize};
 
 /// The variable table generated from `modelDescription/CranePlant.xml`.
@@ -36,9 +43,13 @@ struct Setup {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CranePlant {
     setup: Option<Setup>,
-    /// x, x_dot, theta, theta_dot.
+    /// x, x_dot, theta, theta_dot (Co-Simulation; in Model Exchange the layer keeps the states
+    /// in the state variables).
     state: [f64; 4],
     integrator: Dopri5,
+    /// Model Exchange: the piece of the profile in force ([`Profile::segment`]), switched only
+    /// in Event Mode at the breakpoints.
+    segment: usize,
 }
 
 fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5), Reject> {
@@ -127,6 +138,73 @@ fn disturbance(
     }
 }
 
+/// The state variables (Model Exchange's continuous states).
+fn me_state(vars: &Variables) -> [f64; 4] {
+    [
+        vars.real(vr::x),
+        vars.real(vr::x_dot),
+        vars.real(vr::theta),
+        vars.real(vr::theta_dot),
+    ]
+}
+
+/// Model Exchange: the derivatives at `state` for the profile piece `segment` at `t`; discarded
+/// for a state the model cannot evaluate, refused for non-finite inputs.
+fn me_derivatives(
+    vars: &Variables,
+    setup: &Setup,
+    segment: usize,
+    state: &[f64; 4],
+    t: f64,
+    log: &mut Logger,
+) -> Result<[f64; 4], EvalError> {
+    let (force, d_ext) = (vars.real(vr::F), vars.real(vr::d_ext));
+    if !force.is_finite() || !d_ext.is_finite() {
+        return Err(log
+            .error(format_args!(
+                "fmi2GetDerivatives at t = {t} s: input F = {force} or d_ext = {d_ext} is not finite"
+            ))
+            .into());
+    }
+    if state[2].abs() >= std::f64::consts::FRAC_PI_2 {
+        return Err(log
+            .discard(format_args!(
+                "fmi2GetDerivatives at t = {t} s: theta = {} rad is at or beyond 90 degrees, where the crane model does not hold; retry with a smaller step",
+                state[2]
+            ))
+            .into());
+    }
+    let d = setup.profile.value_on_segment(t, segment) + d_ext;
+    let der = derivatives(&setup.params, state, force, d);
+    if der.iter().all(|v| v.is_finite()) {
+        Ok(der)
+    } else {
+        Err(log
+            .discard(format_args!(
+                "fmi2GetDerivatives at t = {t} s: the derivatives at the state {state:?} are not finite {der:?}; retry with a smaller step"
+            ))
+            .into())
+    }
+}
+
+fn write_derivatives(vars: &mut Variables, der: &[f64; 4]) {
+    vars.set_real(vr::der_x, der[0]);
+    vars.set_real(vr::der_x_dot, der[1]);
+    vars.set_real(vr::der_theta, der[2]);
+    vars.set_real(vr::der_theta_dot, der[3]);
+}
+
+/// The derivative variables at the start (they are initial unknowns), from the start state and
+/// inputs; left at 0 if the inputs are not finite (initialization does not use them).
+fn initial_derivatives(vars: &mut Variables, setup: &Setup, state: &[f64; 4], t: f64) {
+    let (force, d_ext) = (vars.real(vr::F), vars.real(vr::d_ext));
+    let d = setup.profile.value_on_segment(t, setup.profile.segment(t)) + d_ext;
+    let der = derivatives(&setup.params, state, force, d);
+    if der.iter().all(|v| v.is_finite()) {
+        write_derivatives(vars, &der);
+    }
+}
+
 fn write_outputs(vars: &mut Variables, state: &[f64; 4], (d, phi): (f64, f64)) {
     vars.set_real(vr::x, state[0]);
     vars.set_real(vr::x_dot, state[1]);
@@ -137,6 +215,9 @@ fn write_outputs(vars: &mut Variables, state: &[f64; 4], (d, phi): (f64, f64)) {
 }
 
 impl Model for CranePlant {
+    /// 2: the profile piece of Model Exchange was added.
+    const STATE_VERSION: u32 = 2;
+
     fn info() -> &'static ModelInfo {
         &md::MODEL_INFO
     }
@@ -146,6 +227,7 @@ impl Model for CranePlant {
             setup: None,
             state: [0.0; 4],
             integrator: Dopri5::default(),
+            segment: 0,
         }
     }
 
@@ -158,6 +240,7 @@ impl Model for CranePlant {
         let (setup, state, _) = setup(vars, log)?;
         let d = disturbance(vars, &setup, state[2], t, log)?;
         write_outputs(vars, &state, d);
+        initial_derivatives(vars, &setup, &state, t);
         Ok(())
     }
 
@@ -181,10 +264,89 @@ impl Model for CranePlant {
             integrator.rtol
         ));
         write_outputs(vars, &state, d);
+        initial_derivatives(vars, &setup, &state, t);
         self.setup = Some(setup);
         self.state = state;
         self.integrator = integrator;
+        self.segment = setup.profile.segment(t);
         Ok(())
+    }
+
+    fn exit_initialization_me(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        if vars.integer(vr::disturbance_hold) != 0 {
+            return Err(log.error(format_args!(
+                "invalid parameter: disturbance_hold = {} holds d over a communication step, which only Co-Simulation has; in Model Exchange d(t) follows the profile in time, with time events at its breakpoints: use disturbance_hold = 0",
+                vars.integer(vr::disturbance_hold)
+            )));
+        }
+        self.exit_initialization(vars, t, log)
+    }
+
+    fn update_outputs(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        log: &mut Logger,
+    ) -> Result<(), Reject> {
+        let Some(setup) = self.setup else {
+            return Err(log.error(format_args!("the plant was not initialized")));
+        };
+        let theta = vars.real(vr::theta);
+        let d = setup.profile.value_on_segment(t, self.segment) + vars.real(vr::d_ext);
+        let phi = phi_d(&setup.params, theta, d);
+        if !(d.is_finite() && phi.is_finite()) {
+            return Err(log.error(format_args!(
+                "the disturbance at t = {t} s is d = {d} N, phi_d = {phi} 1/s2 (d_ext {} N)",
+                vars.real(vr::d_ext)
+            )));
+        }
+        vars.set_real(vr::d, d);
+        vars.set_real(vr::phi_d, phi);
+        Ok(())
+    }
+
+    fn derivatives(
+        &mut self,
+        vars: &mut Variables,
+        t: f64,
+        log: &mut Logger,
+    ) -> Result<(), EvalError> {
+        let Some(setup) = self.setup else {
+            return Err(log
+                .error(format_args!("the plant was not initialized"))
+                .into());
+        };
+        let der = me_derivatives(vars, &setup, self.segment, &me_state(vars), t, log)?;
+        write_derivatives(vars, &der);
+        Ok(())
+    }
+
+    fn update_discrete_states(
+        &mut self,
+        _vars: &mut Variables,
+        t: f64,
+        log: &mut Logger,
+    ) -> Result<EventUpdate, Reject> {
+        let Some(setup) = self.setup else {
+            return Err(log.error(format_args!("the plant was not initialized")));
+        };
+        let segment = setup.profile.segment(t);
+        if segment != self.segment {
+            log.event(format_args!(
+                "time event at t = {t} s: disturbance profile {:?} enters piece {segment}",
+                setup.profile
+            ));
+        }
+        self.segment = segment;
+        Ok(EventUpdate {
+            next_event_time: setup.profile.breakpoints().get(segment).copied(),
+            states_changed: false,
+        })
     }
 
     fn check_restored(&self) -> Result<(), String> {
@@ -202,6 +364,10 @@ impl Model for CranePlant {
             ));
         }
         match &self.setup {
+            Some(setup) if self.segment > setup.profile.breakpoints().len() => Err(format!(
+                "profile piece {} does not exist in {:?}",
+                self.segment, setup.profile
+            )),
             Some(setup) => setup.params.validate().map_err(|e| e.to_string()),
             None => Ok(()),
         }
@@ -259,7 +425,7 @@ impl Model for CranePlant {
     }
 }
 
-fmi_export::export_fmi2_cs!(crate::CranePlant);
+fmi_export::export_fmi2!(crate::CranePlant);
 
 #[cfg(test)]
 mod tests {
@@ -277,6 +443,14 @@ mod tests {
             profile: Profile::G1,
             hold: false,
         });
+        let mut beyond = CranePlant::new();
+        beyond.setup = Some(Setup {
+            params: PlantParams::default(),
+            profile: Profile::G1,
+            hold: false,
+        });
+        beyond.segment = 2;
+        assert!(beyond.check_restored().unwrap_err().contains("piece 2"));
         assert!(
             bad.check_restored()
                 .unwrap_err()

@@ -1,5 +1,5 @@
 //! Hardening of the plant FMU through its FMI functions, in process (shared checks in
-//! `fmi_export::testing::hardening`): every (state, call) pair of the Co-Simulation state table,
+//! `fmi_export::testing::hardening`): every (state, call) pair of the Co-Simulation and Model Exchange state tables,
 //! seeded random call sequences with hostile arguments, and refused calls that must change
 //! nothing and leave the instance recoverable bit for bit.
 //!
@@ -11,6 +11,7 @@ use std::ptr::{null, null_mut};
 
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
+use fmi_export::Interface;
 use fmi_export::ffi;
 use fmi_export::testing::Driver;
 use fmi_export::testing::hardening::{
@@ -39,6 +40,7 @@ fn force(k: usize) -> Vec<f64> {
 
 fn fixture() -> Fixture<CranePlant> {
     Fixture {
+        interface: Interface::CoSimulation,
         configure: |p: &Plant| {
             assert_eq!(p.set_integers(&[vr::disturbance.0], &[1]), Fmi2Status::Ok);
             assert_eq!(p.set_reals(&[vr::theta0.0], &[0.05]), Fmi2Status::Ok);
@@ -57,6 +59,17 @@ fn fixture() -> Fixture<CranePlant> {
 #[test]
 fn every_state_and_call_of_the_table() {
     assert_whole_state_table(&fixture());
+}
+
+#[test]
+fn every_state_and_call_of_the_model_exchange_table() {
+    assert_whole_state_table(&fixture().for_interface(Interface::ModelExchange));
+}
+
+#[test]
+fn random_model_exchange_call_sequences() {
+    let fx = fixture().for_interface(Interface::ModelExchange);
+    assert_fuzz_clean("CranePlant (Model Exchange)", &fx, 0x91a7_0002);
 }
 
 #[test]
