@@ -158,3 +158,92 @@ fn documentation_requires_the_table_placeholder() {
     let html = docs::render("<p>@GUID@</p><!-- @VARIABLES@ -->", &md).unwrap();
     assert!(html.contains("<code>u</code>") && html.contains("{1}"));
 }
+
+fn with_model_exchange(vars: &str, structure: &str, me_identifier: &str) -> String {
+    minimal(vars, structure).replace(
+        "<CoSimulation",
+        &format!(
+            "<ModelExchange modelIdentifier=\"{me_identifier}\" canNotUseMemoryManagementFunctions=\"true\"/>\n  <CoSimulation"
+        ),
+    )
+}
+
+const STATE_VARS: &str = r#"
+  <ScalarVariable name="u" valueReference="0" causality="input"><Real unit="m" start="1"/></ScalarVariable>
+  <ScalarVariable name="y" valueReference="1" causality="output" initial="calculated"><Real nominal="10"/></ScalarVariable>
+  <ScalarVariable name="der_y" valueReference="2" causality="local" initial="calculated"><Real derivative="2"/></ScalarVariable>"#;
+const STATE_STRUCTURE: &str = r#"<Outputs><Unknown index="2" dependencies="2"/></Outputs>
+  <Derivatives><Unknown index="3" dependencies="1 2"/></Derivatives>
+  <InitialUnknowns><Unknown index="2"/><Unknown index="3"/></InitialUnknowns>"#;
+
+#[test]
+fn model_exchange_states_are_read_and_generated() {
+    let md = parse(&with_model_exchange(STATE_VARS, STATE_STRUCTURE, "T")).unwrap();
+    assert_eq!(md.continuous_states, vec![(2, 3)]);
+    let code = codegen::generate_rust(&md);
+    assert!(code.contains("model_exchange: true"), "{code}");
+    assert!(
+        code.contains("state: ::fmi_export::RealRef(1), derivative: ::fmi_export::RealRef(2), nominal: 10.0_f64"),
+        "{code}"
+    );
+}
+
+#[test]
+fn model_exchange_structure_rules_are_enforced() {
+    let refuse = |text: String, needle: &str| match parse(&text) {
+        Ok(_) => panic!("accepted, expected {needle:?}"),
+        Err(e) => assert!(e.0.contains(needle), "{:?} lacks {needle:?}", e.0),
+    };
+    refuse(
+        with_model_exchange(STATE_VARS, STATE_STRUCTURE, "Other"),
+        "share one modelIdentifier",
+    );
+    // Derivatives without ModelExchange.
+    refuse(
+        minimal(
+            STATE_VARS,
+            &STATE_STRUCTURE
+                .replace(r#"dependencies="2""#, r#"dependencies="""#)
+                .replace(r#"dependencies="1 2""#, r#"dependencies="1""#),
+        ),
+        "need a ModelExchange element",
+    );
+    // The derivative missing from Derivatives.
+    refuse(
+        with_model_exchange(
+            STATE_VARS,
+            &STATE_STRUCTURE.replace(r#"<Unknown index="3" dependencies="1 2"/>"#, ""),
+            "T",
+        ),
+        "must list exactly the variables with a derivative attribute",
+    );
+    // ME initial unknowns must include the calculated derivative.
+    refuse(
+        with_model_exchange(
+            STATE_VARS,
+            &STATE_STRUCTURE.replace(r#"<Unknown index="3"/>"#, ""),
+            "T",
+        ),
+        "InitialUnknowns must be exactly",
+    );
+    // A dependency on something that is neither an input nor a state.
+    refuse(
+        with_model_exchange(
+            STATE_VARS,
+            &STATE_STRUCTURE.replace(r#"dependencies="1 2"/>"#, r#"dependencies="3"/>"#),
+            "T",
+        ),
+        "neither an input nor a continuous state",
+    );
+    refuse(
+        with_model_exchange(
+            STATE_VARS,
+            &STATE_STRUCTURE.replace(
+                r#"<Unknown index="2" dependencies="2"/>"#,
+                r#"<Unknown index="2" dependencies="2" dependenciesKind="sometimes"/>"#,
+            ),
+            "T",
+        ),
+        "unknown dependenciesKind",
+    );
+}
