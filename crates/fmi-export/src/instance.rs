@@ -569,19 +569,13 @@ impl<M: Model> Instance<M> {
         Ok(update)
     }
 
-    /// `fmi2SetTime`.
+    /// `fmi2SetTime`. Any finite time: solvers evaluate trial points on both sides of the
+    /// last accepted one, and past stopTime (CVODE overshoots and interpolates back).
     pub fn set_time(&mut self, t: f64) -> Result<(), Reject> {
         if !t.is_finite() {
             return Err(self
                 .logger
                 .error(format_args!("fmi2SetTime: time {t:?} is not finite")));
-        }
-        if let Some(stop) = self.core.clock.stop {
-            if t > stop + Clock::tolerance(stop) {
-                return Err(self.logger.error(format_args!(
-                    "fmi2SetTime: time {t:?} s is after stopTime {stop:?} s"
-                )));
-            }
         }
         self.core.clock.now = t;
         self.core.outputs_dirty = true;
