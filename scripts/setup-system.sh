@@ -6,7 +6,8 @@
 # gcc: fmi-sys compiles a small C logger shim (cc crate);
 # fonts-dejavu-core: the font the binary draws its PNG figures' labels with;
 # gcc, valgrind: the C host harness of fmu-tests/test_hardening_harness.py and
-#   scripts/valgrind.sh (compiled with gcc at test time, run under valgrind memcheck).
+#   scripts/valgrind.sh (compiled with gcc at test time, run under valgrind memcheck);
+# chromium: fmu-tests/test_documentation.py renders the FMUs' documentation pages headless.
 set -euo pipefail
 need=()
 command -v nm >/dev/null 2>&1 || need+=(binutils)
@@ -25,6 +26,7 @@ have_libclang || need+=(libclang-dev)
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
 command -v gcc >/dev/null 2>&1 || { [[ " ${need[*]} " == *" gcc "* ]] || need+=(gcc); }
 command -v valgrind >/dev/null 2>&1 || need+=(valgrind)
+command -v chromium >/dev/null 2>&1 || need+=(chromium)
 if [ ${#need[@]} -gt 0 ]; then
     if [ "$(id -u)" -ne 0 ]; then
         echo "setup-system.sh: please install: ${need[*]} (sudo apt-get install ${need[*]})" >&2

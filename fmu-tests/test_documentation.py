@@ -1,0 +1,144 @@
+"""The FMUs' documentation pages (documentation/index.html inside each archive) as web pages:
+each is rendered in headless Chromium (Debian's `chromium`, installed by
+scripts/setup-system.sh) and saved as a full-page screenshot in target/doc-screenshots/. A page
+fails on a console error, an in-page link without its target, content wider than the viewport,
+or an equation that is not MathML."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from metrics import REPORT
+
+ROOT = Path(__file__).resolve().parents[1]
+SHOTS = ROOT / "target" / "doc-screenshots"
+WIDTH = 1024
+_LINES: list[str] = []
+
+# Runs first in <head>: records errors and console.error calls, and after load writes what the
+# test needs into the DOM as JSON (read back with --dump-dom).
+PROBE = """<script>
+window.__errors = [];
+window.addEventListener('error', e => window.__errors.push(String(e.message || e.target && e.target.src || e)), true);
+const __ce = console.error; console.error = (...a) => { window.__errors.push(a.join(' ')); __ce(...a); };
+window.addEventListener('load', () => {
+  const links = [...document.querySelectorAll('a[href^="#"]')].map(a => a.getAttribute('href').slice(1));
+  const broken = links.filter(id => !document.getElementById(decodeURIComponent(id)));
+  const math = [...document.querySelectorAll('math')];
+  const mathWidth = math.length ? Math.max(...math.map(m => m.getBoundingClientRect().width)) : 0;
+  const out = document.createElement('pre');
+  out.id = '__probe';
+  out.textContent = JSON.stringify({
+    errors: window.__errors, links: links.length, broken,
+    scrollWidth: document.documentElement.scrollWidth, innerWidth: window.innerWidth,
+    height: document.documentElement.scrollHeight, math: math.length, mathWidth,
+    mathRendered: math.length ? math.every(m => m.getBoundingClientRect().height > 0) : true,
+  });
+  document.body.appendChild(out);
+});
+</script>"""
+
+
+def _chromium() -> str:
+    exe = shutil.which("chromium")
+    if exe is None:
+        pytest.fail("chromium is needed (scripts/setup-system.sh installs it)")
+    return exe
+
+
+def _run(args: list[str], profile: str) -> subprocess.CompletedProcess:
+    cmd = [_chromium(), "--headless", "--no-sandbox", "--disable-gpu",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           "--no-first-run", f"--user-data-dir={profile}", "--enable-logging=stderr", "--v=0",
+           *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+
+
+def _page(fmu: Path, tmp: Path) -> Path:
+    with zipfile.ZipFile(fmu) as z:
+        html = z.read("documentation/index.html").decode()
+    page = tmp / "index.html"
+    page.write_text(html)
+    return page
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report():
+    yield
+    if _LINES:
+        REPORT["Documentation pages in headless Chromium"] = list(_LINES)
+
+
+@pytest.mark.parametrize("which", ["controller_fmu", "plant_fmu"])
+def test_documentation_page_renders_cleanly(which, request, tmp_path):
+    fmu = request.getfixturevalue(which)
+    page = _page(fmu, tmp_path)
+    html = page.read_text()
+    # Equations are MathML; the old Unicode <pre> blocks are gone (only code examples remain).
+    assert "<math" in html
+    for pre in re.findall(r"<pre>(.*?)</pre>", html, flags=re.S):
+        assert not re.search("[θξφζμ]", pre), f"an equation left in a <pre> block: {pre[:80]}"
+    probe_page = tmp_path / "probe.html"
+    probe_page.write_text(html.replace("<head>", "<head>\n" + PROBE, 1))
+    profile = tempfile.mkdtemp(prefix="chromium-profile-")
+    try:
+        dom = _run([f"--window-size={WIDTH},900", "--dump-dom", probe_page.as_uri()], profile)
+        m = re.search(r'<pre id="__probe">(.*?)</pre>', dom.stdout, flags=re.S)
+        assert m, f"no probe in the rendered page; stderr: {dom.stderr[-2000:]}"
+        probe = json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&")
+                           .replace("&lt;", "<").replace("&gt;", ">"))
+        console = [l for l in dom.stderr.splitlines()
+                   if "CONSOLE" in l and ("ERROR" in l or "Uncaught" in l)]
+        SHOTS.mkdir(parents=True, exist_ok=True)
+        shot = SHOTS / f"{fmu.stem}.png"
+        if shot.exists():
+            shot.unlink()
+        height = int(probe["height"]) + 20
+        # The clean page (no probe) as the user sees it, as tall as its content.
+        _run([f"--window-size={WIDTH},{height}", "--hide-scrollbars", f"--screenshot={shot}",
+              page.as_uri()], profile)
+    finally:
+        shutil.rmtree(profile, ignore_errors=True)
+    _LINES.append(f"{fmu.name}: {probe['links']} in-page links, {probe['math']} MathML "
+                  f"equations, page {probe['scrollWidth']} x {probe['height']} px at viewport "
+                  f"width {probe['innerWidth']}; screenshot {shot.relative_to(ROOT)}")
+    assert not probe["errors"], probe["errors"]
+    assert not console, console
+    assert probe["links"] >= 8, probe
+    assert not probe["broken"], f"in-page links without a target: {probe['broken']}"
+    assert probe["scrollWidth"] <= probe["innerWidth"], (
+        f"content {probe['scrollWidth']} px wide in a {probe['innerWidth']} px viewport")
+    assert probe["math"] >= 3 and probe["mathRendered"], probe
+    assert shot.exists() and shot.stat().st_size > 10_000, "no screenshot"
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_checks_catch_a_broken_page(plant_fmu, tmp_path):
+    """Negative control: a page with a dangling in-page link, a script error and a too-wide
+    block fails each check."""
+    page = _page(plant_fmu, tmp_path)
+    html = page.read_text().replace(
+        "</body>", '<a href="#nowhere">x</a><div style="width:3000px">wide</div>'
+                   "<script>undefined_function();</script></body>")
+    bad = tmp_path / "bad.html"
+    bad.write_text(html.replace("<head>", "<head>\n" + PROBE, 1))
+    profile = tempfile.mkdtemp(prefix="chromium-profile-")
+    try:
+        dom = _run([f"--window-size={WIDTH},900", "--dump-dom", bad.as_uri()], profile)
+    finally:
+        shutil.rmtree(profile, ignore_errors=True)
+    m = re.search(r'<pre id="__probe">(.*?)</pre>', dom.stdout, flags=re.S)
+    probe = json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&")
+                       .replace("&lt;", "<").replace("&gt;", ">"))
+    assert probe["broken"] == ["nowhere"]
+    assert probe["scrollWidth"] > probe["innerWidth"]
+    assert any("undefined_function" in e for e in probe["errors"]), probe["errors"]
