@@ -84,3 +84,61 @@ fn the_counter_sees_allocations() {
     assert_eq!(v.len(), 100);
     assert_eq!(allocations() - before, 1);
 }
+
+/// The Model Exchange loop of a closed loop, per sample: inputs set, fmi2NewDiscreteStates,
+/// outputs read, Continuous-Time Mode, fmi2SetTime, fmi2CompletedIntegratorStep, Event Mode.
+#[test]
+fn model_exchange_event_loop_allocates_nothing_after_initialization() {
+    const STEPS: usize = 10_000;
+    let h = 1e-3;
+    let c = Driver::<CraneController>::new_me();
+    let st = c.initialize(|c| {
+        assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
+        assert_eq!(c.set_reals(&[vr::p_d.0], &[15.0]), Fmi2Status::Ok);
+    });
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
+    let inputs = [
+        vr::x.0,
+        vr::x_dot.0,
+        vr::theta.0,
+        vr::theta_dot.0,
+        vr::p_d.0,
+    ];
+    let outputs = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0];
+    let plant = PlantParams::default();
+    let mut integrator = Dopri5::new(1e-10, 1e-12);
+    let mut state = [0.0f64; 4];
+    let mut out = [0.0f64; 3];
+    let before = allocations();
+    for k in 0..STEPS {
+        let t = k as f64 * h;
+        let u = [state[0], state[1], state[2], state[3], 15.0];
+        let statuses = counted(|| {
+            [
+                c.set_reals(&inputs, &u),
+                c.new_discrete_states().0,
+                c.get_reals(&outputs, &mut out),
+                c.enter_continuous_time_mode(),
+                c.set_time(t + h),
+                c.completed_integrator_step().0,
+                c.enter_event_mode(),
+            ]
+        });
+        assert_eq!(statuses, [Fmi2Status::Ok; 7], "{:?}", c.log.take());
+        state = advance_plant(
+            &plant,
+            Profile::G1,
+            0.0,
+            out[0],
+            &mut integrator,
+            t,
+            state,
+            t + h,
+        )
+        .expect("plant step");
+    }
+    let n = allocations() - before;
+    println!("controller (Model Exchange): {n} heap allocations in {STEPS} sample events");
+    assert!(state[0] > 14.0, "x(10 s) = {}", state[0]);
+    assert_eq!(n, 0, "allocations in the controller's ME event loop");
+}

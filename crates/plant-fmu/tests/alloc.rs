@@ -95,3 +95,53 @@ fn the_counter_sees_allocations() {
     assert_eq!(v.len(), 100);
     assert_eq!(allocations() - before, 1);
 }
+
+/// The Model Exchange calls of an explicit Euler importer, per 1 ms step: F set,
+/// fmi2NewDiscreteStates, Continuous-Time Mode, fmi2GetContinuousStates, fmi2GetDerivatives,
+/// fmi2SetTime, fmi2SetContinuousStates, fmi2CompletedIntegratorStep, Event Mode, outputs read.
+#[test]
+fn model_exchange_calls_allocate_nothing_after_initialization() {
+    const STEPS: usize = 10_000;
+    let h = 1e-3;
+    let p = Driver::<CranePlant>::new_me();
+    let st = p.initialize(|p| {
+        assert_eq!(p.set_integers(&[vr::disturbance.0], &[1]), Fmi2Status::Ok);
+    });
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", p.log.take());
+    let outputs = [vr::x.0, vr::theta.0, vr::d.0, vr::phi_d.0];
+    let (mut x, mut dx, mut y) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+    let before = allocations();
+    for k in 0..STEPS {
+        let t = k as f64 * h;
+        let statuses = counted(|| {
+            let a = [
+                p.set_reals(&[vr::F.0], &[20.0]),
+                p.new_discrete_states().0,
+                p.enter_continuous_time_mode(),
+                p.get_array(fmi_export::Call::GetContinuousStates, &mut x),
+                p.get_array(fmi_export::Call::GetDerivatives, &mut dx),
+                p.set_time(t + h),
+            ];
+            for (x, dx) in x.iter_mut().zip(&dx) {
+                *x += h * dx;
+            }
+            let b = [
+                p.set_continuous_states(&x),
+                p.completed_integrator_step().0,
+                p.enter_event_mode(),
+                p.get_reals(&outputs, &mut y),
+            ];
+            (a, b)
+        });
+        assert_eq!(
+            statuses,
+            ([Fmi2Status::Ok; 6], [Fmi2Status::Ok; 4]),
+            "{:?}",
+            p.log.take()
+        );
+    }
+    let n = allocations() - before;
+    println!("plant (Model Exchange): {n} heap allocations in {STEPS} explicit Euler steps");
+    assert!(y[0] > 10.0, "x(10 s) = {}", y[0]);
+    assert_eq!(n, 0, "allocations in the plant's ME calls");
+}
