@@ -43,7 +43,8 @@ def _native(tmp_path: Path, controller_fmu, plant_fmu, hold: int) -> dict:
     assert done.returncode == 0, f"{' '.join(cmd)}\n{done.stdout}\n{done.stderr}"
     path = tmp_path / f"{name}.csv"
     with open(path, newline="") as f:
-        header = next(csv.reader(f))
+        # The header carries units: `theta [rad]`.
+        header = [c.split(" [")[0] for c in next(csv.reader(f))]
     data = np.loadtxt(path, delimiter=",", skiprows=1)
     return {c: data[:, i] for i, c in enumerate(header)}
 

@@ -58,6 +58,11 @@ impl Row {
         "d_hat",
     ];
 
+    /// Units of [`Row::COLUMNS`], in the same order (the CSV header says `theta [rad]`).
+    pub const UNITS: [&'static str; 10] = [
+        "s", "m", "m/s", "rad", "rad/s", "N", "1/s2", "1/s2", "N", "N",
+    ];
+
     /// The values in [`Row::COLUMNS`] order.
     pub fn values(&self) -> [f64; 10] {
         [
@@ -103,7 +108,12 @@ pub struct Config {
     pub h: f64,
     /// Stop time (s).
     pub t_end: f64,
+    /// Start of the residual window of θres and emax (s); the paper's tables use 10 s.
+    pub settle_from: f64,
 }
+
+/// Most communication points one run may have (t_end / h).
+pub const MAX_STEPS: f64 = 1e9;
 
 impl Config {
     /// Number of plant steps: t_end/h rounded up, tolerating k·h rounding so that 20 s at
@@ -111,12 +121,34 @@ impl Config {
     /// `crane_model::closed_loop::simulate`).
     pub fn steps(&self) -> Result<u64, String> {
         let (h, t_end) = (self.h, self.t_end);
-        if !(h.is_finite() && h > 0.0 && t_end.is_finite() && t_end >= 0.0) {
-            return Err(format!("unusable time grid h = {h} s, t_end = {t_end} s"));
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!("the step h = {h} s must be a positive number"));
+        }
+        if !(t_end.is_finite() && t_end > 0.0) {
+            return Err(format!(
+                "the stop time t_end = {t_end} s must be a positive number (a run needs at \
+                 least one step)"
+            ));
+        }
+        if h > t_end {
+            return Err(format!(
+                "the step h = {h} s is longer than the run (t_end = {t_end} s); the run would \
+                 be one clamped step: choose h <= t_end"
+            ));
+        }
+        if !self.settle_from.is_finite() || self.settle_from > t_end {
+            return Err(format!(
+                "the residual window start settle_from = {} s is not within the run \
+                 (t_end = {t_end} s), so θres and emax would cover no sample",
+                self.settle_from
+            ));
         }
         let ratio = t_end / h;
-        if ratio > 1e9 {
-            return Err(format!("t_end / h = {ratio} steps is too many"));
+        if ratio > MAX_STEPS {
+            return Err(format!(
+                "t_end / h = {ratio:.3e} steps is more than one run may take ({MAX_STEPS:.0e}); \
+                 use a larger h or a shorter t_end"
+            ));
         }
         Ok((ratio - 1e-9 * ratio.max(1.0)).ceil().max(0.0) as u64)
     }
@@ -203,6 +235,9 @@ pub struct Outcome {
     pub steps: u64,
     /// The target p_d the errors refer to.
     pub target: f64,
+    /// Whether the control law has a disturbance observer (DOBC, `law` 1): EDC and PSCDC
+    /// have none, so their φ̃max means nothing.
+    pub observer: bool,
 }
 
 /// The loaded controller and plant FMUs, with the value references the loop uses.
@@ -380,7 +415,8 @@ impl Master {
         ctrl.exit_initialization_mode()
             .map_err(init_err(Side::Controller, "fmi2ExitInitializationMode"))?;
 
-        let mut recorder = MetricsRecorder::new(target);
+        let mut recorder =
+            MetricsRecorder::with_settings(target, MetricsRecorder::DEFAULT_BAND, cfg.settle_from);
         let mut c = [0.0f64; 3];
         let step_err = |side: Side, call: &'static str, t: f64| {
             move |e: Fmi2Error| RunError {
@@ -451,10 +487,15 @@ impl Master {
         plant
             .terminate()
             .map_err(init_err(Side::Plant, "fmi2Terminate"))?;
+        let law = match cfg.controller.iter().rev().find(|(n, _)| n == "law") {
+            Some((_, v)) => Some(v.as_f64()),
+            None => self.controller.var("law").and_then(|v| v.start),
+        };
         Ok(Outcome {
             metrics: recorder.metrics(),
             steps: n,
             target,
+            observer: law.is_none_or(|l| l == 1.0),
         })
     }
 }

@@ -32,7 +32,7 @@ pub struct VarInfo {
     pub ty: VarType,
     /// Causality as the XML spells it (`parameter`, `input`, `output`, `local`, ...).
     pub causality: String,
-    /// Start value of a Real variable, if declared.
+    /// Start value, if declared (Integers and Booleans as numbers).
     pub start: Option<f64>,
 }
 
@@ -140,6 +140,8 @@ impl Fmu {
         for v in &md.model_variables.variables {
             let start = match &v.elem {
                 ScalarVariableElement::Real(r) => r.start,
+                ScalarVariableElement::Integer(i) => i.start.map(f64::from),
+                ScalarVariableElement::Boolean(b) => b.start.map(|b| f64::from(u8::from(b))),
                 _ => None,
             };
             let ty = match v.elem {

@@ -9,12 +9,12 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use crane_dobc_fmu::cosim::{Config, Master, Outcome, Row};
-use crane_dobc_fmu::fmu::{Value, VarType};
-use crane_dobc_fmu::output::{create_dir, write_rows};
+use crane_dobc_fmu::fmu::Value;
+use crane_dobc_fmu::output::{CsvWriter, create_dir, params_toml};
 use crane_dobc_fmu::paper::{self, TABLE_HOLD};
 use crane_dobc_fmu::plot::{self, Series};
-use crane_dobc_fmu::spec::{Options, RunFile, RunSpec, Setting, Which, parse_scenario};
-use crane_dobc_fmu::sweep::{self, Param};
+use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which};
+use crane_dobc_fmu::sweep::{self, Sweep};
 use crane_dobc_fmu::{capture, controller_fmu, plant_fmu};
 
 /// `println!` that ignores a closed stdout (e.g. `| head`) instead of panicking: the run's
@@ -113,6 +113,10 @@ struct RunArgs {
     /// Stop time (s) [default: 20]
     #[arg(long)]
     t_end: Option<f64>,
+    /// Start of the residual window (s): θres and emax are the largest |θ| and |x − p_d| for
+    /// t ≥ this [default: 10, the paper's]
+    #[arg(long, value_name = "SECONDS")]
+    settle_from: Option<f64>,
     /// Set any parameter or input by name: controller.NAME=V, plant.NAME=V, or NAME=V for
     /// every FMU that has it (e.g. --set controller.k1=1.2 --set plant.m=20 --set l=3)
     #[arg(long = "set", short = 's', value_name = "NAME=VALUE")]
@@ -122,32 +126,26 @@ struct RunArgs {
 }
 
 impl RunArgs {
-    fn spec(&self) -> Result<RunSpec> {
-        let file = match &self.config {
-            Some(p) => Some(RunFile::read(p)?),
-            None => None,
-        };
-        let scenario = self
-            .scenario
-            .clone()
-            .or_else(|| file.as_ref().and_then(|f| f.scenario.clone()))
-            .unwrap_or_else(|| "G1".into());
-        let mut spec = RunSpec::for_scenario(parse_scenario(&scenario)?);
-        if let Some(mut f) = file {
-            f.scenario = None;
-            spec.apply_file(&f)?;
+    fn request(&self) -> RunRequest {
+        RunRequest {
+            config: self.config.clone(),
+            scenario: self.scenario.clone(),
+            options: Options {
+                law: self.law,
+                exponent_rule: self.exponent_rule,
+                disturbance: self.disturbance,
+                disturbance_hold: self.hold,
+                p_d: self.pd,
+                h: self.h,
+                t_end: self.t_end,
+                settle_from: self.settle_from,
+            },
+            set: self.set.clone(),
         }
-        spec.apply_options(&Options {
-            law: self.law,
-            exponent_rule: self.exponent_rule,
-            disturbance: self.disturbance,
-            disturbance_hold: self.hold,
-            p_d: self.pd,
-            h: self.h,
-            t_end: self.t_end,
-        });
-        spec.settings.extend(self.set.iter().cloned());
-        Ok(spec)
+    }
+
+    fn spec(&self) -> Result<RunSpec> {
+        self.request().spec()
     }
 }
 
@@ -264,11 +262,11 @@ fn describe(cfg: &Config) -> String {
     )
 }
 
-fn print_metrics(o: &Outcome) {
+fn print_metrics(o: &Outcome, settle_from: f64) {
     let m = o.metrics;
     let opt = |v: Option<f64>| v.map_or("never".to_owned(), |t| format!("{t:.3} s"));
     say!(
-        "metrics (controller.md §7; residuals for t ≥ 10 s), p_d = {} m:",
+        "metrics (controller.md §7; residuals for t ≥ {settle_from} s), p_d = {} m:",
         o.target
     );
     say!("  tr (x ≥ pd − 2 cm)  {}", opt(m.rise_time));
@@ -277,31 +275,96 @@ fn print_metrics(o: &Outcome) {
     say!("  θres                {:.4} deg", m.theta_residual_deg);
     say!("  emax                {:.5} m", m.position_error_max);
     say!("  Fmax                {:.3} N", m.force_max);
-    say!("  φ̃max                {:.5} 1/s²", m.phi_d_error_max);
+    if o.observer {
+        say!("  φ̃max                {:.5} 1/s²", m.phi_d_error_max);
+    } else {
+        say!("  φ̃max                – (this law has no disturbance observer)");
+    }
+}
+
+/// Bytes of CSV one row takes at most (ten shortest round-trip doubles and commas).
+const CSV_BYTES_PER_ROW: u64 = 10 * 25;
+
+/// Rows kept in memory for the figures; longer runs are drawn from every k-th row (the CSV
+/// has all of them).
+const FIGURE_ROWS: u64 = 200_000;
+
+/// Free bytes on the file system of `dir` (None if it cannot be asked).
+fn free_bytes(dir: &Path) -> Option<u64> {
+    let c = std::ffi::CString::new(dir.as_os_str().as_encoded_bytes()).ok()?;
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: `c` is a NUL-terminated path and `st` a writable statvfs.
+    let r = unsafe { libc::statvfs(c.as_ptr(), &mut st) };
+    (r == 0).then(|| st.f_bavail.saturating_mul(st.f_frsize))
 }
 
 fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
     let master = a.run.fmus.load()?;
     let cfg = a.run.spec()?.resolve(&master)?;
+    let n = cfg.steps().map_err(|e| anyhow::anyhow!(e))?;
+    create_dir(&a.out)?;
+    // The rows go to the CSV as they come; refuse a run whose CSV cannot fit on the disk.
+    let need = (n + 1).saturating_mul(CSV_BYTES_PER_ROW);
+    if let Some(free) = free_bytes(&a.out)
+        && need > free
+    {
+        bail!(
+            "{} rows (t_end / h = {} / {}) need up to {:.1} GB of CSV in {}, which has {:.1} GB \
+             free: use a larger --h or a shorter --t-end",
+            n + 1,
+            cfg.t_end,
+            cfg.h,
+            need as f64 / 1e9,
+            a.out.display(),
+            free as f64 / 1e9
+        );
+    }
     say!("{}", describe(&cfg));
-    let mut rows: Vec<Row> = Vec::with_capacity(cfg.steps().unwrap_or(0) as usize + 1);
+    let csv = a.out.join(format!("{}.csv", a.name));
+    let mut writer = CsvWriter::create(&csv)?;
+    let stride = if a.no_figures {
+        u64::MAX
+    } else {
+        (n + 1).div_ceil(FIGURE_ROWS)
+    };
+    let mut kept: Vec<Row> = Vec::new();
+    let mut k = 0u64;
+    let mut write_error = None;
     let start = Instant::now();
     let outcome = master
-        .run(&cfg, "", |r| rows.push(*r))
+        .run(&cfg, "", |r| {
+            if write_error.is_none()
+                && let Err(e) = writer.row(r)
+            {
+                write_error = Some(e);
+            }
+            if k % stride == 0 || k == n {
+                kept.push(*r);
+            }
+            k += 1;
+        })
         .map_err(|e| anyhow::anyhow!("the run failed: {e}"))?;
     let wall = start.elapsed();
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+    writer.finish()?;
     say!(
-        "{} steps in {:.2} ms (co-simulation loop, both FMUs)",
+        "{} steps in {:.2} ms (co-simulation loop, both FMUs, writing the CSV)",
         outcome.steps,
         wall.as_secs_f64() * 1e3
     );
-    print_metrics(&outcome);
-    create_dir(&a.out)?;
-    let csv = a.out.join(format!("{}.csv", a.name));
-    write_rows(&csv, &rows)?;
+    print_metrics(&outcome, cfg.settle_from);
     say!("wrote {}", csv.display());
+    let params = a.out.join(format!("{}.params.toml", a.name));
+    std::fs::write(&params, params_toml(&cfg))
+        .with_context(|| format!("cannot write {}", params.display()))?;
+    say!("wrote {}", params.display());
     if !a.no_figures {
-        write_figures(&a.out, &a.name, &cfg, &rows, outcome.target)?;
+        if stride > 1 {
+            say!("figures drawn from every {stride}th row");
+        }
+        write_figures(&a.out, &a.name, &cfg, &kept, outcome.target)?;
     }
     Ok(())
 }
@@ -341,53 +404,38 @@ fn write_figures(dir: &Path, name: &str, cfg: &Config, rows: &[Row], target: f64
 fn cmd_sweep(a: &SweepArgs) -> Result<()> {
     let master = a.run.fmus.load()?;
     let base = a.run.spec()?;
-    let mut params: Vec<Param> = Vec::new();
-    for g in &a.grid {
-        params.push(sweep::parse_grid(g)?);
-    }
-    for r in &a.random {
-        params.push(sweep::parse_random(r)?);
-    }
-    if params.is_empty() {
-        bail!("nothing to sweep: give at least one --grid or --random axis");
-    }
-    // Integer variables take whole-number draws; the type is the one of the first FMU that has
-    // the variable as a parameter or input.
-    let integer: Vec<bool> = params
-        .iter()
-        .map(|p| {
-            [master.controller(), master.plant()]
-                .iter()
-                .filter_map(|f| f.var(&p.name))
-                .any(|v| v.ty == VarType::Integer)
-        })
-        .collect();
-    let plan = sweep::plan(&params, &integer, a.samples, a.seed);
+    let base_cfg = base.resolve(&master)?;
+    let sweep = Sweep::prepare(&master, base, &a.grid, &a.random, a.samples, a.seed)?;
     let threads = a.jobs.unwrap_or_else(rayon::current_num_threads);
+    if threads == 0 {
+        bail!("-j/--jobs must be at least 1");
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .context("cannot start the worker threads")?;
-    let base_cfg = base.resolve(&master)?;
     say!(
         "sweep: {} runs over {} on {threads} threads; base: {}",
-        plan.len(),
-        params
-            .iter()
-            .map(Param::column)
-            .collect::<Vec<_>>()
-            .join(", "),
+        sweep.plan.len(),
+        sweep.columns().join(", "),
         describe(&base_cfg)
     );
-    let (results, wall) = pool.install(|| sweep::run(&master, &base, &params, &plan, a.quiet))?;
+    let (results, wall) = pool.install(|| sweep::run(&master, &sweep, a.quiet));
     create_dir(&a.out)?;
     let runs = a.out.join("runs.csv");
-    std::fs::write(&runs, sweep::runs_csv(&params, &results))
+    std::fs::write(&runs, sweep::runs_csv(&sweep.params, &results))
         .with_context(|| format!("cannot write {}", runs.display()))?;
     let summary = sweep::summary(&results, wall, threads);
     let path = a.out.join("summary.txt");
     std::fs::write(&path, &summary).with_context(|| format!("cannot write {}", path.display()))?;
     say!("{summary}");
     say!("wrote {} and {}", runs.display(), path.display());
+    if results.iter().all(|r| r.result.is_err()) {
+        bail!(
+            "all {} runs of the sweep failed (see {})",
+            results.len(),
+            path.display()
+        );
+    }
     Ok(())
 }

@@ -7,7 +7,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use crate::cosim::Row;
+use crate::cosim::{Config, Row};
+use crate::fmu::Value;
 
 /// `v` as the shortest decimal that parses back to the same double; plain notation for
 /// ordinary magnitudes, exponent notation for very small or large ones.
@@ -26,31 +27,105 @@ fn push_exact(s: &mut String, v: f64) {
     }
 }
 
-/// Writes rows as CSV with the header of [`Row::COLUMNS`].
-pub fn write_rows(path: &Path, rows: &[Row]) -> Result<()> {
-    let file =
-        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut w = BufWriter::new(file);
-    let mut line = String::with_capacity(256);
-    line.push_str(&Row::COLUMNS.join(","));
-    line.push('\n');
-    for r in rows {
+/// The CSV header: every column with its unit, `t [s],x [m],...,theta [rad],...`.
+pub fn csv_header() -> String {
+    Row::COLUMNS
+        .iter()
+        .zip(Row::UNITS)
+        .map(|(c, u)| format!("{c} [{u}]"))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// Writes rows to a CSV file as they come, so a run of any length needs no memory for its
+/// trajectory.
+pub struct CsvWriter {
+    path: std::path::PathBuf,
+    w: BufWriter<std::fs::File>,
+    line: String,
+}
+
+impl CsvWriter {
+    /// Creates `path` and writes the header ([`csv_header`]).
+    pub fn create(path: &Path) -> Result<CsvWriter> {
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        let mut line = String::with_capacity(1 << 17);
+        line.push_str(&csv_header());
+        line.push('\n');
+        Ok(CsvWriter {
+            path: path.to_owned(),
+            w: BufWriter::new(file),
+            line,
+        })
+    }
+
+    /// Appends one row.
+    pub fn row(&mut self, r: &Row) -> Result<()> {
         for (i, v) in r.values().iter().enumerate() {
             if i > 0 {
-                line.push(',');
+                self.line.push(',');
             }
-            push_exact(&mut line, *v);
+            push_exact(&mut self.line, *v);
         }
-        line.push('\n');
-        if line.len() > 1 << 16 {
-            w.write_all(line.as_bytes())?;
-            line.clear();
+        self.line.push('\n');
+        if self.line.len() > 1 << 16 {
+            self.w
+                .write_all(self.line.as_bytes())
+                .with_context(|| format!("cannot write {}", self.path.display()))?;
+            self.line.clear();
+        }
+        Ok(())
+    }
+
+    /// Writes what is buffered and closes the file.
+    pub fn finish(mut self) -> Result<()> {
+        self.w
+            .write_all(self.line.as_bytes())
+            .and_then(|()| self.w.flush())
+            .with_context(|| format!("cannot write {}", self.path.display()))
+    }
+}
+
+/// Writes rows as CSV with the header of [`csv_header`].
+pub fn write_rows(path: &Path, rows: &[Row]) -> Result<()> {
+    let mut w = CsvWriter::create(path)?;
+    for r in rows {
+        w.row(r)?;
+    }
+    w.finish()
+}
+
+/// The resolved parameters of a run as TOML: the time grid, then `[controller]` and `[plant]`
+/// with every value the run sets (the FMUs' defaults for the rest).
+pub fn params_toml(cfg: &Config) -> String {
+    let mut out = String::from(
+        "# Resolved parameters of this run; every other variable keeps its FMU start value.\n",
+    );
+    let _ = writeln!(out, "h = {}", toml_number(cfg.h));
+    let _ = writeln!(out, "t_end = {}", toml_number(cfg.t_end));
+    let _ = writeln!(out, "settle_from = {}", toml_number(cfg.settle_from));
+    for (table, list) in [("controller", &cfg.controller), ("plant", &cfg.plant)] {
+        let _ = writeln!(out, "\n[{table}]");
+        for (name, v) in list {
+            let text = match v {
+                Value::Real(x) => toml_number(*x),
+                other => other.to_string(),
+            };
+            let _ = writeln!(out, "{name} = {text}");
         }
     }
-    w.write_all(line.as_bytes())?;
-    w.flush()
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    out
+}
+
+/// A double as a TOML float that reads back to the same value (`15.0`, `0.001`).
+fn toml_number(v: f64) -> String {
+    let s = exact(v);
+    if s.contains(['.', 'e', 'n', 'i']) {
+        s
+    } else {
+        format!("{s}.0")
+    }
 }
 
 /// Creates `dir` (and parents) with a clear error.

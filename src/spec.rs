@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -143,6 +143,8 @@ pub struct RunFile {
     pub h: Option<f64>,
     /// Stop time (s).
     pub t_end: Option<f64>,
+    /// Start of the residual window of θres and emax (s).
+    pub settle_from: Option<f64>,
     /// Variables set on both FMUs where they exist (e.g. `m`, `l`).
     #[serde(default)]
     pub both: BTreeMap<String, FileValue>,
@@ -179,6 +181,8 @@ pub struct RunSpec {
     pub h: f64,
     /// Stop time (s).
     pub t_end: f64,
+    /// Start of the residual window of θres and emax (s).
+    pub settle_from: f64,
     /// Assignments in the order given; a later one for the same variable wins.
     pub settings: Vec<Setting>,
 }
@@ -189,6 +193,7 @@ impl Default for RunSpec {
         RunSpec {
             h: 1e-3,
             t_end: 20.0,
+            settle_from: DEFAULT_SETTLE_FROM,
             settings: Vec::new(),
         }
     }
@@ -234,6 +239,7 @@ impl RunSpec {
             p_d: file.p_d,
             h: file.h,
             t_end: file.t_end,
+            settle_from: file.settle_from,
         });
         for (which, map) in [
             (Which::Both, &file.both),
@@ -271,6 +277,9 @@ impl RunSpec {
         if let Some(t) = o.t_end {
             self.t_end = t;
         }
+        if let Some(t) = o.settle_from {
+            self.settle_from = t;
+        }
     }
 
     /// Resolves names and types against the FMUs; the last assignment of a variable wins.
@@ -280,6 +289,7 @@ impl RunSpec {
             plant: Vec::new(),
             h: self.h,
             t_end: self.t_end,
+            settle_from: self.settle_from,
         };
         for s in &self.settings {
             let mut found = false;
@@ -296,6 +306,14 @@ impl RunSpec {
                 };
                 if s.which == Which::Both && !settable(fmu) {
                     continue;
+                }
+                if let Some(hint) = connected_input(which, &s.name) {
+                    bail!(
+                        "{s}: {}.{} is an input the master connects ({hint}), so a value set \
+                         here would be overwritten at every step",
+                        fmu.model_identifier(),
+                        s.name
+                    );
                 }
                 let var = fmu.require(&s.name)?;
                 if !matches!(var.causality.as_str(), "parameter" | "input") {
@@ -329,6 +347,33 @@ impl RunSpec {
     }
 }
 
+/// Start of the residual window of the paper's tables (s): θres and emax are taken over
+/// t ≥ 10 s.
+pub const DEFAULT_SETTLE_FROM: f64 = 10.0;
+
+/// If `name` is an input of `which` that the master drives from the other FMU, what to set
+/// instead.
+pub fn connected_input(which: Which, name: &str) -> Option<&'static str> {
+    match (which, name) {
+        (Which::Controller | Which::Both, "x") => {
+            Some("from the plant's output x; set the initial position with x0")
+        }
+        (Which::Controller | Which::Both, "x_dot") => {
+            Some("from the plant's output x_dot; set the initial velocity with x_dot0")
+        }
+        (Which::Controller | Which::Both, "theta") => {
+            Some("from the plant's output theta; set the initial swing angle with theta0")
+        }
+        (Which::Controller | Which::Both, "theta_dot") => {
+            Some("from the plant's output theta_dot; set the initial swing rate with theta_dot0")
+        }
+        (Which::Plant | Which::Both, "F") => {
+            Some("from the controller's output F; use d_ext for an extra force, or law/force_limit")
+        }
+        _ => None,
+    }
+}
+
 fn settable_names(fmu: &Fmu) -> String {
     fmu.names()
         .filter(|n| {
@@ -356,6 +401,45 @@ pub struct Options {
     pub h: Option<f64>,
     /// Stop time (s).
     pub t_end: Option<f64>,
+    /// Start of the residual window (s).
+    pub settle_from: Option<f64>,
+}
+
+/// A run as a user describes it, on the command line (`simulate`, `sweep`) or in Python
+/// (`crane_dobc.simulate`): the layers of [`RunSpec`] in their order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunRequest {
+    /// Scenario file (TOML or JSON).
+    pub config: Option<PathBuf>,
+    /// Paper preset (`G1`, `G2.1`, `G2.2`, `none`); default the file's, else G1.
+    pub scenario: Option<String>,
+    /// The named options.
+    pub options: Options,
+    /// `NAME=VALUE` assignments, applied last.
+    pub set: Vec<Setting>,
+}
+
+impl RunRequest {
+    /// The layered run: preset, then file, then options, then the assignments.
+    pub fn spec(&self) -> Result<RunSpec> {
+        let file = match &self.config {
+            Some(p) => Some(RunFile::read(p)?),
+            None => None,
+        };
+        let scenario = self
+            .scenario
+            .clone()
+            .or_else(|| file.as_ref().and_then(|f| f.scenario.clone()))
+            .unwrap_or_else(|| "G1".into());
+        let mut spec = RunSpec::for_scenario(parse_scenario(&scenario)?);
+        if let Some(mut f) = file {
+            f.scenario = None;
+            spec.apply_file(&f)?;
+        }
+        spec.apply_options(&self.options);
+        spec.settings.extend(self.set.iter().cloned());
+        Ok(spec)
+    }
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::cosim::{Master, Outcome, RunError};
+use crate::fmu::VarType;
 use crate::output::exact;
 use crate::spec::{RunSpec, Setting, Which, parse_name, qualified};
 
@@ -181,24 +182,118 @@ pub struct RunResult {
     pub result: Result<Outcome, RunError>,
 }
 
-/// Runs the plan on the current rayon pool with a progress bar (hidden if `quiet`).
-pub fn run(
-    master: &Master,
-    base: &RunSpec,
-    params: &[Param],
-    plan: &[Vec<f64>],
-    quiet: bool,
-) -> Result<(Vec<RunResult>, Duration)> {
-    // Check the base run and one planned point before starting, so a typo fails at once.
-    if let Some(first) = plan.first() {
-        with_values(base, params, first).resolve(master)?;
-    } else {
-        base.resolve(master)?;
+/// A planned sweep: the base run, the swept parameters and one value list per run.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    /// The run every point starts from.
+    pub base: RunSpec,
+    /// The axes, grid axes first, in the order given.
+    pub params: Vec<Param>,
+    /// One entry per run, one value per parameter in `params` order.
+    pub plan: Vec<Vec<f64>>,
+}
+
+/// Names that set the run's time grid or metrics rather than an FMU variable.
+const GRID_NAMES: [&str; 3] = ["h", "t_end", "settle_from"];
+
+impl Sweep {
+    /// Parses the axes (`--grid`, `--random` syntax), types them against the FMUs and plans
+    /// the runs; refuses an empty sweep, `samples == 0` and a first point that does not
+    /// resolve (a typo fails at once instead of in every run).
+    pub fn prepare(
+        master: &Master,
+        base: RunSpec,
+        grid: &[String],
+        random: &[String],
+        samples: usize,
+        seed: u64,
+    ) -> Result<Sweep> {
+        let mut params: Vec<Param> = Vec::new();
+        for g in grid {
+            params.push(parse_grid(g)?);
+        }
+        for r in random {
+            params.push(parse_random(r)?);
+        }
+        if params.is_empty() {
+            bail!("nothing to sweep: give at least one --grid or --random axis");
+        }
+        if samples == 0 {
+            bail!(
+                "--samples must be at least 1 (it is the number of Monte Carlo draws per grid point)"
+            );
+        }
+        for (i, p) in params.iter().enumerate() {
+            if params[..i].iter().any(|q| q.column() == p.column()) {
+                bail!("`{}` is swept twice", p.column());
+            }
+        }
+        // Integer variables take whole-number draws; the type is the one of the first FMU that
+        // has the variable as a parameter or input.
+        let integer: Vec<bool> = params
+            .iter()
+            .map(|p| {
+                !is_grid_name(p)
+                    && [master.controller(), master.plant()]
+                        .iter()
+                        .filter_map(|f| f.var(&p.name))
+                        .any(|v| v.ty == VarType::Integer)
+            })
+            .collect();
+        let plan = plan(&params, &integer, samples, seed);
+        let sweep = Sweep { base, params, plan };
+        base_check(master, &sweep)?;
+        Ok(sweep)
     }
+
+    /// Column names of the swept values (`m`, `plant.m`, `controller.k1`, `h`).
+    pub fn columns(&self) -> Vec<String> {
+        self.params.iter().map(Param::column).collect()
+    }
+
+    /// The run description of run `index`.
+    pub fn spec(&self, index: usize) -> RunSpec {
+        with_values(&self.base, &self.params, &self.plan[index])
+    }
+
+    /// Runs run `index` on the calling thread. A run that cannot be set up or whose FMU
+    /// refuses a call is a failed result, never an error of the sweep.
+    pub fn run_one(&self, master: &Master, index: usize) -> RunResult {
+        let result = match self.spec(index).resolve(master) {
+            Ok(cfg) => master.run(&cfg, &format!("-{index}"), |_| {}),
+            Err(e) => Err(RunError {
+                side: None,
+                call: "setup".into(),
+                t: None,
+                status: format!("{e:#}"),
+                messages: Vec::new(),
+            }),
+        };
+        RunResult {
+            index,
+            values: self.plan[index].clone(),
+            result,
+        }
+    }
+}
+
+fn is_grid_name(p: &Param) -> bool {
+    p.which == Which::Both && GRID_NAMES.contains(&p.name.as_str())
+}
+
+fn base_check(master: &Master, sweep: &Sweep) -> Result<()> {
+    match sweep.plan.first() {
+        Some(_) => sweep.spec(0).resolve(master).map(|_| ()),
+        None => sweep.base.resolve(master).map(|_| ()),
+    }
+}
+
+/// Runs the whole plan on the current rayon pool with a progress bar (hidden if `quiet`).
+pub fn run(master: &Master, sweep: &Sweep, quiet: bool) -> (Vec<RunResult>, Duration) {
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
-        ProgressBar::new(plan.len() as u64)
+        ProgressBar::new(sweep.plan.len() as u64)
     };
     bar.set_style(
         ProgressStyle::with_template(
@@ -207,40 +302,33 @@ pub fn run(
         .expect("valid progress template"),
     );
     let start = Instant::now();
-    let results: Vec<RunResult> = plan
-        .par_iter()
-        .enumerate()
-        .map(|(index, values)| {
-            let spec = with_values(base, params, values);
-            let result = match spec.resolve(master) {
-                Ok(cfg) => master.run(&cfg, &format!("-{index}"), |_| {}),
-                Err(e) => Err(RunError {
-                    side: None,
-                    call: "setup".into(),
-                    t: None,
-                    status: format!("{e:#}"),
-                    messages: Vec::new(),
-                }),
-            };
-            if result.is_err() {
+    let results: Vec<RunResult> = (0..sweep.plan.len())
+        .into_par_iter()
+        .map(|index| {
+            let r = sweep.run_one(master, index);
+            if r.result.is_err() {
                 bar.set_message("(some runs failed)");
             }
             bar.inc(1);
-            RunResult {
-                index,
-                values: values.clone(),
-                result,
-            }
+            r
         })
         .collect();
     let wall = start.elapsed();
     bar.finish_and_clear();
-    Ok((results, wall))
+    (results, wall)
 }
 
 fn with_values(base: &RunSpec, params: &[Param], values: &[f64]) -> RunSpec {
     let mut spec = base.clone();
     for (p, v) in params.iter().zip(values) {
+        if is_grid_name(p) {
+            match p.name.as_str() {
+                "h" => spec.h = *v,
+                "t_end" => spec.t_end = *v,
+                _ => spec.settle_from = *v,
+            }
+            continue;
+        }
         spec.settings.push(Setting {
             which: p.which,
             name: p.name.clone(),
@@ -250,15 +338,43 @@ fn with_values(base: &RunSpec, params: &[Param], values: &[f64]) -> RunSpec {
     spec
 }
 
+/// The metric columns of the runs table, in order (the names `crane_dobc` uses too).
+pub const METRIC_COLUMNS: [&str; 7] = [
+    "tr",
+    "tr_strict",
+    "theta_max_deg",
+    "theta_res_deg",
+    "e_max",
+    "F_max",
+    "phi_err_max",
+];
+
+/// The metric values of an outcome in [`METRIC_COLUMNS`] order (`None`: never reached, or
+/// φ̃max of a law without observer).
+pub fn metric_values(o: &Outcome) -> [Option<f64>; 7] {
+    let m = o.metrics;
+    [
+        m.rise_time,
+        m.rise_time_strict,
+        Some(m.theta_max_deg),
+        Some(m.theta_residual_deg),
+        Some(m.position_error_max),
+        Some(m.force_max),
+        o.observer.then_some(m.phi_d_error_max),
+    ]
+}
+
 /// The runs table: one row per run with the swept values, status, metrics and reason.
 pub fn runs_csv(params: &[Param], results: &[RunResult]) -> String {
     let mut out = String::from("run");
     for p in params {
         let _ = write!(out, ",{}", p.column());
     }
-    out.push_str(
-        ",status,tr,tr_strict,theta_max_deg,theta_res_deg,e_max,F_max,phi_err_max,reason\n",
-    );
+    out.push_str(",status");
+    for c in METRIC_COLUMNS {
+        let _ = write!(out, ",{c}");
+    }
+    out.push_str(",reason\n");
     for r in results {
         let _ = write!(out, "{}", r.index);
         for v in &r.values {
@@ -266,19 +382,11 @@ pub fn runs_csv(params: &[Param], results: &[RunResult]) -> String {
         }
         match &r.result {
             Ok(o) => {
-                let m = o.metrics;
-                let opt = |v: Option<f64>| v.map(exact).unwrap_or_default();
-                let _ = writeln!(
-                    out,
-                    ",ok,{},{},{},{},{},{},{},",
-                    opt(m.rise_time),
-                    opt(m.rise_time_strict),
-                    exact(m.theta_max_deg),
-                    exact(m.theta_residual_deg),
-                    exact(m.position_error_max),
-                    exact(m.force_max),
-                    exact(m.phi_d_error_max)
-                );
+                out.push_str(",ok");
+                for v in metric_values(o) {
+                    let _ = write!(out, ",{}", v.map(exact).unwrap_or_default());
+                }
+                out.push_str(",\n");
             }
             Err(e) => {
                 let reason = e.reason().replace('"', "'");
