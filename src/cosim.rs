@@ -139,7 +139,8 @@ impl Config {
         if !self.settle_from.is_finite() || self.settle_from > t_end {
             return Err(format!(
                 "the residual window start settle_from = {} s is not within the run \
-                 (t_end = {t_end} s), so θres and emax would cover no sample",
+                 (t_end = {t_end} s), so θres and emax would cover no sample: set settle_from \
+                 (--settle-from) to a time within the run",
                 self.settle_from
             ));
         }

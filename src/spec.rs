@@ -337,8 +337,8 @@ impl RunSpec {
                 bail!(
                     "{s}: neither FMU has a parameter or input `{}` (controller: {}; plant: {})",
                     s.name,
-                    settable_names(master.controller()),
-                    settable_names(master.plant())
+                    settable_names(master.controller(), Which::Controller),
+                    settable_names(master.plant(), Which::Plant)
                 );
             }
         }
@@ -374,11 +374,14 @@ pub fn connected_input(which: Which, name: &str) -> Option<&'static str> {
     }
 }
 
-fn settable_names(fmu: &Fmu) -> String {
+/// The names a run may set on `fmu`: parameters and the inputs the master does not drive.
+fn settable_names(fmu: &Fmu, which: Which) -> String {
     fmu.names()
         .filter(|n| {
-            fmu.var(n)
-                .is_some_and(|v| matches!(v.causality.as_str(), "parameter" | "input"))
+            connected_input(which, n).is_none()
+                && fmu
+                    .var(n)
+                    .is_some_and(|v| matches!(v.causality.as_str(), "parameter" | "input"))
         })
         .collect::<Vec<_>>()
         .join(", ")

@@ -389,12 +389,17 @@ pub fn runs_csv(params: &[Param], results: &[RunResult]) -> String {
                 out.push_str(",\n");
             }
             Err(e) => {
-                let reason = e.reason().replace('"', "'");
-                let _ = writeln!(out, ",failed,,,,,,,,\"{reason}\"");
+                let _ = writeln!(out, ",failed,,,,,,,,\"{}\"", table_reason(e));
             }
         }
     }
     out
+}
+
+/// A failed run's reason as the runs table holds it: one line, `"` replaced by `'` so the CSV
+/// cell can be quoted.
+pub fn table_reason(e: &RunError) -> String {
+    e.reason().replace('"', "'").replace(['\n', '\r'], " ")
 }
 
 /// Percentile `p` (0..=100) of sorted values, linear between ranks (numpy's default).

@@ -1,0 +1,284 @@
+"""crane_dobc: the crane anti-sway FMUs (CraneController, CranePlant) in closed loop, run by
+the native co-simulation master of ``crane-dobc-fmu`` (the same Rust code as the CLI, loading
+the packed FMUs through the rust-fmi importer), from Python.
+
+- :func:`simulate` runs one closed loop and returns a :class:`Run` (metrics, signals as a
+  pandas DataFrame, resolved parameters).
+- :func:`sweep` runs a grid and/or Monte Carlo sweep on local threads or, given a
+  ``dask.distributed.Client``, as Dask tasks on its workers, and returns the CLI's runs table
+  as a DataFrame.
+
+Options mean what the CLI's options mean (``crane-dobc-fmu simulate --help``). Bad options
+raise :class:`ValueError` with the valid names; an FMU that refuses a call raises
+:class:`FmuError` with what it logged. The wheel carries the two packed FMUs; pass
+``controller_fmu=``/``plant_fmu=`` to run other files.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import pandas as _pd
+
+from . import _native
+from ._native import FmuError
+
+__all__ = ["FmuError", "Run", "simulate", "sweep", "default_fmus", "UNITS", "METRICS",
+           "SIMULATE_OPTIONS"]
+
+#: Units of the signal columns (also in ``Run.signals.attrs["units"]``).
+UNITS: dict[str, str] = {
+    "t": "s", "x": "m", "x_dot": "m/s", "theta": "rad", "theta_dot": "rad/s", "F": "N",
+    "phi_d_hat": "1/s2", "phi_d": "1/s2", "d": "N", "d_hat": "N",
+}
+
+#: Metric names, as in the CLI's runs.csv: tr and tr_strict (s; None if never reached),
+#: theta_max_deg and theta_res_deg (deg), e_max (m), F_max (N), phi_err_max (1/s2; None for
+#: EDC and PSCDC, which have no observer).
+METRICS: tuple[str, ...] = tuple(_native.metric_columns())
+
+#: The run options of :func:`simulate` and :func:`sweep` (the CLI's ``simulate`` options).
+SIMULATE_OPTIONS: tuple[str, ...] = (
+    "scenario", "law", "exponent_rule", "disturbance", "hold", "pd", "h", "t_end",
+    "settle_from", "set", "config", "controller_fmu", "plant_fmu",
+)
+
+
+def default_fmus() -> tuple[Path, Path]:
+    """The CraneController.fmu and CranePlant.fmu carried by this package."""
+    base = resources.files(__package__) / "fmus"
+    c, p = Path(str(base / "CraneController.fmu")), Path(str(base / "CranePlant.fmu"))
+    for f in (c, p):
+        if not f.is_file():
+            raise FmuError(f"{f} is missing from the installed package; reinstall the wheel "
+                           "built by scripts/build-python.sh, or pass controller_fmu=/plant_fmu=")
+    return c, p
+
+
+def _number(v: Any) -> str:
+    """A value as the CLI's text: round-trip decimal for floats, true/false for booleans."""
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, str):
+        return v
+    raise ValueError(f"{v!r} is not a number")
+
+
+def _options(opts: Mapping[str, Any]) -> dict:
+    """Checks option names and builds the dict the native layer reads."""
+    bad = sorted(set(opts) - set(SIMULATE_OPTIONS))
+    if bad:
+        raise ValueError(f"unknown option(s) {', '.join(bad)}; valid options: "
+                         f"{', '.join(SIMULATE_OPTIONS)}")
+    out = {k: v for k, v in opts.items() if v is not None}
+    settings = out.pop("set", None) or {}
+    if not isinstance(settings, Mapping):
+        raise ValueError("set must be a dict {NAME: VALUE}, e.g. {'controller.k1': 1.2, 'm': 20}")
+    out["set"] = [f"{k}={_number(v)}" for k, v in settings.items()]
+    if "config" in out:
+        out["config"] = str(out["config"])
+    c, p = out.get("controller_fmu"), out.get("plant_fmu")
+    if c is None or p is None:
+        dc, dp = default_fmus()
+        c, p = c or dc, p or dp
+    out["controller_fmu"], out["plant_fmu"] = str(Path(c).resolve()), str(Path(p).resolve())
+    return out
+
+
+@dataclass
+class Run:
+    """One closed-loop run.
+
+    ``metrics``: dict with the CLI's runs.csv names (see :data:`METRICS`).
+    ``signals``: DataFrame with columns t, x, x_dot, theta, theta_dot, F, phi_d_hat, phi_d, d,
+    d_hat (units in :data:`UNITS` and ``signals.attrs["units"]``), one row per communication
+    point; None with ``signals=False``.
+    ``params``: the resolved values the run set (``controller.NAME``, ``plant.NAME``, h, t_end,
+    settle_from); every other variable is at its FMU start value.
+    """
+
+    metrics: dict[str, float | None]
+    signals: _pd.DataFrame | None
+    params: dict[str, Any]
+    steps: int
+    target: float
+    params_toml: str = field(repr=False, default="")
+
+    def write_params(self, path) -> Path:
+        """Writes the resolved parameters as a scenario file (``--config`` of the CLI)."""
+        path = Path(path)
+        path.write_text(self.params_toml)
+        return path
+
+
+def simulate(scenario: str | None = "G1", law: int | None = None,
+             exponent_rule: int | None = None, hold: int | None = None,
+             pd: float | None = None, h: float | None = None, t_end: float | None = None,
+             set: Mapping[str, Any] | None = None, controller_fmu=None, plant_fmu=None, *,
+             disturbance: int | None = None, settle_from: float | None = None,
+             config=None, signals: bool = True) -> Run:
+    """One closed-loop run of the FMUs, as ``crane-dobc-fmu simulate`` with the same options.
+
+    ``h`` and ``t_end`` default to the scenario file's, else 1e-3 s and 20 s (None keeps the
+    CLI's layering: preset, file, options, ``set``). ``set`` is ``{"controller.k1": 1.2,
+    "m": 20}``. Raises ValueError for bad options and FmuError when an FMU refuses a call.
+    """
+    opts = _options(dict(scenario=scenario, law=law, exponent_rule=exponent_rule, hold=hold,
+                         pd=pd, h=h, t_end=t_end, set=set, controller_fmu=controller_fmu,
+                         plant_fmu=plant_fmu, disturbance=disturbance,
+                         settle_from=settle_from, config=config))
+    opts["signals"] = bool(signals)
+    r = _native.simulate(opts)
+    frame = None
+    if signals:
+        cols = list(r["columns"])
+        data = np.frombuffer(r["signals"], dtype="<f8").reshape(-1, len(cols))
+        frame = _pd.DataFrame(data, columns=cols)
+        frame.attrs["units"] = dict(zip(cols, r["units"]))
+    return Run(metrics=dict(r["metrics"]), signals=frame, params=dict(r["params"]),
+               steps=int(r["steps"]), target=float(r["target"]), params_toml=r["params_toml"])
+
+
+def _axis_text(name: str, values: Any, kind: str) -> str:
+    if isinstance(values, str):
+        return f"{name}={values}"
+    if kind == "random":
+        lo, hi = values
+        return f"{name}={_number(lo)}..{_number(hi)}"
+    return f"{name}=" + ",".join(_number(v) for v in values)
+
+
+def _axes(spec: Any, kind: str) -> list[str]:
+    """Grid/random axes: a dict {NAME: values}, or CLI strings ("m=1:50:50", "l=0.5..10")."""
+    if spec is None:
+        return []
+    if isinstance(spec, str):
+        return [spec]
+    if isinstance(spec, Mapping):
+        return [_axis_text(k, v, kind) for k, v in spec.items()]
+    if isinstance(spec, Sequence):
+        return [str(s) for s in spec]
+    raise ValueError(f"{kind} must be a dict {{NAME: values}} or a list of CLI axis strings")
+
+
+def _chunks(n: int, workers: int, chunk: int | None) -> list[list[int]]:
+    if chunk is None:
+        # Four chunks per worker thread: the last ones balance the workers, and each chunk is
+        # long against the scheduling overhead of one task.
+        chunk = max(1, math.ceil(n / (4 * max(1, workers))))
+    if int(chunk) < 1:
+        raise ValueError(f"chunk must be at least 1, not {chunk}")
+    chunk = int(chunk)
+    return [list(range(i, min(n, i + chunk))) for i in range(0, n, chunk)]
+
+
+def _run_chunk(opts: dict, indices: list[int]) -> list[tuple]:
+    """A Dask task: runs some runs of a sweep in this process (FMUs loaded once per process)."""
+    return _native.run_chunk(opts, indices)
+
+
+def _failed_rows(indices: list[int], reason: str) -> list[tuple]:
+    return [(i, "failed", [None] * len(METRICS), reason) for i in indices]
+
+
+def sweep(grid=None, random=None, samples: int = 100, seed: int = 1, client=None,
+          chunk: int | None = None, *, jobs: int | None = None, progress: bool = False,
+          **options) -> _pd.DataFrame:
+    """Many runs, as ``crane-dobc-fmu sweep``: the product of the ``grid`` axes, each point
+    repeated ``samples`` times with draws of the ``random`` axes from ``seed`` and the run
+    index. Returns the CLI's runs.csv as a DataFrame, row for row: ``run``, one column per
+    swept name, ``status`` ("ok"/"failed"), the metrics of :data:`METRICS` (NaN where the CLI
+    leaves the cell empty) and ``reason`` ("" for ok runs).
+
+    ``grid``: ``{"plant.m": [10, 12, 14], "h": [1e-3, 2e-3]}`` or CLI strings
+    (``["m=1:50:50"]``). ``random``: ``{"m": (1, 50)}`` or ``["m=1..50"]``. ``options``: the
+    run options of :func:`simulate`.
+
+    ``client=None`` runs the chunks on ``jobs`` local threads (default: one per core); a
+    ``dask.distributed.Client`` runs them as Dask tasks on its workers. ``chunk`` runs per
+    task (default: four chunks per worker thread). ``progress=True`` shows Dask's progress
+    bar. A run that fails, or a chunk whose worker died more often than the scheduler allows
+    (``distributed.scheduler.allowed-failures``), becomes failed rows with the reason; the
+    sweep itself does not fail.
+    """
+    opts = _options(options)
+    opts.update(grid=_axes(grid, "grid"), random=_axes(random, "random"),
+                samples=int(samples), seed=int(seed))
+    if isinstance(samples, bool) or int(samples) < 1:
+        raise ValueError(f"samples must be at least 1, not {samples}")
+    columns, plan = _native.plan(opts)
+    n = len(plan)
+    if client is None:
+        workers = int(jobs or os.cpu_count() or 1)
+        if workers < 1:
+            raise ValueError(f"jobs must be at least 1, not {jobs}")
+        chunks = _chunks(n, workers, chunk)
+        rows = _run_local(opts, chunks, workers, progress)
+    else:
+        workers = sum(client.nthreads().values()) or 1
+        chunks = _chunks(n, workers, chunk)
+        rows = _run_dask(client, opts, chunks, progress)
+    return _frame(columns, plan, rows)
+
+
+def _run_local(opts, chunks, workers, progress) -> list[tuple]:
+    import dask
+    tasks = [dask.delayed(_run_chunk, pure=False)(opts, c) for c in chunks]
+    if progress:
+        from dask.diagnostics import ProgressBar
+        with ProgressBar():
+            parts = dask.compute(*tasks, scheduler="threads", num_workers=workers)
+    else:
+        parts = dask.compute(*tasks, scheduler="threads", num_workers=workers)
+    return [row for part in parts for row in part]
+
+
+def _run_dask(client, opts, chunks, progress) -> list[tuple]:
+    from distributed import progress as dask_progress
+    from distributed import wait
+    futures = client.map(_run_chunk, [opts] * len(chunks), chunks, pure=False)
+    if progress:
+        dask_progress(futures)
+    wait(futures)
+    rows: list[tuple] = []
+    for f, c in zip(futures, chunks):
+        if f.status == "finished":
+            rows.extend(f.result())
+        else:
+            exc = f.exception()
+            rows.extend(_failed_rows(c, f"{type(exc).__name__}: {exc}"))
+    for f in futures:
+        f.release()
+    return rows
+
+
+def _frame(columns: list[str], plan: list[list[float]], rows: list[tuple]) -> _pd.DataFrame:
+    by_run = {}
+    for run, status, metrics, reason in rows:
+        if run in by_run:
+            raise RuntimeError(f"run {run} came back twice")
+        by_run[run] = (status, metrics, reason)
+    missing = [i for i in range(len(plan)) if i not in by_run]
+    if missing:
+        raise RuntimeError(f"runs {missing[:10]} did not come back")
+    data: dict[str, Any] = {"run": np.arange(len(plan), dtype=np.int64)}
+    values = np.asarray(plan, dtype=np.float64).reshape(len(plan), len(columns))
+    for j, c in enumerate(columns):
+        data[c] = values[:, j]
+    data["status"] = [by_run[i][0] for i in range(len(plan))]
+    m = np.array([[np.nan if v is None else v for v in by_run[i][1]] for i in range(len(plan))],
+                 dtype=np.float64).reshape(len(plan), len(METRICS))
+    for j, c in enumerate(METRICS):
+        data[c] = m[:, j]
+    data["reason"] = [by_run[i][2] or "" for i in range(len(plan))]
+    return _pd.DataFrame(data)

@@ -1,0 +1,268 @@
+//! `crane_dobc._native`: the Python face of the native master of `crane-dobc-fmu`. Every run
+//! goes through the same library code as the CLI (`spec::RunRequest` → `RunSpec::resolve` →
+//! `Master::run`, `sweep::Sweep` for the sweep plan), so the Python results are the CLI's bit
+//! for bit. The FMUs are loaded once per process and pair of paths (a Dask worker loads them
+//! once), and every run releases the GIL.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use crane_dobc_fmu::cosim::{Master, Row};
+use crane_dobc_fmu::fmu::Value;
+use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting};
+use crane_dobc_fmu::sweep::{self, METRIC_COLUMNS, Sweep};
+use crane_dobc_fmu::{capture, output};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyList};
+
+create_exception!(
+    crane_dobc,
+    FmuError,
+    PyRuntimeError,
+    "An FMU refused a call (or could not be loaded); the message carries the call, the time \
+     and what the FMU logged."
+);
+
+type Key = (PathBuf, PathBuf);
+
+/// Loaded FMU pairs of this process.
+static MASTERS: Mutex<Option<HashMap<Key, Arc<Master>>>> = Mutex::new(None);
+
+/// The master for these two FMU files, loaded on first use and kept for the process.
+fn master(py: Python<'_>, controller: &str, plant: &str) -> PyResult<Arc<Master>> {
+    let key = (PathBuf::from(controller), PathBuf::from(plant));
+    py.detach(|| {
+        let mut guard = MASTERS.lock().unwrap_or_else(|e| e.into_inner());
+        let map = guard.get_or_insert_with(HashMap::new);
+        if let Some(m) = map.get(&key) {
+            return Ok(m.clone());
+        }
+        let m = Arc::new(Master::load(&key.0, &key.1)?);
+        map.insert(key, m.clone());
+        Ok(m)
+    })
+    .map_err(|e: anyhow::Error| FmuError::new_err(format!("{e:#}")))
+}
+
+/// Number of FMU pairs this process has loaded (the tests check the cache with it).
+#[pyfunction]
+fn loaded_count() -> usize {
+    MASTERS
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .as_ref()
+        .map_or(0, HashMap::len)
+}
+
+fn value_error(e: anyhow::Error) -> PyErr {
+    PyValueError::new_err(format!("{e:#}"))
+}
+
+fn get<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<T>> {
+    match d.get_item(key)? {
+        Some(v) if !v.is_none() => Ok(Some(v.extract::<T>().map_err(|e| {
+            let e: PyErr = e.into();
+            PyValueError::new_err(format!("option `{key}`: {e}"))
+        })?)),
+        _ => Ok(None),
+    }
+}
+
+/// The run request from the options dict the Python layer builds (same names as the CLI's
+/// options; `set` is a list of `NAME=VALUE` strings).
+fn request(d: &Bound<'_, PyDict>) -> PyResult<RunRequest> {
+    let set: Vec<String> = get(d, "set")?.unwrap_or_default();
+    let set = set
+        .iter()
+        .map(|s| s.parse::<Setting>())
+        .collect::<anyhow::Result<Vec<_>>>()
+        .map_err(value_error)?;
+    Ok(RunRequest {
+        config: get::<String>(d, "config")?.map(PathBuf::from),
+        scenario: get(d, "scenario")?,
+        options: Options {
+            law: get(d, "law")?,
+            exponent_rule: get(d, "exponent_rule")?,
+            disturbance: get(d, "disturbance")?,
+            disturbance_hold: get(d, "hold")?,
+            p_d: get(d, "pd")?,
+            h: get(d, "h")?,
+            t_end: get(d, "t_end")?,
+            settle_from: get(d, "settle_from")?,
+        },
+        set,
+    })
+}
+
+fn fmus(d: &Bound<'_, PyDict>) -> PyResult<(String, String)> {
+    let c: Option<String> = get(d, "controller_fmu")?;
+    let p: Option<String> = get(d, "plant_fmu")?;
+    match (c, p) {
+        (Some(c), Some(p)) => Ok((c, p)),
+        _ => Err(PyValueError::new_err(
+            "controller_fmu and plant_fmu must be given (crane_dobc fills in the packaged ones)",
+        )),
+    }
+}
+
+/// Bytes available for a trajectory in memory: half of MemAvailable (None if unknown).
+fn memory_budget() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024 / 2)
+}
+
+/// One closed-loop run: returns a dict with `metrics` (runs.csv names), `signals` (raw
+/// little-endian doubles, `columns` × rows, row-major), `columns`, `units`, `params`
+/// (resolved values), `steps` and `target`.
+#[pyfunction]
+fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+    let (c, p) = fmus(options)?;
+    let keep: bool = get(options, "signals")?.unwrap_or(true);
+    let req = request(options)?;
+    let m = master(py, &c, &p)?;
+    let cfg = req
+        .spec()
+        .and_then(|s| s.resolve(&m))
+        .map_err(value_error)?;
+    let n = cfg.steps().map_err(PyValueError::new_err)?;
+    let need = (n + 1).saturating_mul(8 * Row::COLUMNS.len() as u64);
+    if keep
+        && let Some(budget) = memory_budget()
+        && need > budget
+    {
+        return Err(PyValueError::new_err(format!(
+            "the signals of {} rows (t_end / h = {} / {}) need {:.1} GB, more than half the \
+             available memory ({:.1} GB): use a larger h, a shorter t_end, or signals=False",
+            n + 1,
+            cfg.t_end,
+            cfg.h,
+            need as f64 / 1e9,
+            budget as f64 / 5e8
+        )));
+    }
+    let (outcome, data) = py.detach(|| {
+        let mut data: Vec<f64> = Vec::with_capacity(if keep {
+            (n as usize + 1) * Row::COLUMNS.len()
+        } else {
+            0
+        });
+        let r = m.run(&cfg, "", |row| {
+            if keep {
+                data.extend_from_slice(&row.values());
+            }
+        });
+        (r, data)
+    });
+    let outcome = outcome.map_err(|e| FmuError::new_err(format!("the run failed: {e}")))?;
+    let out = PyDict::new(py);
+    let metrics = PyDict::new(py);
+    for (name, v) in METRIC_COLUMNS.iter().zip(sweep::metric_values(&outcome)) {
+        metrics.set_item(*name, v)?;
+    }
+    out.set_item("metrics", metrics)?;
+    let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+    out.set_item("signals", PyBytes::new(py, &bytes))?;
+    out.set_item("columns", Row::COLUMNS.to_vec())?;
+    out.set_item("units", Row::UNITS.to_vec())?;
+    let params = PyDict::new(py);
+    params.set_item("h", cfg.h)?;
+    params.set_item("t_end", cfg.t_end)?;
+    params.set_item("settle_from", cfg.settle_from)?;
+    for (side, list) in [("controller", &cfg.controller), ("plant", &cfg.plant)] {
+        for (name, v) in list {
+            let key = format!("{side}.{name}");
+            match v {
+                Value::Real(x) => params.set_item(key, *x)?,
+                Value::Integer(i) => params.set_item(key, *i)?,
+                Value::Boolean(b) => params.set_item(key, *b)?,
+            }
+        }
+    }
+    out.set_item("params", params)?;
+    out.set_item("params_toml", output::params_toml(&cfg))?;
+    out.set_item("steps", outcome.steps)?;
+    out.set_item("target", outcome.target)?;
+    Ok(out)
+}
+
+fn prepare(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<(Arc<Master>, Sweep)> {
+    let (c, p) = fmus(options)?;
+    let req = request(options)?;
+    let grid: Vec<String> = get(options, "grid")?.unwrap_or_default();
+    let random: Vec<String> = get(options, "random")?.unwrap_or_default();
+    let samples: usize = get(options, "samples")?.unwrap_or(100);
+    let seed: u64 = get(options, "seed")?.unwrap_or(1);
+    let m = master(py, &c, &p)?;
+    let base: RunSpec = req.spec().map_err(value_error)?;
+    base.resolve(&m).map_err(value_error)?;
+    let sweep = py
+        .detach(|| Sweep::prepare(&m, base, &grid, &random, samples, seed))
+        .map_err(value_error)?;
+    Ok((m, sweep))
+}
+
+/// Plans a sweep (same planner as the CLI): returns (swept columns, values per run). Raises
+/// ValueError for a bad option or axis before anything runs.
+#[pyfunction]
+fn plan(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<(Vec<String>, Vec<Vec<f64>>)> {
+    let (_, sweep) = prepare(py, options)?;
+    Ok((sweep.columns(), sweep.plan))
+}
+
+/// Runs the sweep's runs `indices` one after the other on this thread with the GIL released;
+/// returns one tuple per run: (run, status, the seven metrics, reason). A failed run is a row
+/// with status "failed" and the FMU's reason, never an exception.
+#[pyfunction]
+fn run_chunk<'py>(
+    py: Python<'py>,
+    options: &Bound<'py, PyDict>,
+    indices: Vec<usize>,
+) -> PyResult<Bound<'py, PyList>> {
+    let (m, sweep) = prepare(py, options)?;
+    if let Some(bad) = indices.iter().find(|&&i| i >= sweep.plan.len()) {
+        return Err(PyValueError::new_err(format!(
+            "run {bad} is not in the sweep ({} runs)",
+            sweep.plan.len()
+        )));
+    }
+    let results = py.detach(|| {
+        indices
+            .iter()
+            .map(|&i| sweep.run_one(&m, i))
+            .collect::<Vec<_>>()
+    });
+    let rows = PyList::empty(py);
+    for r in results {
+        let (status, metrics, reason) = match &r.result {
+            Ok(o) => ("ok", sweep::metric_values(o), None),
+            Err(e) => ("failed", [None; 7], Some(sweep::table_reason(e))),
+        };
+        let row = (r.index, status, metrics.to_vec(), reason);
+        rows.append(row)?;
+    }
+    Ok(rows)
+}
+
+/// The metric column names of the runs table.
+#[pyfunction]
+fn metric_columns() -> Vec<&'static str> {
+    METRIC_COLUMNS.to_vec()
+}
+
+#[pymodule]
+#[pyo3(name = "_native")]
+fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    capture::install();
+    m.add("FmuError", m.py().get_type::<FmuError>())?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
+    m.add_function(wrap_pyfunction!(run_chunk, m)?)?;
+    m.add_function(wrap_pyfunction!(metric_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(loaded_count, m)?)?;
+    Ok(())
+}

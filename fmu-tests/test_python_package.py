@@ -1,0 +1,226 @@
+"""The Python package crane_dobc (crates/crane-dobc-py, installed into .venv by
+scripts/build-python.sh) against the CLI crane-dobc-fmu, which is independent of the Python
+layer: the same options must give the same signals, metrics and sweep tables bit for bit, on
+local threads and on a 2-worker Dask LocalCluster, also when a worker is killed mid-sweep.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import crane_dobc
+from conftest import REPO_ROOT
+from test_native_master import _binary
+
+# A small sweep with a grid axis that also sweeps h (0.5 s makes the observer diverge: a
+# failed run with the FMU's reason) and a Monte Carlo axis.
+SWEEP_GRID = {"h": [1e-3, 0.5]}
+SWEEP_RANDOM = {"m": (10.0, 14.0)}
+SWEEP_CLI = ["--grid", "h=0.001,0.5", "--random", "m=10.0..14.0"]
+SAMPLES = 6
+
+
+def _cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    done = subprocess.run([str(_binary()), *args], capture_output=True, text=True,
+                          timeout=timeout)
+    return done
+
+
+def _fmu_args() -> list[str]:
+    c, p = crane_dobc.default_fmus()
+    return ["--controller-fmu", str(c), "--plant-fmu", str(p)]
+
+
+def _read_runs(path: Path) -> pd.DataFrame:
+    df = pd.read_csv(path, keep_default_na=False,
+                     na_values={c: [""] for c in crane_dobc.METRICS})
+    return df
+
+
+def _cli_sweep(tmp_path: Path, *args: str) -> pd.DataFrame:
+    out = tmp_path / "cli_sweep"
+    done = _cli("sweep", *args, *_fmu_args(), "--quiet", "--out", str(out))
+    assert done.returncode == 0, done.stdout + done.stderr
+    return _read_runs(out / "runs.csv")
+
+
+def _same_frame(ours: pd.DataFrame, cli: pd.DataFrame) -> None:
+    assert list(ours.columns) == list(cli.columns)
+    assert len(ours) == len(cli)
+    for c in ours.columns:
+        a, b = ours[c].to_numpy(), cli[c].to_numpy()
+        if c in ("status", "reason"):
+            assert [str(x) for x in a] == [str(x) for x in b], c
+        else:
+            a, b = a.astype(np.float64), b.astype(np.float64)
+            # bit for bit, NaN where the CLI leaves the cell empty
+            assert np.array_equal(a, b, equal_nan=True), (c, a, b)
+
+
+def test_wheel_carries_the_fmus():
+    c, p = crane_dobc.default_fmus()
+    pkg = Path(crane_dobc.__file__).resolve().parent
+    assert c.parent == p.parent == pkg / "fmus"
+    # the installed package, not the source tree of crates/crane-dobc-py
+    assert "site-packages" in str(pkg), pkg
+    built = REPO_ROOT / "target" / "fmu"
+    assert c.read_bytes() == (built / "CraneController.fmu").read_bytes()
+    assert p.read_bytes() == (built / "CranePlant.fmu").read_bytes()
+
+
+def test_simulate_equals_cli_bit_for_bit(tmp_path):
+    run = crane_dobc.simulate(scenario="G1", exponent_rule=2, hold=1)
+    done = _cli("simulate", "--scenario", "G1", "--exponent-rule", "2", "--hold", "1",
+                *_fmu_args(), "--out", str(tmp_path), "--name", "g1", "--no-figures")
+    assert done.returncode == 0, done.stdout + done.stderr
+    # signals: the CLI's CSV (header `theta [rad]`), every double exact
+    cli = pd.read_csv(tmp_path / "g1.csv")
+    assert [c.split(" [")[0] for c in cli.columns] == list(run.signals.columns)
+    assert [c.split(" [")[1].rstrip("]") for c in cli.columns] == \
+        [crane_dobc.UNITS[c] for c in run.signals.columns]
+    assert run.signals.attrs["units"] == crane_dobc.UNITS
+    assert np.array_equal(run.signals.to_numpy(), cli.to_numpy())
+    assert len(run.signals) == run.steps + 1 == 20001
+    # resolved parameters: the CLI's NAME.params.toml
+    assert run.params_toml == (tmp_path / "g1.params.toml").read_text()
+    assert run.params["controller.exponent_rule"] == 2
+    assert run.params["plant.disturbance_hold"] == 1
+    assert run.params["h"] == 1e-3 and run.params["t_end"] == 20.0
+    # metrics: exact in the CLI's runs table (a one-point sweep of the same run) ...
+    table = _cli_sweep(tmp_path, "--scenario", "G1", "--hold", "1",
+                       "--grid", "exponent_rule=2")
+    assert set(run.metrics) == set(crane_dobc.METRICS)
+    for name in crane_dobc.METRICS:
+        assert run.metrics[name] == table[name][0], name
+    # ... and as the CLI prints them
+    assert f"θres                {run.metrics['theta_res_deg']:.4f} deg" in done.stdout
+    assert f"φ̃max                {run.metrics['phi_err_max']:.5f} 1/s²" in done.stdout
+    # not a trivial run: the crane moved and the published rule meets the paper's G1 cells
+    assert abs(run.metrics["tr"] - 8.67) < 0.01 and run.metrics["theta_res_deg"] < 0.5
+
+
+def test_simulate_accepts_other_fmu_files_and_caches_loads():
+    built = REPO_ROOT / "target" / "fmu"
+    before = crane_dobc._native.loaded_count()
+    a = crane_dobc.simulate(exponent_rule=2, t_end=12.0, signals=False,
+                            controller_fmu=built / "CraneController.fmu",
+                            plant_fmu=built / "CranePlant.fmu")
+    after_one = crane_dobc._native.loaded_count()
+    crane_dobc.simulate(exponent_rule=2, t_end=12.0, signals=False,
+                        controller_fmu=built / "CraneController.fmu",
+                        plant_fmu=built / "CranePlant.fmu")
+    assert a.signals is None
+    # a new pair of files is loaded once, then served from the per-process cache
+    assert after_one <= before + 1
+    assert crane_dobc._native.loaded_count() == after_one
+    b = crane_dobc.simulate(exponent_rule=2, t_end=12.0, signals=False)
+    assert a.metrics == b.metrics
+
+
+def test_law_without_observer_has_no_phi_error():
+    run = crane_dobc.simulate(law=2, t_end=12.0, signals=False)
+    assert run.metrics["phi_err_max"] is None
+    assert run.metrics["F_max"] > 0
+
+
+def test_bad_options_raise_with_the_valid_names():
+    with pytest.raises(ValueError, match="valid options: scenario, law"):
+        crane_dobc.sweep(grid={"m": [12]}, lawx=1)
+    with pytest.raises(ValueError, match=r"G1, G2\.1, G2\.2 or none"):
+        crane_dobc.simulate(scenario="G3")
+    with pytest.raises(ValueError, match="neither FMU has .* `k9`.*kappa.*theta0"):
+        crane_dobc.simulate(set={"k9": 1.0})
+    with pytest.raises(ValueError, match="theta0"):
+        crane_dobc.simulate(set={"theta": 0.1})
+    with pytest.raises(ValueError, match="neither FMU has .* `mass`"):
+        crane_dobc.sweep(grid={"mass": [1, 2]})
+    with pytest.raises(ValueError, match="samples must be at least 1"):
+        crane_dobc.sweep(random={"m": (1, 2)}, samples=0)
+    with pytest.raises(ValueError, match="t_end = 0 s must be a positive number"):
+        crane_dobc.simulate(t_end=0.0)
+
+
+def test_fmu_errors_are_fmu_error_with_the_logged_reason():
+    with pytest.raises(crane_dobc.FmuError, match="fmi2DoStep at t = 1.5 s.*non-finite zeta"):
+        crane_dobc.simulate(exponent_rule=2, h=0.5)
+
+
+def test_sweep_on_local_threads_equals_cli(tmp_path):
+    ours = crane_dobc.sweep(grid=SWEEP_GRID, random=SWEEP_RANDOM, samples=SAMPLES, seed=7,
+                            jobs=2, chunk=3, exponent_rule=2, hold=1)
+    cli = _cli_sweep(tmp_path, *SWEEP_CLI, "--samples", str(SAMPLES), "--seed", "7",
+                     "--exponent-rule", "2", "--hold", "1")
+    _same_frame(ours, cli)
+    assert (ours["status"] == "ok").sum() == SAMPLES
+    assert (ours["status"] == "failed").sum() == SAMPLES
+    assert ours.loc[ours["status"] == "failed", "reason"].str.contains("non-finite zeta").all()
+    # chunking does not change the result
+    _same_frame(crane_dobc.sweep(grid=SWEEP_GRID, random=SWEEP_RANDOM, samples=SAMPLES,
+                                 seed=7, exponent_rule=2, hold=1), cli)
+
+
+@pytest.fixture(scope="module")
+def dask_client():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0") as cluster:
+        with distributed.Client(cluster) as client:
+            yield client
+
+
+def test_sweep_on_a_dask_cluster_equals_cli(tmp_path, dask_client):
+    ours = crane_dobc.sweep(grid=SWEEP_GRID, random=SWEEP_RANDOM, samples=SAMPLES, seed=7,
+                            client=dask_client, exponent_rule=2, hold=1)
+    cli = _cli_sweep(tmp_path, *SWEEP_CLI, "--samples", str(SAMPLES), "--seed", "7",
+                     "--exponent-rule", "2", "--hold", "1")
+    _same_frame(ours, cli)
+    # the runs ran in the worker processes, each of which loaded the FMUs once
+    loads = dask_client.run(crane_dobc._native.loaded_count)
+    assert len(loads) == 2 and set(loads.values()) == {1}, loads
+
+
+def test_killing_a_worker_mid_sweep_loses_and_duplicates_nothing(tmp_path):
+    dask = pytest.importorskip("dask")
+    distributed = pytest.importorskip("distributed")
+    # 24 runs of 20 s at h = 0.25 ms (about 50 ms each), 2 per task: the sweep takes ~0.6 s
+    # per worker, long enough to kill one in the middle
+    grid = {"m": list(np.linspace(10.0, 14.0, 24))}
+    opts = dict(exponent_rule=2, hold=1, h=2.5e-4)
+    undisturbed = crane_dobc.sweep(grid=grid, jobs=2, **opts)
+    assert (undisturbed["status"] == "ok").all()
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      dashboard_address=":0") as cluster, \
+                distributed.Client(cluster) as client:
+            client.run(lambda: crane_dobc._native.loaded_count())  # workers are up
+            pids = client.run(os.getpid)
+            victim_addr, victim = sorted(pids.items())[0]
+            result: dict = {}
+            t = threading.Thread(target=lambda: result.setdefault(
+                "df", crane_dobc.sweep(grid=grid, client=client, chunk=2, **opts)))
+            t.start()
+            # wait until the victim is running a chunk, then kill it inside the chunk
+            deadline = time.monotonic() + 30
+            while not client.processing(workers=[victim_addr]).get(victim_addr):
+                assert time.monotonic() < deadline, "the victim never got a chunk"
+                time.sleep(0.005)
+            time.sleep(0.03)
+            killed_mid_sweep = t.is_alive()
+            os.kill(victim, signal.SIGKILL)
+            t.join(120)
+            assert not t.is_alive()
+            after = client.run(os.getpid)
+    assert killed_mid_sweep
+    assert victim not in after.values()  # the process is gone (the nanny started another)
+    df = result["df"]
+    assert sorted(df["run"]) == list(range(24))  # every run exactly once
+    _same_frame(df, undisturbed)

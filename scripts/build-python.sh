@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Builds the Python package crane_dobc (crates/crane-dobc-py: PyO3 extension + Python layer)
+# with maturin into target/wheels and installs the wheel into <repo>/.venv. The wheel carries
+# the two FMUs packed by `cargo build --release` (target/fmu/*.fmu, copied into the package
+# first), so installing the wheel alone gives a working package.
+# Needs scripts/setup-python.sh (maturin, pandas, dask are pinned in fmu-tests/requirements.txt)
+# and a `cargo build --release` that packed the FMUs.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+pkg=crates/crane-dobc-py
+fmus="$pkg/python/crane_dobc/fmus"
+target="${CARGO_TARGET_DIR:-$root/target}"
+for f in CraneController CranePlant; do
+    if [ ! -f "$target/fmu/$f.fmu" ]; then
+        echo "build-python.sh: $target/fmu/$f.fmu is missing: run cargo build --release first" >&2
+        exit 1
+    fi
+done
+mkdir -p "$fmus"
+cp "$target/fmu/CraneController.fmu" "$target/fmu/CranePlant.fmu" "$fmus/"
+rm -f "$target"/wheels/crane_dobc-*.whl
+log="$target/wheels/maturin.log"
+mkdir -p "$target/wheels"
+if ! .venv/bin/maturin build --release --locked -m "$pkg/Cargo.toml" \
+        -i "$root/.venv/bin/python" -o "$target/wheels" >"$log" 2>&1; then
+    cat "$log" >&2
+    echo "build-python.sh: maturin build failed" >&2
+    exit 1
+fi
+wheel="$(ls "$target"/wheels/crane_dobc-*.whl)"
+PIP_DISABLE_PIP_VERSION_CHECK=1 .venv/bin/python -m pip install -q --no-deps --force-reinstall "$wheel"
+echo "installed $(basename "$wheel") into .venv"
