@@ -1,0 +1,207 @@
+"""The CLI crane-dobc-fmu as a new user meets it: each refusal is an exit code 1 with a message
+that says what to do (no backtrace, no silent clamping), the outputs say their units and
+parameters, and the README's example commands run as written.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+import shutil
+import subprocess
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import REPO_ROOT
+from test_native_master import _binary
+
+README = REPO_ROOT / "README.md"
+
+
+def _run(*args: str, cwd=None, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([str(_binary()), *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=cwd)
+
+
+def _refused(done: subprocess.CompletedProcess, *fragments: str) -> None:
+    text = done.stdout + done.stderr
+    assert done.returncode == 1, text
+    assert "panicked" not in text and "backtrace" not in text.lower(), text
+    assert "memory allocation" not in text, text
+    for f in fragments:
+        assert f in done.stderr, (f, done.stderr)
+
+
+def test_a_run_too_long_for_any_machine_is_refused_at_once(tmp_path):
+    done = _run("simulate", "--t-end", "1e7", "--out", str(tmp_path))
+    _refused(done, "error: t_end / h = 1.000e10 steps is more than one run may take",
+             "use a larger h or a shorter t_end")
+    assert not any(tmp_path.iterdir())
+
+
+def test_t_end_1e6_is_refused_when_its_csv_cannot_fit(tmp_path):
+    # 1e9 rows of CSV (up to 250 GB): the rows are streamed, so only the disk can refuse it
+    need = (10**9 + 1) * 250
+    free = shutil.disk_usage(tmp_path).free
+    if free >= need:
+        pytest.skip(f"{free / 1e9:.0f} GB free: the 1e6 s run would fit and take hours")
+    done = _run("simulate", "--t-end", "1e6", "--out", str(tmp_path))
+    _refused(done, "need up to 250.0 GB of CSV in", "use a larger --h or a shorter --t-end")
+
+
+def test_t_end_zero_is_refused(tmp_path):
+    done = _run("simulate", "--t-end", "0", "--out", str(tmp_path))
+    _refused(done, "t_end = 0 s must be a positive number")
+
+
+def test_a_step_longer_than_the_run_is_refused(tmp_path):
+    done = _run("simulate", "--h", "30", "--t-end", "20", "--out", str(tmp_path))
+    _refused(done, "the step h = 30 s is longer than the run (t_end = 20 s)")
+
+
+def test_zero_samples_are_refused(tmp_path):
+    done = _run("sweep", "--random", "m=10..14", "--samples", "0", "--out", str(tmp_path))
+    _refused(done, "--samples must be at least 1")
+
+
+@pytest.mark.parametrize("name,hint", [("theta", "theta0"), ("x", "x0"), ("x_dot", "x_dot0"),
+                                       ("theta_dot", "theta_dot0"),
+                                       ("controller.theta", "theta0"), ("plant.F", "d_ext")])
+def test_setting_a_connected_input_is_refused(tmp_path, name, hint):
+    done = _run("simulate", "--set", f"{name}=1.45", "--out", str(tmp_path))
+    _refused(done, "is an input the master connects", hint, "overwritten at every step")
+
+
+def test_the_connected_inputs_are_not_offered_as_settable(tmp_path):
+    done = _run("simulate", "--set", "k9=1", "--out", str(tmp_path))
+    _refused(done, "neither FMU has a parameter or input `k9`")
+    controller = done.stderr.split("(controller: ")[1].split(";")[0].split(", ")
+    assert "kappa" in controller and "p_d" in controller
+    assert not {"x", "x_dot", "theta", "theta_dot"} & set(controller)
+
+
+def test_a_sweep_whose_runs_all_failed_exits_non_zero(tmp_path):
+    done = _run("sweep", "--exponent-rule", "2", "--grid", "h=0.5,0.6", "--quiet",
+                "--out", str(tmp_path))
+    _refused(done, "all 2 runs of the sweep failed")
+    runs = pd.read_csv(tmp_path / "runs.csv")
+    assert list(runs["status"]) == ["failed", "failed"]
+    # one failure of two is a result, not an error
+    done = _run("sweep", "--exponent-rule", "2", "--grid", "h=0.001,0.5", "--quiet",
+                "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+
+
+@pytest.mark.parametrize("law,observer", [(1, True), (2, False), (3, False)])
+def test_phi_error_is_a_dash_without_observer(tmp_path, law, observer):
+    done = _run("simulate", "--law", str(law), "--no-figures", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    line = next(ln for ln in done.stdout.splitlines() if "φ̃max" in ln)
+    if observer:
+        assert re.search(r"φ̃max\s+\d+\.\d+ 1/s²", line), line
+    else:
+        assert re.search(r"φ̃max\s+– ", line), line
+    runs_out = tmp_path / "sweep"
+    done = _run("sweep", "--grid", f"law={law}", "--quiet", "--out", str(runs_out))
+    cell = pd.read_csv(runs_out / "runs.csv")["phi_err_max"][0]
+    assert np.isnan(cell) != observer
+
+
+def test_csv_header_has_units_and_params_file_reruns_the_same_run(tmp_path):
+    a = tmp_path / "a"
+    done = _run("simulate", "--scenario", "G2.1", "--exponent-rule", "2", "--hold", "1",
+                "--set", "controller.k1=1.3", "--t-end", "15", "--no-figures",
+                "--out", str(a), "--name", "r")
+    assert done.returncode == 0, done.stderr
+    header = (a / "r.csv").read_text().splitlines()[0]
+    assert header == ("t [s],x [m],x_dot [m/s],theta [rad],theta_dot [rad/s],F [N],"
+                      "phi_d_hat [1/s2],phi_d [1/s2],d [N],d_hat [N]")
+    params = (a / "r.params.toml").read_text()
+    assert "k1 = 1.3" in params and "disturbance = 2" in params and "t_end = 15.0" in params
+    # the parameters file is a scenario file: it reruns the same run, bit for bit
+    b = tmp_path / "b"
+    done = _run("simulate", "--config", str(a / "r.params.toml"), "--scenario", "none",
+                "--no-figures", "--out", str(b), "--name", "r")
+    assert done.returncode == 0, done.stderr
+    assert (a / "r.csv").read_bytes() == (b / "r.csv").read_bytes()
+    # the same values (the file's tables are read in name order, so the order may differ)
+    assert tomllib.loads((a / "r.params.toml").read_text()) == \
+        tomllib.loads((b / "r.params.toml").read_text())
+
+
+def test_settle_from_moves_the_residual_window(tmp_path):
+    done = _run("simulate", "--exponent-rule", "2", "--hold", "1", "--settle-from", "15",
+                "--no-figures", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    assert "residuals for t ≥ 15 s" in done.stdout
+    data = pd.read_csv(tmp_path / "run.csv")
+    t, theta = data["t [s]"].to_numpy(), data["theta [rad]"].to_numpy()
+    want = np.degrees(np.max(np.abs(theta[t >= 15.0 - 1e-9])))
+    got = float(re.search(r"θres\s+([\d.]+) deg", done.stdout).group(1))
+    assert got == pytest.approx(want, abs=5e-5)
+    default = _run("simulate", "--exponent-rule", "2", "--hold", "1", "--no-figures",
+                   "--out", str(tmp_path / "d"))
+    ten = float(re.search(r"θres\s+([\d.]+) deg", default.stdout).group(1))
+    assert ten == pytest.approx(np.degrees(np.max(np.abs(theta[t >= 10.0 - 1e-9]))),
+                                abs=5e-5)
+    assert ten > got
+    _refused(_run("simulate", "--settle-from", "25", "--out", str(tmp_path)),
+             "settle_from = 25 s is not within the run")
+
+
+def _readme_blocks(lang: str) -> list[str]:
+    text = README.read_text()
+    return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
+
+
+def _readme_commands() -> list[str]:
+    cmds = []
+    for block in _readme_blocks("sh"):
+        joined = block.replace("\\\n", " ")
+        for line in joined.splitlines():
+            line = line.split(" #")[0].strip()
+            if line.startswith("target/release/crane-dobc-fmu "):
+                cmds.append(line)
+    return cmds
+
+
+def test_readme_has_binary_examples():
+    cmds = _readme_commands()
+    assert len(cmds) >= 5, cmds
+    assert any(" simulate " in c for c in cmds) and any(" sweep " in c for c in cmds)
+
+
+def test_readme_examples_run_as_written(tmp_path):
+    """In order, in one folder (a later example reads an earlier one's output), from the
+    repository root as the README says: the binary path relative to it."""
+    for block in _readme_blocks("toml"):
+        m = re.match(r"# (\S+\.toml)", block.splitlines()[0])
+        if m:
+            (tmp_path / m.group(1)).write_text(block)
+    (tmp_path / "target" / "release").mkdir(parents=True)
+    (tmp_path / "target" / "release" / "crane-dobc-fmu").symlink_to(_binary())
+    for cmd in _readme_commands():
+        done = subprocess.run(shlex.split(cmd), capture_output=True, text=True, timeout=600,
+                              cwd=tmp_path)
+        assert done.returncode == 0, f"{cmd}\n{done.stdout}\n{done.stderr}"
+        assert "wrote" in done.stdout, cmd
+
+
+def test_readme_cargo_test_commands_name_existing_targets():
+    text = README.read_text()
+    cmds = re.findall(r"`((?:\w+=\S+ )?cargo test[^`]*)`", text)
+    assert cmds, "no cargo test command in the README"
+    for cmd in cmds:
+        argv = shlex.split(cmd)
+        packages = [argv[i + 1] for i, a in enumerate(argv) if a == "-p"]
+        tests = [argv[i + 1] for i, a in enumerate(argv) if a == "--test"]
+        for t in tests:
+            assert packages, f"`{cmd}`: --test {t} needs -p (the root package has no {t})"
+            for p in packages:
+                manifest = next(m for m in (REPO_ROOT / "crates").glob("*/Cargo.toml")
+                                if f'name = "{p}"' in m.read_text())
+                assert (manifest.parent / "tests" / f"{t}.rs").is_file(), (cmd, p, t)
