@@ -86,6 +86,8 @@ where
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 20))
         .margin(12)
+        // room for the last x tick label ("20") to the right of the plot area
+        .margin_right(36)
         .x_label_area_size(42)
         .y_label_area_size(80)
         .build_cartesian_2d(t_range, padded(lo, hi))
@@ -94,6 +96,8 @@ where
         .configure_mesh()
         .x_desc("t (s)")
         .y_desc(y_desc)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(RGBColor(235, 235, 235))
@@ -102,7 +106,7 @@ where
     for (label, color, pts) in curves {
         let c = *color;
         chart
-            .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+            .draw_series(segments(pts, c.stroke_width(2)))
             .map_err(|e| anyhow!("plot: {e}"))?
             .label(label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3)));
@@ -116,6 +120,27 @@ where
         .draw()
         .map_err(|e| anyhow!("plot: {e}"))?;
     Ok(())
+}
+
+/// A tick label: the shortest decimal of the tick rounded to 1e-9 of its magnitude, so ticks
+/// read `20`, `0.05`, `-0.1` and never `-0.0` or `0.30000000000000004`.
+pub fn tick(v: f64) -> String {
+    if v.abs() < 1e-12 {
+        return "0".to_owned();
+    }
+    let scale = 10f64.powi(9 - v.abs().log10().floor() as i32);
+    format!("{}", (v * scale).round() / scale + 0.0)
+}
+
+/// A thick polyline as separate two-point segments. Plotters draws a thick polyline with
+/// mitred joins that are not clipped, so a near-vertical step (the error at a disturbance
+/// jump) used to shoot a spike through the x axis; segments have no joins.
+pub fn segments(
+    pts: &[(f64, f64)],
+    style: ShapeStyle,
+) -> impl Iterator<Item = PathElement<(f64, f64)>> + '_ {
+    pts.windows(2)
+        .map(move |w| PathElement::new(vec![w[0], w[1]], style))
 }
 
 fn t_range(series: &[Series<'_>]) -> Range<f64> {
