@@ -205,3 +205,42 @@ def test_readme_cargo_test_commands_name_existing_targets():
                 manifest = next(m for m in (REPO_ROOT / "crates").glob("*/Cargo.toml")
                                 if f'name = "{p}"' in m.read_text())
                 assert (manifest.parent / "tests" / f"{t}.rs").is_file(), (cmd, p, t)
+
+
+def test_a_2d_grid_sweep_draws_a_heatmap_per_metric_and_counts_the_limits(tmp_path):
+    done = _run("sweep", "--exponent-rule", "2", "--hold", "1", "--grid", "plant.m=8:20:4",
+                "--grid", "l=1:4:4", "--e-max", "0.04", "--quiet", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    names = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert names == sorted(f"heatmap_{m}.png" for m in
+                           ("tr", "tr_strict", "theta_max_deg", "theta_res_deg", "e_max",
+                            "F_max", "phi_err_max"))
+    runs = pd.read_csv(tmp_path / "runs.csv")
+    summary = (tmp_path / "summary.txt").read_text()
+    theta_ok = int((runs["theta_res_deg"] <= 0.5).sum())
+    e_ok = int((runs["e_max"] <= 0.04).sum())
+    both = int(((runs["theta_res_deg"] <= 0.5) & (runs["e_max"] <= 0.04)).sum())
+    assert 0 < e_ok < len(runs)  # the contour separates cells
+    assert (f"limits: θres ≤ 0.5° in {theta_ok} of 16 ok runs, emax ≤ 0.04 m in {e_ok}, "
+            f"both in {both}") in summary
+    # the worst run per metric names the run and the options that rerun it
+    worst = runs.loc[runs["F_max"].idxmax()]
+    worst_section = summary.split("worst run per metric")[1]
+    line = next(ln for ln in worst_section.splitlines() if ln.strip().startswith("Fmax"))
+    assert f"run {int(worst['run'])}: --set plant.m={worst['plant.m']:g} --set l={worst['l']:g}" \
+        in line
+    # tr and φ̃max are in the percentile table
+    assert "tr (x ≥ pd − 2 cm) (s)" in summary and "φ̃max (1/s²)" in summary
+
+
+def test_a_monte_carlo_sweep_draws_histograms_and_scatters(tmp_path):
+    done = _run("sweep", "--exponent-rule", "2", "--random", "m=10..14", "--random",
+                "l=1..3", "--samples", "12", "--grid", "h=0.001,0.5", "--quiet",
+                "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(
+        f"hist_{m}.png" for m in ("tr", "tr_strict", "theta_max_deg", "theta_res_deg",
+                                   "e_max", "F_max", "phi_err_max"))
+    summary = (tmp_path / "summary.txt").read_text()
+    assert "24 runs: 12 ok, 12 failed" in summary
+    assert "12 × controller fmi2DoStep failed, e.g. run 12 (--h 0.5 --set m=" in summary

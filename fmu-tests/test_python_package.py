@@ -168,6 +168,26 @@ def test_sweep_on_local_threads_equals_cli(tmp_path):
                                  seed=7, exponent_rule=2, hold=1), cli)
 
 
+def test_report_is_the_cli_summary_and_figures(tmp_path):
+    ours = crane_dobc.sweep(grid=SWEEP_GRID, random=SWEEP_RANDOM, samples=SAMPLES, seed=7,
+                            exponent_rule=2, hold=1)
+    text = crane_dobc.report(ours, tmp_path / "py")
+    out = tmp_path / "cli_sweep"
+    done = _cli("sweep", *SWEEP_CLI, "--samples", str(SAMPLES), "--seed", "7",
+                "--exponent-rule", "2", "--hold", "1", *_fmu_args(), "--quiet",
+                "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    cli = (out / "summary.txt").read_text().splitlines()
+    # the first line of the CLI's carries its wall time
+    assert cli[0].startswith(text.splitlines()[0] + "; wall time")
+    assert text.splitlines()[1:] == cli[1:]
+    assert (tmp_path / "py" / "summary.txt").read_text() == text
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert pngs and pngs == sorted(p.name for p in (tmp_path / "py").glob("*.png"))
+    for name in pngs:
+        assert (out / name).read_bytes() == (tmp_path / "py" / name).read_bytes(), name
+
+
 @pytest.fixture(scope="module")
 def dask_client():
     distributed = pytest.importorskip("distributed")

@@ -11,6 +11,7 @@ pub mod fmu;
 pub mod output;
 pub mod paper;
 pub mod plot;
+pub mod report;
 pub mod spec;
 pub mod sweep;
 

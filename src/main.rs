@@ -13,6 +13,7 @@ use crane_dobc_fmu::fmu::Value;
 use crane_dobc_fmu::output::{CsvWriter, create_dir, params_toml};
 use crane_dobc_fmu::paper::{self, TABLE_HOLD};
 use crane_dobc_fmu::plot::{self, Series};
+use crane_dobc_fmu::report::{self, Limits, Table};
 use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which};
 use crane_dobc_fmu::sweep::{self, Sweep};
 use crane_dobc_fmu::{capture, controller_fmu, plant_fmu};
@@ -185,9 +186,19 @@ struct SweepArgs {
     /// Worker threads [default: one per core]
     #[arg(long, short = 'j')]
     jobs: Option<usize>,
-    /// Output folder (runs.csv, summary.txt)
+    /// Output folder (runs.csv, summary.txt, figures)
     #[arg(long, default_value = "out/sweep")]
     out: PathBuf,
+    /// Limit on θres (deg) drawn on the figures and counted in the summary (the paper's G1
+    /// run with the published rule has 0.38°)
+    #[arg(long, default_value_t = 0.5, value_name = "DEG")]
+    theta_res_max: f64,
+    /// Limit on emax (m) drawn on the figures and counted in the summary (G1: 0.036 m)
+    #[arg(long, default_value_t = 0.05, value_name = "M")]
+    e_max: f64,
+    /// Write only runs.csv and summary.txt (no PNG figures)
+    #[arg(long)]
+    no_figures: bool,
     /// No progress bar
     #[arg(long, short = 'q')]
     quiet: bool,
@@ -425,11 +436,29 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
     let runs = a.out.join("runs.csv");
     std::fs::write(&runs, sweep::runs_csv(&sweep.params, &results))
         .with_context(|| format!("cannot write {}", runs.display()))?;
-    let summary = sweep::summary(&results, wall, threads);
+    let table = Table::of(&sweep.params, &results);
+    let limits = Limits {
+        theta_res_max: a.theta_res_max,
+        e_max: a.e_max,
+    };
+    let summary = report::summary(&table, &limits, Some((wall.as_secs_f64(), threads)));
     let path = a.out.join("summary.txt");
     std::fs::write(&path, &summary).with_context(|| format!("cannot write {}", path.display()))?;
     say!("{summary}");
     say!("wrote {} and {}", runs.display(), path.display());
+    if !a.no_figures {
+        let files = report::figures(&a.out, &table, &limits)?;
+        say!(
+            "wrote {} figures into {} ({})",
+            files.len(),
+            a.out.display(),
+            files
+                .iter()
+                .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     if results.iter().all(|r| r.result.is_err()) {
         bail!(
             "all {} runs of the sweep failed (see {})",

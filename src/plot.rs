@@ -18,7 +18,7 @@ pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 static FONT: OnceLock<Result<(), String>> = OnceLock::new();
 
 /// Registers the font once per process; the error says which package provides it.
-fn ensure_font() -> Result<()> {
+pub fn ensure_font() -> Result<()> {
     FONT.get_or_init(|| {
         let bytes = std::fs::read(FONT_PATH).map_err(|e| {
             format!(

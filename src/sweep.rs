@@ -14,9 +14,6 @@ use crate::fmu::VarType;
 use crate::output::exact;
 use crate::spec::{RunSpec, Setting, Which, parse_name, qualified};
 
-/// Reads one metric of a finished run, for the summary table.
-type MetricOf = fn(&Outcome) -> f64;
-
 /// How an axis takes its values.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Axis {
@@ -416,77 +413,12 @@ pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     }
 }
 
-/// The summary: counts, throughput, percentiles of θres, emax, Fmax and the failures grouped
-/// by the call that failed, each with its first reason.
-pub fn summary(results: &[RunResult], wall: Duration, threads: usize) -> String {
-    let ok: Vec<&Outcome> = results
-        .iter()
-        .filter_map(|r| r.result.as_ref().ok())
-        .collect();
-    let failed: Vec<&RunResult> = results.iter().filter(|r| r.result.is_err()).collect();
-    let secs = wall.as_secs_f64();
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "{} runs: {} ok, {} failed; wall time {:.3} s on {} threads: throughput {:.1} runs/s",
-        results.len(),
-        ok.len(),
-        failed.len(),
-        secs,
-        threads,
-        results.len() as f64 / secs.max(1e-12)
-    );
-    let never = ok.iter().filter(|o| o.metrics.rise_time.is_none()).count();
-    if never > 0 {
-        let _ = writeln!(out, "{never} successful runs never came within 2 cm of p_d");
+/// What failed, for grouping failures: `controller fmi2DoStep`, `setup`.
+pub fn failure_cause(e: &RunError) -> String {
+    match e.side {
+        Some(s) => format!("{s} {}", e.call),
+        None => e.call.clone(),
     }
-    if !ok.is_empty() {
-        let ps = [0.0, 5.0, 25.0, 50.0, 75.0, 95.0, 100.0];
-        let _ = write!(out, "\n{:<16}", "metric");
-        for p in ps {
-            let label = match p {
-                0.0 => "min".to_owned(),
-                100.0 => "max".to_owned(),
-                _ => format!("p{p}"),
-            };
-            let _ = write!(out, "{label:>12}");
-        }
-        out.push('\n');
-        let metrics: [(&str, MetricOf); 4] = [
-            ("θres (deg)", |o| o.metrics.theta_residual_deg),
-            ("emax (m)", |o| o.metrics.position_error_max),
-            ("Fmax (N)", |o| o.metrics.force_max),
-            ("θmax (deg)", |o| o.metrics.theta_max_deg),
-        ];
-        for (name, f) in metrics {
-            let mut v: Vec<f64> = ok.iter().map(|o| f(o)).collect();
-            v.sort_by(f64::total_cmp);
-            let _ = write!(out, "{name:<16}");
-            for p in ps {
-                let _ = write!(out, "{:>12.5}", percentile(&v, p));
-            }
-            out.push('\n');
-        }
-    }
-    if !failed.is_empty() {
-        let _ = writeln!(out, "\nfailed runs by cause:");
-        let mut groups: Vec<(String, usize, String)> = Vec::new();
-        for r in &failed {
-            let Err(e) = &r.result else { continue };
-            let key = match e.side {
-                Some(s) => format!("{s} {}", e.call),
-                None => e.call.clone(),
-            };
-            match groups.iter_mut().find(|g| g.0 == key) {
-                Some(g) => g.1 += 1,
-                None => groups.push((key, 1, format!("run {}: {}", r.index, e.reason()))),
-            }
-        }
-        for (key, count, example) in groups {
-            let _ = writeln!(out, "  {count} × {key} failed, e.g. {example}");
-        }
-    }
-    out
 }
 
 #[cfg(test)]

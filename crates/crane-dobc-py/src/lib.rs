@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 
 use crane_dobc_fmu::cosim::{Master, Row};
 use crane_dobc_fmu::fmu::Value;
+use crane_dobc_fmu::report::{Limits, Table, TableAxis};
 use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting};
 use crane_dobc_fmu::sweep::{self, METRIC_COLUMNS, Sweep};
 use crane_dobc_fmu::{capture, output};
@@ -215,7 +216,7 @@ fn plan(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<(Vec<String>, V
 }
 
 /// Runs the sweep's runs `indices` one after the other on this thread with the GIL released;
-/// returns one tuple per run: (run, status, the seven metrics, reason). A failed run is a row
+/// returns one tuple per run: (run, status, the seven metrics, reason, cause). A failed run is a row
 /// with status "failed" and the FMU's reason, never an exception.
 #[pyfunction]
 fn run_chunk<'py>(
@@ -238,14 +239,81 @@ fn run_chunk<'py>(
     });
     let rows = PyList::empty(py);
     for r in results {
-        let (status, metrics, reason) = match &r.result {
-            Ok(o) => ("ok", sweep::metric_values(o), None),
-            Err(e) => ("failed", [None; 7], Some(sweep::table_reason(e))),
+        let (status, metrics, reason, cause) = match &r.result {
+            Ok(o) => ("ok", sweep::metric_values(o), None, None),
+            Err(e) => (
+                "failed",
+                [None; 7],
+                Some(sweep::table_reason(e)),
+                Some(sweep::failure_cause(e)),
+            ),
         };
-        let row = (r.index, status, metrics.to_vec(), reason);
+        let row = (r.index, status, metrics.to_vec(), reason, cause);
         rows.append(row)?;
     }
     Ok(rows)
+}
+
+/// One swept axis for `report`: (name, is a grid axis, value per run).
+type AxisIn = (String, bool, Vec<f64>);
+
+/// The summary text and figures of a sweep table (the CLI's `summary.txt` and PNGs, same
+/// code): returns (summary, files written).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (out, run, axes, metrics, failure, theta_res_max, e_max, figures))]
+fn report(
+    py: Python<'_>,
+    out: Option<String>,
+    run: Vec<usize>,
+    axes: Vec<AxisIn>,
+    metrics: Vec<Vec<Option<f64>>>,
+    failure: Vec<Option<(String, String)>>,
+    theta_res_max: f64,
+    e_max: f64,
+    figures: bool,
+) -> PyResult<(String, Vec<String>)> {
+    let n = run.len();
+    if metrics.len() != METRIC_COLUMNS.len()
+        || metrics.iter().any(|c| c.len() != n)
+        || failure.len() != n
+        || axes.iter().any(|a| a.2.len() != n)
+    {
+        return Err(PyValueError::new_err(
+            "report: every column must have one value per run",
+        ));
+    }
+    let table = Table {
+        run,
+        axes: axes
+            .into_iter()
+            .map(|(name, grid, values)| TableAxis { name, grid, values })
+            .collect(),
+        metrics,
+        failure,
+    };
+    let limits = Limits {
+        theta_res_max,
+        e_max,
+    };
+    py.detach(|| {
+        let text = crane_dobc_fmu::report::summary(&table, &limits, None);
+        let mut files = Vec::new();
+        if let Some(dir) = out {
+            let dir = PathBuf::from(dir);
+            output::create_dir(&dir)?;
+            std::fs::write(dir.join("summary.txt"), &text)?;
+            files.push(dir.join("summary.txt"));
+            if figures {
+                files.extend(crane_dobc_fmu::report::figures(&dir, &table, &limits)?);
+            }
+        }
+        Ok((
+            text,
+            files.iter().map(|f| f.display().to_string()).collect(),
+        ))
+    })
+    .map_err(|e: anyhow::Error| PyRuntimeError::new_err(format!("{e:#}")))
 }
 
 /// The metric column names of the runs table.
@@ -263,6 +331,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(run_chunk, m)?)?;
     m.add_function(wrap_pyfunction!(metric_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(report, m)?)?;
     m.add_function(wrap_pyfunction!(loaded_count, m)?)?;
     Ok(())
 }

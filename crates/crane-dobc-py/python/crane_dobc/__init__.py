@@ -29,8 +29,8 @@ import pandas as _pd
 from . import _native
 from ._native import FmuError
 
-__all__ = ["FmuError", "Run", "simulate", "sweep", "default_fmus", "UNITS", "METRICS",
-           "SIMULATE_OPTIONS"]
+__all__ = ["FmuError", "Run", "simulate", "sweep", "report", "default_fmus", "UNITS",
+           "METRICS", "SIMULATE_OPTIONS"]
 
 #: Units of the signal columns (also in ``Run.signals.attrs["units"]``).
 UNITS: dict[str, str] = {
@@ -187,8 +187,8 @@ def _run_chunk(opts: dict, indices: list[int]) -> list[tuple]:
     return _native.run_chunk(opts, indices)
 
 
-def _failed_rows(indices: list[int], reason: str) -> list[tuple]:
-    return [(i, "failed", [None] * len(METRICS), reason) for i in indices]
+def _failed_rows(indices: list[int], reason: str, cause: str) -> list[tuple]:
+    return [(i, "failed", [None] * len(METRICS), reason, cause) for i in indices]
 
 
 def sweep(grid=None, random=None, samples: int = 100, seed: int = 1, client=None,
@@ -217,6 +217,7 @@ def sweep(grid=None, random=None, samples: int = 100, seed: int = 1, client=None
     if isinstance(samples, bool) or int(samples) < 1:
         raise ValueError(f"samples must be at least 1, not {samples}")
     columns, plan = _native.plan(opts)
+    grid_columns = columns[:len(opts["grid"])]
     n = len(plan)
     if client is None:
         workers = int(jobs or os.cpu_count() or 1)
@@ -228,7 +229,7 @@ def sweep(grid=None, random=None, samples: int = 100, seed: int = 1, client=None
         workers = sum(client.nthreads().values()) or 1
         chunks = _chunks(n, workers, chunk)
         rows = _run_dask(client, opts, chunks, progress)
-    return _frame(columns, plan, rows)
+    return _frame(columns, plan, rows, grid_columns)
 
 
 def _run_local(opts, chunks, workers, progress) -> list[tuple]:
@@ -256,18 +257,19 @@ def _run_dask(client, opts, chunks, progress) -> list[tuple]:
             rows.extend(f.result())
         else:
             exc = f.exception()
-            rows.extend(_failed_rows(c, f"{type(exc).__name__}: {exc}"))
+            rows.extend(_failed_rows(c, f"{type(exc).__name__}: {exc}", "Dask task"))
     for f in futures:
         f.release()
     return rows
 
 
-def _frame(columns: list[str], plan: list[list[float]], rows: list[tuple]) -> _pd.DataFrame:
+def _frame(columns: list[str], plan: list[list[float]], rows: list[tuple],
+           grid_columns: list[str]) -> _pd.DataFrame:
     by_run = {}
-    for run, status, metrics, reason in rows:
+    for run, status, metrics, reason, cause in rows:
         if run in by_run:
             raise RuntimeError(f"run {run} came back twice")
-        by_run[run] = (status, metrics, reason)
+        by_run[run] = (status, metrics, reason, cause)
     missing = [i for i in range(len(plan)) if i not in by_run]
     if missing:
         raise RuntimeError(f"runs {missing[:10]} did not come back")
@@ -281,4 +283,33 @@ def _frame(columns: list[str], plan: list[list[float]], rows: list[tuple]) -> _p
     for j, c in enumerate(METRICS):
         data[c] = m[:, j]
     data["reason"] = [by_run[i][2] or "" for i in range(len(plan))]
-    return _pd.DataFrame(data)
+    frame = _pd.DataFrame(data)
+    # what report() needs beyond the CLI's columns
+    frame.attrs["grid"] = list(grid_columns)
+    frame.attrs["random"] = [c for c in columns if c not in grid_columns]
+    frame.attrs["cause"] = {i: by_run[i][3] for i in range(len(plan)) if by_run[i][3]}
+    return frame
+
+
+def report(runs: _pd.DataFrame, out=None, *, theta_res_max: float = 0.5, e_max: float = 0.05,
+           figures: bool = True) -> str:
+    """The CLI's sweep report for a :func:`sweep` result: returns the summary text (percentiles
+    of every metric, how many runs meet the limits, the worst run per metric with the options
+    that rerun it, failures by cause) and, with ``out``, writes ``summary.txt`` and the figures
+    there: ``heatmap_<metric>.png`` for a 2-D grid (limits drawn as a contour), else
+    ``hist_<metric>.png`` (histogram and scatter against every axis). Same code as the CLI.
+    """
+    grid = list(runs.attrs.get("grid", []))
+    random = list(runs.attrs.get("random", []))
+    cause = runs.attrs.get("cause", {})
+    if not grid and not random:
+        raise ValueError("report() needs the DataFrame returned by crane_dobc.sweep (its attrs "
+                         "name the swept columns)")
+    axes = [(c, c in grid, [float(v) for v in runs[c]]) for c in grid + random]
+    metrics = [[None if (v is None or v != v) else float(v) for v in runs[m]] for m in METRICS]
+    failure = [None if st == "ok" else (cause.get(int(r), "run"), str(reason))
+               for r, st, reason in zip(runs["run"], runs["status"], runs["reason"])]
+    text, _files = _native.report(None if out is None else str(out),
+                                  [int(r) for r in runs["run"]], axes, metrics, failure,
+                                  float(theta_res_max), float(e_max), bool(figures))
+    return text

@@ -1,0 +1,648 @@
+//! Sweep results a person can read: for a 2-D grid a heatmap per metric with the user's limits
+//! drawn as a contour, for any other sweep a histogram of each metric and its scatter against
+//! each swept axis, and the summary text (percentiles, limits met, the worst run per metric with
+//! the options that rerun it, failures by cause). The CLI's `sweep` and `crane_dobc.report`
+//! build the same [`Table`] and call the same functions.
+
+use std::fmt::Write as _;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow};
+use plotters::prelude::*;
+
+use crate::plot::{ensure_font, segments, tick};
+use crate::sweep::{self, Param, RunResult, percentile};
+
+/// The user's acceptance limits, drawn on the figures and counted in the summary.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Largest acceptable θres (deg); the paper's G1 run with the published rule has 0.38°.
+    pub theta_res_max: f64,
+    /// Largest acceptable emax (m); the paper's G1 run has 3.6 cm.
+    pub e_max: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            theta_res_max: 0.5,
+            e_max: 0.05,
+        }
+    }
+}
+
+/// One swept axis of a table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TableAxis {
+    /// Column name (`plant.m`, `h`).
+    pub name: String,
+    /// A grid axis (else Monte Carlo).
+    pub grid: bool,
+    /// The value of each run.
+    pub values: Vec<f64>,
+}
+
+/// A sweep's runs as columns: what the figures and the summary read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    /// Run ids.
+    pub run: Vec<usize>,
+    /// The swept axes.
+    pub axes: Vec<TableAxis>,
+    /// One column per [`sweep::METRIC_COLUMNS`] entry: the value of each run (None: failed,
+    /// never reached, or no observer).
+    pub metrics: Vec<Vec<Option<f64>>>,
+    /// Per run: None if it succeeded, else (cause, reason).
+    pub failure: Vec<Option<(String, String)>>,
+}
+
+impl Table {
+    /// The table of a CLI sweep.
+    pub fn of(params: &[Param], results: &[RunResult]) -> Table {
+        let axes = params
+            .iter()
+            .enumerate()
+            .map(|(i, p)| TableAxis {
+                name: p.column(),
+                grid: matches!(p.axis, sweep::Axis::List(_)),
+                values: results.iter().map(|r| r.values[i]).collect(),
+            })
+            .collect();
+        let mut metrics = vec![Vec::with_capacity(results.len()); sweep::METRIC_COLUMNS.len()];
+        for r in results {
+            let v = match &r.result {
+                Ok(o) => sweep::metric_values(o),
+                Err(_) => [None; 7],
+            };
+            for (col, x) in metrics.iter_mut().zip(v) {
+                col.push(x);
+            }
+        }
+        Table {
+            run: results.iter().map(|r| r.index).collect(),
+            axes,
+            metrics,
+            failure: results
+                .iter()
+                .map(|r| {
+                    r.result
+                        .as_ref()
+                        .err()
+                        .map(|e| (sweep::failure_cause(e), sweep::table_reason(e)))
+                })
+                .collect(),
+        }
+    }
+
+    fn ok(&self, i: usize) -> bool {
+        self.failure[i].is_none()
+    }
+}
+
+/// How a metric is labelled and whether a limit applies to it.
+struct MetricInfo {
+    column: &'static str,
+    label: &'static str,
+    unit: &'static str,
+    limit: Option<f64>,
+}
+
+fn metric_info(limits: &Limits) -> [MetricInfo; 7] {
+    let m = |column, label, unit, limit| MetricInfo {
+        column,
+        label,
+        unit,
+        limit,
+    };
+    [
+        m("tr", "tr (x ≥ pd − 2 cm)", "s", None),
+        m("tr_strict", "tr (x ≥ pd)", "s", None),
+        m("theta_max_deg", "θmax", "deg", None),
+        m("theta_res_deg", "θres", "deg", Some(limits.theta_res_max)),
+        m("e_max", "emax", "m", Some(limits.e_max)),
+        m("F_max", "Fmax", "N", None),
+        m("phi_err_max", "φ̃max", "1/s²", None),
+    ]
+}
+
+/// The summary text: counts and throughput, percentiles of every metric, how many runs meet
+/// the limits, the worst run per metric with the options that rerun it, failures by cause.
+pub fn summary(table: &Table, limits: &Limits, timing: Option<(f64, usize)>) -> String {
+    let n = table.run.len();
+    let ok: Vec<usize> = (0..n).filter(|&i| table.ok(i)).collect();
+    let mut out = String::new();
+    let _ = write!(out, "{n} runs: {} ok, {} failed", ok.len(), n - ok.len());
+    match timing {
+        Some((secs, threads)) => {
+            let _ = writeln!(
+                out,
+                "; wall time {secs:.3} s on {threads} threads: throughput {:.1} runs/s",
+                n as f64 / secs.max(1e-12)
+            );
+        }
+        None => out.push('\n'),
+    }
+    let infos = metric_info(limits);
+    let never = ok
+        .iter()
+        .filter(|&&i| table.metrics[0][i].is_none())
+        .count();
+    if never > 0 {
+        let _ = writeln!(out, "{never} successful runs never came within 2 cm of p_d");
+    }
+    if !ok.is_empty() {
+        let ps = [0.0, 5.0, 25.0, 50.0, 75.0, 95.0, 100.0];
+        let _ = write!(out, "\n{:<22}", "metric");
+        for p in ps {
+            let label = match p {
+                0.0 => "min".to_owned(),
+                100.0 => "max".to_owned(),
+                _ => format!("p{p}"),
+            };
+            let _ = write!(out, "{label:>12}");
+        }
+        out.push('\n');
+        for (info, col) in infos.iter().zip(&table.metrics) {
+            let mut v: Vec<f64> = ok.iter().filter_map(|&i| col[i]).collect();
+            if v.is_empty() {
+                continue;
+            }
+            v.sort_by(f64::total_cmp);
+            let name = format!("{} ({})", info.label, info.unit);
+            let _ = write!(out, "{name:<22}");
+            for p in ps {
+                let _ = write!(out, "{:>12.5}", percentile(&v, p));
+            }
+            out.push('\n');
+        }
+        let meets = |i: usize, k: usize, lim: f64| table.metrics[k][i].is_some_and(|v| v <= lim);
+        let theta_ok = ok
+            .iter()
+            .filter(|&&i| meets(i, 3, limits.theta_res_max))
+            .count();
+        let e_ok = ok.iter().filter(|&&i| meets(i, 4, limits.e_max)).count();
+        let both = ok
+            .iter()
+            .filter(|&&i| meets(i, 3, limits.theta_res_max) && meets(i, 4, limits.e_max))
+            .count();
+        let _ = writeln!(
+            out,
+            "\nlimits: θres ≤ {}° in {theta_ok} of {} ok runs, emax ≤ {} m in {e_ok}, both in \
+             {both}",
+            limits.theta_res_max,
+            ok.len(),
+            limits.e_max
+        );
+        let _ = writeln!(
+            out,
+            "\nworst run per metric (rerun with the sweep's options and the ones shown):"
+        );
+        for (k, info) in infos.iter().enumerate() {
+            // The largest value is the worst; for rise times a run that never arrives is.
+            let worst = ok.iter().copied().max_by(|&a, &b| {
+                let key = |i: usize| table.metrics[k][i].unwrap_or(f64::INFINITY);
+                key(a).total_cmp(&key(b))
+            });
+            let Some(i) = worst else { continue };
+            if k == 6 && table.metrics[k][i].is_none() {
+                continue;
+            }
+            let value = match table.metrics[k][i] {
+                Some(v) => format!("{v:.5} {}", info.unit),
+                None => "never".to_owned(),
+            };
+            let _ = writeln!(
+                out,
+                "  {:<20} {value:<18} run {}: {}",
+                info.label,
+                table.run[i],
+                rerun_options(table, i)
+            );
+        }
+    }
+    if ok.len() < n {
+        let _ = writeln!(out, "\nfailed runs by cause:");
+        let mut groups: Vec<(String, usize, String)> = Vec::new();
+        for i in 0..n {
+            let Some((cause, reason)) = &table.failure[i] else {
+                continue;
+            };
+            match groups.iter_mut().find(|g| g.0 == *cause) {
+                Some(g) => g.1 += 1,
+                None => groups.push((
+                    cause.clone(),
+                    1,
+                    format!(
+                        "run {} ({}): {reason}",
+                        table.run[i],
+                        rerun_options(table, i)
+                    ),
+                )),
+            }
+        }
+        for (cause, count, example) in groups {
+            let _ = writeln!(out, "  {count} × {cause} failed, e.g. {example}");
+        }
+    }
+    out
+}
+
+/// The options that give run `i` its swept values: `--set m=13.2 --h 0.002`.
+pub fn rerun_options(table: &Table, i: usize) -> String {
+    table
+        .axes
+        .iter()
+        .map(|a| {
+            let v = crate::output::exact(a.values[i]);
+            match a.name.as_str() {
+                "h" => format!("--h {v}"),
+                "t_end" => format!("--t-end {v}"),
+                "settle_from" => format!("--settle-from {v}"),
+                n => format!("--set {n}={v}"),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// An axis title with the unit of the variables whose unit is known (`plant.m (kg)`).
+fn axis_title(name: &str) -> String {
+    let bare = name.rsplit('.').next().unwrap_or(name);
+    let unit = match bare {
+        "m" | "M" => "kg",
+        "l" | "p_d" | "x0" => "m",
+        "h" | "t_end" | "settle_from" => "s",
+        "x_dot0" => "m/s",
+        "theta0" => "rad",
+        "theta_dot0" => "rad/s",
+        "g" => "m/s²",
+        "F_c" | "d_ext" | "force_limit" => "N",
+        "b_x" => "N·s/m",
+        _ => "",
+    };
+    if unit.is_empty() {
+        name.to_owned()
+    } else {
+        format!("{name} ({unit})")
+    }
+}
+
+/// Writes the figures of a sweep into `dir`: `heatmap_<metric>.png` for a 2-D grid (one run per
+/// cell), else `hist_<metric>.png` with the histogram and the scatter against every axis.
+/// Returns the files written.
+pub fn figures(dir: &Path, table: &Table, limits: &Limits) -> Result<Vec<PathBuf>> {
+    ensure_font()?;
+    let mut files = Vec::new();
+    let grid: Vec<&TableAxis> = table.axes.iter().filter(|a| a.grid).collect();
+    let one_per_cell = grid.len() == 2 && table.axes.len() == 2;
+    for (k, info) in metric_info(limits).iter().enumerate() {
+        let col = &table.metrics[k];
+        if col.iter().all(Option::is_none) {
+            continue;
+        }
+        if one_per_cell {
+            let path = dir.join(format!("heatmap_{}.png", info.column));
+            heatmap(&path, grid[0], grid[1], col, info)?;
+            files.push(path);
+        } else {
+            let path = dir.join(format!("hist_{}.png", info.column));
+            distribution(&path, table, col, info)?;
+            files.push(path);
+        }
+    }
+    Ok(files)
+}
+
+fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow!("plot: {e}")
+}
+
+/// Sorted distinct values of an axis and the cell edges around them (midpoints).
+fn cells(values: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let mut u: Vec<f64> = values.to_vec();
+    u.sort_by(f64::total_cmp);
+    u.dedup();
+    let mut edges = Vec::with_capacity(u.len() + 1);
+    if u.len() == 1 {
+        let w = (u[0].abs() * 0.1).max(0.5);
+        return (u.clone(), vec![u[0] - w, u[0] + w]);
+    }
+    edges.push(u[0] - (u[1] - u[0]) / 2.0);
+    for w in u.windows(2) {
+        edges.push((w[0] + w[1]) / 2.0);
+    }
+    let n = u.len();
+    edges.push(u[n - 1] + (u[n - 1] - u[n - 2]) / 2.0);
+    (u, edges)
+}
+
+/// Viridis, by its anchors every quarter.
+fn colormap(f: f64) -> RGBColor {
+    const A: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let f = if f.is_finite() {
+        f.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = f * 4.0;
+    let i = (x.floor() as usize).min(3);
+    let t = x - i as f64;
+    let lerp = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
+    RGBColor(
+        lerp(A[i].0, A[i + 1].0),
+        lerp(A[i].1, A[i + 1].1),
+        lerp(A[i].2, A[i + 1].2),
+    )
+}
+
+fn value_range(col: &[Option<f64>]) -> Range<f64> {
+    let (lo, hi) = col
+        .iter()
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if !(lo.is_finite() && hi.is_finite()) {
+        return 0.0..1.0;
+    }
+    if hi - lo < 1e-12 * lo.abs().max(hi.abs()).max(1e-300) {
+        let w = lo.abs().max(1e-3) * 0.05;
+        return lo - w..hi + w;
+    }
+    lo..hi
+}
+
+fn heatmap(
+    path: &Path,
+    xa: &TableAxis,
+    ya: &TableAxis,
+    col: &[Option<f64>],
+    info: &MetricInfo,
+) -> Result<()> {
+    let (xs, xe) = cells(&xa.values);
+    let (ys, ye) = cells(&ya.values);
+    let at = |u: &[f64], v: f64| u.iter().position(|&w| w == v).unwrap_or(0);
+    // value of each cell, [iy][ix]
+    let mut grid = vec![vec![None; xs.len()]; ys.len()];
+    for (r, v) in col.iter().enumerate() {
+        grid[at(&ys, ya.values[r])][at(&xs, xa.values[r])] = *v;
+    }
+    let range = value_range(col);
+    let frac = |v: f64| (v - range.start) / (range.end - range.start);
+    let root = BitMapBackend::new(path, (1000, 760)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_err)?;
+    let (top, body) = root.split_vertically(70);
+    let title = format!(
+        "{} ({}) over {} × {}",
+        info.label, info.unit, xa.name, ya.name
+    );
+    top.draw_text(&title, &("sans-serif", 24).into_text_style(&top), (20, 10))
+        .map_err(plot_err)?;
+    let note = match info.limit {
+        Some(l) => format!(
+            "black line: border of the cells with {} ≤ {l} {} (the limit); grey: failed run",
+            info.label, info.unit
+        ),
+        None => "grey: failed run or no value".to_owned(),
+    };
+    top.draw_text(&note, &("sans-serif", 16).into_text_style(&top), (20, 42))
+        .map_err(plot_err)?;
+    let (left, right) = body.split_horizontally(840);
+    let mut chart = ChartBuilder::on(&left)
+        .margin(14)
+        .margin_right(30)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(axis_title(&xa.name))
+        .y_desc(axis_title(&ya.name))
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .draw()
+        .map_err(plot_err)?;
+    let mut rects = Vec::new();
+    for (iy, row) in grid.iter().enumerate() {
+        for (ix, v) in row.iter().enumerate() {
+            let color = match v {
+                Some(v) => colormap(frac(*v)),
+                None => RGBColor(190, 190, 190),
+            };
+            rects.push(Rectangle::new(
+                [(xe[ix], ye[iy]), (xe[ix + 1], ye[iy + 1])],
+                color.filled(),
+            ));
+        }
+    }
+    chart.draw_series(rects).map_err(plot_err)?;
+    if let Some(limit) = info.limit {
+        // The contour of the limit on the grid: every cell edge between a cell that meets it
+        // and one that does not.
+        let meets = |iy: usize, ix: usize| grid[iy][ix].is_some_and(|v| v <= limit);
+        let mut lines: Vec<[(f64, f64); 2]> = Vec::new();
+        for iy in 0..ys.len() {
+            for ix in 0..xs.len() {
+                if ix + 1 < xs.len() && meets(iy, ix) != meets(iy, ix + 1) {
+                    lines.push([(xe[ix + 1], ye[iy]), (xe[ix + 1], ye[iy + 1])]);
+                }
+                if iy + 1 < ys.len() && meets(iy, ix) != meets(iy + 1, ix) {
+                    lines.push([(xe[ix], ye[iy + 1]), (xe[ix + 1], ye[iy + 1])]);
+                }
+            }
+        }
+        for l in lines {
+            chart
+                .draw_series(segments(&l, BLACK.stroke_width(3)))
+                .map_err(plot_err)?;
+        }
+    }
+    // The colour bar.
+    let mut bar = ChartBuilder::on(&right)
+        .margin(14)
+        .margin_top(24)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, range.clone())
+        .map_err(plot_err)?;
+    bar.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(format!("{} ({})", info.label, info.unit))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .draw()
+        .map_err(plot_err)?;
+    let steps = 100;
+    let span = range.end - range.start;
+    bar.draw_series((0..steps).map(|i| {
+        let a = range.start + span * i as f64 / steps as f64;
+        let b = range.start + span * (i + 1) as f64 / steps as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], colormap(frac(a)).filled())
+    }))
+    .map_err(plot_err)?;
+    if let Some(limit) = info.limit
+        && range.contains(&limit)
+    {
+        bar.draw_series(segments(
+            &[(0.0, limit), (1.0, limit)],
+            BLACK.stroke_width(3),
+        ))
+        .map_err(plot_err)?;
+    }
+    root.present()
+        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
+    Ok(())
+}
+
+/// A histogram of the metric and its scatter against every swept axis, in one figure.
+fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricInfo) -> Result<()> {
+    let panels = 1 + table.axes.len();
+    let cols = panels.min(2);
+    let rows = panels.div_ceil(cols);
+    let root =
+        BitMapBackend::new(path, (560 * cols as u32, 60 + 420 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_err)?;
+    let (top, body) = root.split_vertically(60);
+    let failed = (0..table.run.len()).filter(|&i| !table.ok(i)).count();
+    let mut title = format!(
+        "{} ({}) over {} runs",
+        info.label,
+        info.unit,
+        col.iter().flatten().count()
+    );
+    if failed > 0 {
+        let _ = write!(title, " ({failed} failed runs not shown)");
+    }
+    if let Some(l) = info.limit {
+        let _ = write!(title, "; red line: limit {l} {}", info.unit);
+    }
+    top.draw_text(&title, &("sans-serif", 22).into_text_style(&top), (20, 16))
+        .map_err(plot_err)?;
+    let areas = body.split_evenly((rows, cols));
+    let range = value_range(col);
+    let values: Vec<f64> = col.iter().flatten().copied().collect();
+    let limit_color = RGBColor(214, 39, 40);
+    // Histogram, 20 bins over the range.
+    let bins = 20usize;
+    let width = (range.end - range.start) / bins as f64;
+    let mut counts = vec![0usize; bins];
+    for v in &values {
+        let b = (((v - range.start) / width).floor() as usize).min(bins - 1);
+        counts[b] += 1;
+    }
+    let top_count = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let x_range = {
+        let mut r = range.clone();
+        if let Some(l) = info.limit {
+            r = r.start.min(l)..r.end.max(l);
+        }
+        let pad = 0.04 * (r.end - r.start);
+        r.start - pad..r.end + pad
+    };
+    let mut hist = ChartBuilder::on(&areas[0])
+        .caption("histogram", ("sans-serif", 17))
+        .margin(12)
+        .margin_right(30)
+        .x_label_area_size(46)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x_range.clone(), 0.0..top_count * 1.08)
+        .map_err(plot_err)?;
+    hist.configure_mesh()
+        .x_desc(format!("{} ({})", info.label, info.unit))
+        .y_desc("runs")
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(plot_err)?;
+    hist.draw_series(counts.iter().enumerate().map(|(b, &c)| {
+        let a = range.start + width * b as f64;
+        Rectangle::new(
+            [(a, 0.0), (a + width, c as f64)],
+            RGBColor(31, 119, 180).filled(),
+        )
+    }))
+    .map_err(plot_err)?;
+    if let Some(l) = info.limit {
+        hist.draw_series(segments(
+            &[(l, 0.0), (l, top_count * 1.08)],
+            limit_color.stroke_width(2),
+        ))
+        .map_err(plot_err)?;
+    }
+    for (a, area) in table.axes.iter().zip(areas.iter().skip(1)) {
+        let (lo, hi) = a
+            .values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        let pad = ((hi - lo) * 0.04).max(1e-9 * hi.abs().max(1.0));
+        let y_range = {
+            let mut r = range.clone();
+            if let Some(l) = info.limit {
+                r = r.start.min(l)..r.end.max(l);
+            }
+            let p = 0.05 * (r.end - r.start);
+            r.start - p..r.end + p
+        };
+        let mut sc = ChartBuilder::on(area)
+            .caption(
+                format!(
+                    "against {} ({})",
+                    a.name,
+                    if a.grid { "grid" } else { "random" }
+                ),
+                ("sans-serif", 17),
+            )
+            .margin(12)
+            .margin_right(30)
+            .x_label_area_size(46)
+            .y_label_area_size(70)
+            .build_cartesian_2d(lo - pad..hi + pad, y_range)
+            .map_err(plot_err)?;
+        sc.configure_mesh()
+            .x_desc(axis_title(&a.name))
+            .y_desc(format!("{} ({})", info.label, info.unit))
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 15))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(plot_err)?;
+        sc.draw_series(
+            col.iter()
+                .zip(&a.values)
+                .filter_map(|(v, x)| v.map(|v| Circle::new((*x, v), 3, COLORS_DOT.filled()))),
+        )
+        .map_err(plot_err)?;
+        if let Some(l) = info.limit {
+            sc.draw_series(segments(
+                &[(lo - pad, l), (hi + pad, l)],
+                limit_color.stroke_width(2),
+            ))
+            .map_err(plot_err)?;
+        }
+    }
+    root.present()
+        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
+    Ok(())
+}
+
+const COLORS_DOT: RGBColor = RGBColor(31, 119, 180);
