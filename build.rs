@@ -78,6 +78,33 @@ const SSP_CONTROLLER_PARAMETERS: &[(&str, &str)] =
 const SSP_PLANT_PARAMETERS: &[(&str, &str)] =
     &[("disturbance", "1"), ("m", "12"), ("disturbance_hold", "1")];
 
+/// The other paper scenarios as standalone parameter sets, written next to the SSP as
+/// `target/fmu/<SSP_NAME>_<set>_<component>.ssv` (G1's too), with the same published rule and
+/// held disturbance: FMPy's `simulate_ssp` ignores the SSD's bindings, so a caller passes one
+/// of these as its `parameter_set` (README, "Using the FMUs elsewhere").
+type ParameterSet = (
+    &'static str,
+    &'static [(&'static str, &'static str)],
+    &'static [(&'static str, &'static str)],
+);
+const SSV_SETS: &[ParameterSet] = &[
+    (
+        SSP_PARAMETER_SET,
+        SSP_CONTROLLER_PARAMETERS,
+        SSP_PLANT_PARAMETERS,
+    ),
+    (
+        "G2_1",
+        &[("exponent_rule", "2"), ("m", "16"), ("p_d", "10")],
+        &[("disturbance", "2"), ("m", "16"), ("disturbance_hold", "1")],
+    ),
+    (
+        "G2_2",
+        &[("exponent_rule", "2"), ("m", "16"), ("p_d", "10")],
+        &[("disturbance", "3"), ("m", "16"), ("disturbance_hold", "1")],
+    ),
+];
+
 /// Generates SystemStructure.ssd and the .ssv parameter sets from the checked model
 /// descriptions and packs them with the FMUs just written.
 fn pack_ssp(root: &Path, fmu_dir: &Path) -> Result<(), String> {
@@ -124,7 +151,35 @@ fn pack_ssp(root: &Path, fmu_dir: &Path) -> Result<(), String> {
         &system,
         &[("CraneController", &ctrl_fmu), ("CranePlant", &plant_fmu)],
     )
-    .map_err(|e| e.to_string())
+    .map_err(|e| e.to_string())?;
+    // The standalone parameter sets, generated (and checked against the model descriptions)
+    // by the same code as the SSP's own.
+    for &(set, ctrl_params, plant_params) in SSV_SETS {
+        let components = [
+            fmi_md::ssp::Component {
+                name: "controller",
+                md: &ctrl,
+                parameters: ctrl_params,
+            },
+            fmi_md::ssp::Component {
+                name: "plant",
+                md: &plant,
+                parameters: plant_params,
+            },
+        ];
+        let sys = fmi_md::ssp::System {
+            parameter_set: set,
+            components: &components,
+            ..system
+        };
+        let generated = fmi_md::ssp::generate(&sys).map_err(|e| e.to_string())?;
+        for (path, text) in &generated.ssv {
+            let file = path.rsplit('/').next().unwrap_or(path);
+            let dest = fmu_dir.join(format!("{SSP_NAME}_{file}"));
+            std::fs::write(&dest, text).map_err(|e| format!("{}: {e}", dest.display()))?;
+        }
+    }
+    Ok(())
 }
 
 fn env(name: &str) -> Result<String, String> {
