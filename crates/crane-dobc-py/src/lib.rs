@@ -119,7 +119,8 @@ fn memory_budget() -> Option<u64> {
 
 /// One closed-loop run: returns a dict with `metrics` (runs.csv names), `signals` (raw
 /// little-endian doubles, `columns` × rows, row-major), `columns`, `units`, `params`
-/// (resolved values), `steps` and `target`.
+/// (resolved values), `steps`, `target` and `loop_seconds` (the time of the co-simulation
+/// loop itself, for the benchmark).
 #[pyfunction]
 fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
     let (c, p) = fmus(options)?;
@@ -146,7 +147,8 @@ fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Boun
             budget as f64 / 5e8
         )));
     }
-    let (outcome, data) = py.detach(|| {
+    let (outcome, data, loop_s) = py.detach(|| {
+        let start = std::time::Instant::now();
         let mut data: Vec<f64> = Vec::with_capacity(if keep {
             (n as usize + 1) * Row::COLUMNS.len()
         } else {
@@ -157,7 +159,7 @@ fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Boun
                 data.extend_from_slice(&row.values());
             }
         });
-        (r, data)
+        (r, data, start.elapsed().as_secs_f64())
     });
     let outcome = outcome.map_err(|e| FmuError::new_err(format!("the run failed: {e}")))?;
     let out = PyDict::new(py);
@@ -166,8 +168,14 @@ fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Boun
         metrics.set_item(*name, v)?;
     }
     out.set_item("metrics", metrics)?;
-    let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
-    out.set_item("signals", PyBytes::new(py, &bytes))?;
+    // The doubles as native-endian bytes (little-endian on every platform the wheel is built
+    // for), copied once into the bytes object numpy reads without a further copy.
+    #[cfg(not(target_endian = "little"))]
+    compile_error!("the signals buffer is read as little-endian doubles");
+    // SAFETY: any f64 slice is a valid byte slice of 8 × its length, aligned for u8.
+    let bytes: &[u8] =
+        unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), data.len() * 8) };
+    out.set_item("signals", PyBytes::new(py, bytes))?;
     out.set_item("columns", Row::COLUMNS.to_vec())?;
     out.set_item("units", Row::UNITS.to_vec())?;
     let params = PyDict::new(py);
@@ -188,6 +196,7 @@ fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Boun
     out.set_item("params_toml", output::params_toml(&cfg))?;
     out.set_item("steps", outcome.steps)?;
     out.set_item("target", outcome.target)?;
+    out.set_item("loop_seconds", loop_s)?;
     Ok(out)
 }
 

@@ -113,6 +113,8 @@ class Run:
     steps: int
     target: float
     params_toml: str = field(repr=False, default="")
+    #: time of the native co-simulation loop alone (s), without the Python layer
+    loop_seconds: float = field(repr=False, default=0.0)
 
     def write_params(self, path) -> Path:
         """Writes the resolved parameters as a scenario file (``--config`` of the CLI)."""
@@ -143,10 +145,12 @@ def simulate(scenario: str | None = "G1", law: int | None = None,
     if signals:
         cols = list(r["columns"])
         data = np.frombuffer(r["signals"], dtype="<f8").reshape(-1, len(cols))
-        frame = _pd.DataFrame(data, columns=cols)
+        # no copy: one float64 block over the bytes the native layer filled
+        frame = _pd.DataFrame(data, columns=cols, copy=False)
         frame.attrs["units"] = dict(zip(cols, r["units"]))
     return Run(metrics=dict(r["metrics"]), signals=frame, params=dict(r["params"]),
-               steps=int(r["steps"]), target=float(r["target"]), params_toml=r["params_toml"])
+               steps=int(r["steps"]), target=float(r["target"]), params_toml=r["params_toml"],
+               loop_seconds=float(r["loop_seconds"]))
 
 
 def _axis_text(name: str, values: Any, kind: str) -> str:
