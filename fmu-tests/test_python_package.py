@@ -105,7 +105,22 @@ def test_simulate_equals_cli_bit_for_bit(tmp_path):
     assert f"θres                {run.metrics['theta_res_deg']:.4f} deg" in done.stdout
     assert f"φ̃max                {run.metrics['phi_err_max']:.5f} 1/s²" in done.stdout
     # not a trivial run: the crane moved and the published rule meets the paper's G1 cells
-    assert abs(run.metrics["tr"] - 8.67) < 0.01 and run.metrics["theta_res_deg"] < 0.5
+    # and the report's default limits (README: 0.38° and 3.6 cm against 0.5° and 5 cm)
+    assert abs(run.metrics["tr"] - 8.67) < 0.01
+    assert round(run.metrics["theta_res_deg"], 2) == 0.38 < 0.5
+    assert round(run.metrics["e_max"], 3) == 0.036 < 0.05
+
+
+def test_plot_draws_the_cli_figures(tmp_path):
+    run = crane_dobc.simulate(scenario="G2.2", exponent_rule=2, hold=1)
+    (tmp_path / "py").mkdir()
+    files = run.plot(tmp_path / "py" / "g22.png")
+    assert [f.name for f in files] == ["g22.png", "g22_observer.png"]
+    done = _cli("simulate", "--scenario", "G2.2", "--exponent-rule", "2", "--hold", "1",
+                *_fmu_args(), "--out", str(tmp_path / "cli"), "--name", "g22")
+    assert done.returncode == 0, done.stderr
+    for f in files:
+        assert f.read_bytes() == (tmp_path / "cli" / f.name).read_bytes(), f.name
 
 
 def test_simulate_accepts_other_fmu_files_and_caches_loads():

@@ -263,6 +263,70 @@ fn run_chunk<'py>(
     Ok(rows)
 }
 
+/// Draws a run's figures with the CLI's code: `path` (position, swing, force) and, for a law
+/// with observer, `observer_path` (φd, its estimate and the error). `signals` are the raw
+/// doubles of `simulate`.
+#[pyfunction]
+#[pyo3(signature = (path, title, label, signals, target, observer_path=None, observer_title=None))]
+#[allow(clippy::too_many_arguments)]
+fn plot_run(
+    py: Python<'_>,
+    path: String,
+    title: String,
+    label: String,
+    signals: &[u8],
+    target: f64,
+    observer_path: Option<String>,
+    observer_title: Option<String>,
+) -> PyResult<()> {
+    let width = Row::COLUMNS.len() * 8;
+    if signals.is_empty() || signals.len() % width != 0 {
+        return Err(PyValueError::new_err(
+            "signals must be the raw rows of crane_dobc.simulate",
+        ));
+    }
+    let rows: Vec<Row> = signals
+        .chunks_exact(width)
+        .map(|c| {
+            let v: Vec<f64> = c
+                .chunks_exact(8)
+                .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+                .collect();
+            Row {
+                t: v[0],
+                x: v[1],
+                x_dot: v[2],
+                theta: v[3],
+                theta_dot: v[4],
+                force: v[5],
+                phi_d_hat: v[6],
+                phi_d: v[7],
+                d: v[8],
+                d_hat: v[9],
+            }
+        })
+        .collect();
+    py.detach(|| {
+        crane_dobc_fmu::plot::response(
+            std::path::Path::new(&path),
+            &title,
+            &[crane_dobc_fmu::plot::Series { label, rows: &rows }],
+            target,
+        )?;
+        if let Some(obs) = observer_path {
+            crane_dobc_fmu::plot::observer(
+                std::path::Path::new(&obs),
+                &observer_title.unwrap_or_else(|| {
+                    format!("{title}: disturbance, estimate and estimation error")
+                }),
+                &rows,
+            )?;
+        }
+        Ok(())
+    })
+    .map_err(|e: anyhow::Error| PyRuntimeError::new_err(format!("{e:#}")))
+}
+
 /// One swept axis for `report`: (name, is a grid axis, value per run).
 type AxisIn = (String, bool, Vec<f64>);
 
@@ -341,6 +405,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_chunk, m)?)?;
     m.add_function(wrap_pyfunction!(metric_columns, m)?)?;
     m.add_function(wrap_pyfunction!(report, m)?)?;
+    m.add_function(wrap_pyfunction!(plot_run, m)?)?;
     m.add_function(wrap_pyfunction!(loaded_count, m)?)?;
     Ok(())
 }

@@ -116,6 +116,23 @@ class Run:
     #: time of the native co-simulation loop alone (s), without the Python layer
     loop_seconds: float = field(repr=False, default=0.0)
 
+    def plot(self, path, title: str | None = None) -> list[Path]:
+        """Writes the CLI's figures of this run: ``path`` (trolley position, swing angle and
+        force against time) and, for DOBC, ``<stem>_observer.png`` (φd, its estimate and the
+        error). Returns the files written."""
+        if self.signals is None:
+            raise ValueError("this run was made with signals=False: nothing to plot")
+        path = Path(path)
+        law = int(self.params.get("controller.law", 1))
+        label = {2: "EDC", 3: "PSCDC"}.get(law, "DOBC")
+        observer = path.with_name(path.stem + "_observer.png") if law == 1 else None
+        title = title or f"{path.stem}: trolley position, payload swing and control input"
+        data = np.ascontiguousarray(self.signals[list(UNITS)].to_numpy(dtype="<f8"))
+        _native.plot_run(str(path), title, label, data.tobytes(), self.target,
+                         None if observer is None else str(observer),
+                         f"{path.stem}: disturbance, estimate and estimation error")
+        return [path] + ([observer] if observer else [])
+
     def write_params(self, path) -> Path:
         """Writes the resolved parameters as a scenario file (``--config`` of the CLI)."""
         path = Path(path)
