@@ -17,11 +17,12 @@ import time
 from pathlib import Path
 
 import crane_dobc
+import distributed
 
 HERE = Path(__file__).resolve().parent
 def timed_chunk(opts, indices):
     t = time.perf_counter()
-    out = crane_dobc._native.run_chunk(opts, indices)
+    out = crane_dobc._run_chunk(opts, indices)
     return time.perf_counter() - t, len(out)
 
 
@@ -46,23 +47,27 @@ def main() -> None:
     t0 = time.perf_counter()
     crane_dobc.simulate(**G1, signals=False)  # first call: extracts and loads both FMUs
     first = time.perf_counter() - t0
-    loops, no_sig, with_sig = [], [], []
+    # Each call's wall time against the loop time of the same call (the machine's load moves
+    # both together); with signals the loop also stores the rows.
+    loops, no_sig, with_sig, r_no, r_with = [], [], [], [], []
     for _ in range(REPS):
         t0 = time.perf_counter()
         r = crane_dobc.simulate(**G1, signals=False)
         no_sig.append(time.perf_counter() - t0)
         loops.append(r.loop_seconds)
+        r_no.append(no_sig[-1] / r.loop_seconds)
         t0 = time.perf_counter()
-        crane_dobc.simulate(**G1)
+        r = crane_dobc.simulate(**G1)
         with_sig.append(time.perf_counter() - t0)
+        r_with.append(with_sig[-1] / r.loop_seconds)
     native = statistics.median(loops)
     ms = lambda s: f"{s * 1e3:.2f} ms"  # noqa: E731
     row("G1 20 s @ 1 ms, native loop (Master::run, median)", ms(native), "-",
         "instantiate+init+20000 steps")
-    ratio = statistics.median(no_sig) / native
+    ratio = statistics.median(r_no)
     row("crane_dobc.simulate(signals=False), FMUs cached", ms(statistics.median(no_sig)),
         "<= 1.2x", f"{ratio:.2f}x native: {ok(ratio <= 1.2)}")
-    ratio_s = statistics.median(with_sig) / native
+    ratio_s = statistics.median(r_with)
     row("crane_dobc.simulate() with the signals DataFrame", ms(statistics.median(with_sig)),
         "<= 1.2x", f"{ratio_s:.2f}x native: {ok(ratio_s <= 1.2)}")
     row("  first call in a process (extracts+loads the FMUs)", ms(first), "-",
@@ -83,42 +88,54 @@ def main() -> None:
         f"{api_ms / 1e3 / statistics.median(no_sig):.1f}x crane_dobc.simulate")
 
     # --- sweeps ---------------------------------------------------------------------------------
-    masses = [10.0 + 4.0 * i / (RUNS - 1) for i in range(RUNS)]
     grid_cli = "plant.m=10:14:%d" % RUNS
-    with tempfile.TemporaryDirectory() as tmp:
-        done = subprocess.run([str(binary), "sweep", "--exponent-rule", "2", "--hold", "1",
-                               "--grid", grid_cli, "-j", "2", "--quiet", "--no-figures",
-                               "--out", tmp], check=True, capture_output=True, text=True)
-    rayon = float(re.search(r"throughput ([\d.]+) runs/s", done.stdout).group(1))
-    row(f"CLI sweep (rayon, 2 threads), {RUNS} runs", f"{rayon:.1f} runs/s", "-", "reference")
+
+    def rayon_rate():
+        with tempfile.TemporaryDirectory() as tmp:
+            done = subprocess.run([str(binary), "sweep", "--exponent-rule", "2", "--hold", "1",
+                                   "--grid", grid_cli, "-j", "2", "--quiet", "--no-figures",
+                                   "--out", tmp], check=True, capture_output=True, text=True)
+        return float(re.search(r"throughput ([\d.]+) runs/s", done.stdout).group(1))
 
     grid = {"plant.m": "10:14:%d" % RUNS}
+
+    def local_rate():
+        t0 = time.perf_counter()
+        crane_dobc.sweep(grid=grid, jobs=2, **G1)
+        return RUNS / (time.perf_counter() - t0)
+
     crane_dobc.sweep(grid={"plant.m": "10:14:4"}, jobs=2, **G1)  # warm
-    t0 = time.perf_counter()
     local = crane_dobc.sweep(grid=grid, jobs=2, **G1)
-    local_rate = RUNS / (time.perf_counter() - t0)
-    row(f"crane_dobc.sweep, local threads (2), {RUNS} runs", f"{local_rate:.1f} runs/s", "-",
-        f"{local_rate / rayon:.0%} of rayon")
-
-    import distributed
-
-
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
-        crane_dobc.sweep(grid={"plant.m": "10:14:4"}, client=client, chunk=1, **G1)  # load FMUs
-        t0 = time.perf_counter()
-        dist = crane_dobc.sweep(grid=grid, client=client, **G1)
-        wall = time.perf_counter() - t0
-        dask_rate = RUNS / wall
-        assert dist.drop(columns=[]).equals(local), "the cluster sweep differs from the local one"
-        row(f"crane_dobc.sweep, 2-worker LocalCluster, {RUNS} runs", f"{dask_rate:.1f} runs/s",
-            ">= 80% rayon", f"{dask_rate / rayon:.0%} of rayon: {ok(dask_rate >= 0.8 * rayon)}")
-        per_run = wall * 2 / RUNS - 2 / rayon
-        row("  Dask overhead per run (2 workers x wall / runs - rayon)", f"{per_run * 1e3:.3f} ms",
+        crane_dobc.sweep(grid={"plant.m": "10:14:4"}, client=client, chunk=1, **G1)  # load
+
+        def dask_rate():
+            t0 = time.perf_counter()
+            dist = crane_dobc.sweep(grid=grid, client=client, **G1)
+            wall = time.perf_counter() - t0
+            assert dist.equals(local), "the cluster sweep differs from the local one"
+            return RUNS / wall
+
+        # Alternated twice, best of each: the other load on the machine comes and goes.
+        rates = {"rayon": [], "local": [], "dask": []}
+        for _ in range(2):
+            rates["rayon"].append(rayon_rate())
+            rates["local"].append(local_rate())
+            rates["dask"].append(dask_rate())
+        rayon, local_r, dask_r = (max(rates[k]) for k in ("rayon", "local", "dask"))
+        row(f"CLI sweep (rayon, 2 threads), {RUNS} runs", f"{rayon:.1f} runs/s", "-",
+            "reference (best of 2)")
+        row(f"crane_dobc.sweep, local threads (2), {RUNS} runs", f"{local_r:.1f} runs/s", "-",
+            f"{local_r / rayon:.0%} of rayon")
+        row(f"crane_dobc.sweep, 2-worker LocalCluster, {RUNS} runs", f"{dask_r:.1f} runs/s",
+            ">= 80% rayon", f"{dask_r / rayon:.0%} of rayon: {ok(dask_r >= 0.8 * rayon)}")
+        per_run = 2 / dask_r - 2 / rayon
+        row("  Dask overhead per run (2 workers / rate - rayon's)", f"{per_run * 1e3:.3f} ms",
             "-", "")
-        # Scheduling overhead per chunk: the chunk's time seen by the client minus its compute
-        # time inside the worker, with the default chunking of crane_dobc.sweep.
+        # Scheduling overhead per chunk: the chunk's time seen by the client minus its
+        # compute time inside the worker, with the default chunking of crane_dobc.sweep.
         opts = crane_dobc._options(G1)
         opts.update(grid=["plant.m=10:14:%d" % RUNS], random=[], samples=1, seed=1)
         chunks = crane_dobc._chunks(RUNS, 2, None)

@@ -7,7 +7,9 @@ local threads and on a 2-worker Dask LocalCluster, also when a worker is killed 
 from __future__ import annotations
 
 import os
+import re
 import signal
+import sys
 import subprocess
 import threading
 import time
@@ -259,3 +261,21 @@ def test_killing_a_worker_mid_sweep_loses_and_duplicates_nothing(tmp_path):
     df = result["df"]
     assert sorted(df["run"]) == list(range(24))  # every run exactly once
     _same_frame(df, undisturbed)
+
+
+def test_readme_python_example_runs_as_written(tmp_path):
+    text = (REPO_ROOT / "README.md").read_text()
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S)
+              if "crane_dobc.simulate(" in b and "LocalCluster" in b]
+    assert len(blocks) == 1
+    assert len(blocks[0].strip().splitlines()) <= 12
+    script = tmp_path / "example.py"
+    script.write_text(blocks[0])
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    first = done.stdout.splitlines()[0].split()
+    assert round(float(first[0]), 2) == 0.38 and round(float(first[1]), 3) == 0.036
+    assert (tmp_path / "g1.png").is_file() and (tmp_path / "g1_observer.png").is_file()
+    assert "169 runs: 169 ok, 0 failed" in done.stdout
+    assert (tmp_path / "out" / "py-sweep" / "heatmap_theta_res_deg.png").is_file()

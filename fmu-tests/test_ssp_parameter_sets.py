@@ -10,6 +10,8 @@ master's own scenario presets and that they reach the FMUs.
 from __future__ import annotations
 
 import os
+import re
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -84,3 +86,17 @@ def test_simulate_ssp_without_parameter_set_runs_the_defaults_and_with_it_g2_2()
         scale = float(np.max(np.abs(b))) or 1.0
         assert float(np.max(np.abs(a - b))) / scale <= 1e-9, name
     assert np.max(np.abs(cols["plant.x"])) > 0.1  # the crane moved
+
+
+def test_readme_ssp_call_runs_as_written():
+    text = (HERE.parent / "README.md").read_text()
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S)
+              if "simulate_ssp(" in b]
+    assert len(blocks) == 1
+    code = textwrap.dedent(blocks[0]).replace("target/fmu", str(FMU_DIR))
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    cols = loops.fmpy_columns(scope["result"])
+    t, d = cols["time"], cols["plant.d"]
+    assert np.all(d[(t > 2.01) & (t < 7.99)] == 5.0)  # G2.2, not the defaults
+    assert abs(cols["plant.x"][-1] - 10.0) < 0.1      # p_d = 10 m reached

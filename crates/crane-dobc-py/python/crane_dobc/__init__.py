@@ -87,12 +87,20 @@ def _options(opts: Mapping[str, Any]) -> dict:
     out["set"] = [f"{k}={_number(v)}" for k, v in settings.items()]
     if "config" in out:
         out["config"] = str(out["config"])
-    c, p = out.get("controller_fmu"), out.get("plant_fmu")
-    if c is None or p is None:
-        dc, dp = default_fmus()
-        c, p = c or dc, p or dp
-    out["controller_fmu"], out["plant_fmu"] = str(Path(c).resolve()), str(Path(p).resolve())
+    for key in ("controller_fmu", "plant_fmu"):
+        if out.get(key) is not None:
+            out[key] = str(Path(out[key]).resolve())
     return out
+
+
+def _with_fmus(opts: dict) -> dict:
+    """Fills in the FMUs of the package where none were given; called in the process that
+    runs (a Dask worker uses its own installed copy, not the client's path)."""
+    if opts.get("controller_fmu") and opts.get("plant_fmu"):
+        return opts
+    c, p = default_fmus()
+    return {**opts, "controller_fmu": opts.get("controller_fmu") or str(c),
+            "plant_fmu": opts.get("plant_fmu") or str(p)}
 
 
 @dataclass
@@ -157,7 +165,7 @@ def simulate(scenario: str | None = "G1", law: int | None = None,
                          plant_fmu=plant_fmu, disturbance=disturbance,
                          settle_from=settle_from, config=config))
     opts["signals"] = bool(signals)
-    r = _native.simulate(opts)
+    r = _native.simulate(_with_fmus(opts))
     frame = None
     if signals:
         cols = list(r["columns"])
@@ -194,9 +202,9 @@ def _axes(spec: Any, kind: str) -> list[str]:
 
 def _chunks(n: int, workers: int, chunk: int | None) -> list[list[int]]:
     if chunk is None:
-        # Four chunks per worker thread: the last ones balance the workers, and each chunk is
+        # Eight chunks per worker thread: the last ones balance the workers, and each chunk is
         # long against the scheduling overhead of one task.
-        chunk = max(1, math.ceil(n / (4 * max(1, workers))))
+        chunk = max(1, math.ceil(n / (8 * max(1, workers))))
     if int(chunk) < 1:
         raise ValueError(f"chunk must be at least 1, not {chunk}")
     chunk = int(chunk)
@@ -205,7 +213,7 @@ def _chunks(n: int, workers: int, chunk: int | None) -> list[list[int]]:
 
 def _run_chunk(opts: dict, indices: list[int]) -> list[tuple]:
     """A Dask task: runs some runs of a sweep in this process (FMUs loaded once per process)."""
-    return _native.run_chunk(opts, indices)
+    return _native.run_chunk(_with_fmus(opts), indices)
 
 
 def _failed_rows(indices: list[int], reason: str, cause: str) -> list[tuple]:
@@ -227,7 +235,7 @@ def sweep(grid=None, random=None, samples: int = 100, seed: int = 1, client=None
 
     ``client=None`` runs the chunks on ``jobs`` local threads (default: one per core); a
     ``dask.distributed.Client`` runs them as Dask tasks on its workers. ``chunk`` runs per
-    task (default: four chunks per worker thread). ``progress=True`` shows Dask's progress
+    task (default: eight chunks per worker thread). ``progress=True`` shows Dask's progress
     bar. A run that fails, or a chunk whose worker died more often than the scheduler allows
     (``distributed.scheduler.allowed-failures``), becomes failed rows with the reason; the
     sweep itself does not fail.
@@ -237,7 +245,7 @@ def sweep(grid=None, random=None, samples: int = 100, seed: int = 1, client=None
                 samples=int(samples), seed=int(seed))
     if isinstance(samples, bool) or int(samples) < 1:
         raise ValueError(f"samples must be at least 1, not {samples}")
-    columns, plan = _native.plan(opts)
+    columns, plan = _native.plan(_with_fmus(opts))
     grid_columns = columns[:len(opts["grid"])]
     n = len(plan)
     if client is None:
