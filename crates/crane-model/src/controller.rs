@@ -77,6 +77,41 @@ impl From<ExponentRule> for i32 {
     }
 }
 
+/// How one sample advances the observer; the discriminants are the FMU's `discretization`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Discretization {
+    /// Explicit Euler, the spec's §5 reference algorithm: unstable for large h·|e|^(a1d−1) and
+    /// chattering by (ρd + kd)·h.
+    Explicit = 1,
+    /// Implicit Euler of the stiff observer term and of the set-valued sign, driven by a
+    /// consistent disturbance error: finite for every h > 0, no chatter.
+    #[default]
+    Implicit = 2,
+}
+
+impl TryFrom<i32> for Discretization {
+    type Error = SelectorError;
+
+    fn try_from(value: i32) -> Result<Self, Self::Error> {
+        match value {
+            1 => Ok(Self::Explicit),
+            2 => Ok(Self::Implicit),
+            _ => Err(SelectorError {
+                selector: "discretization",
+                value,
+                min: 1,
+                max: 2,
+            }),
+        }
+    }
+}
+
+impl From<Discretization> for i32 {
+    fn from(d: Discretization) -> Self {
+        d as i32
+    }
+}
+
 /// Everything the controller knows: the selected law, its model of the crane and the gains.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ControllerParams {
@@ -84,6 +119,13 @@ pub struct ControllerParams {
     pub law: Law,
     /// Exponent rule for the DOBC law.
     pub exponent_rule: ExponentRule,
+    /// How the observer is advanced over a sample.
+    pub discretization: Discretization,
+    /// Actuator limit on |F| (N); 0 means no limit.
+    pub force_limit: f64,
+    /// Soft cart start (Remark 4): the time Ts (s) over which the target moves from the initial
+    /// trolley position to p_d; 0 means off (a step to p_d, the paper's law).
+    pub soft_start_time: f64,
     /// Trolley mass M (kg) assumed by the law.
     pub trolley_mass: f64,
     /// Payload mass m (kg) assumed by the law.
@@ -138,6 +180,9 @@ impl Default for ControllerParams {
         Self {
             law: Law::Dobc,
             exponent_rule: ExponentRule::Theory,
+            discretization: Discretization::Implicit,
+            force_limit: 0.0,
+            soft_start_time: 0.0,
             trolley_mass: 24.0,
             payload_mass: 12.0,
             cable_length: 2.0,
@@ -209,6 +254,26 @@ pub fn routh_hurwitz(k1: f64, k2: f64, k3: f64, k4: f64) -> Result<(), &'static 
     }
 }
 
+/// The Hurwitz margin of `s⁴ + k4 s³ + k3 s² + k2 s + k1`: minus the largest real part of its
+/// roots (the eigenvalues of its companion matrix). Positive exactly when the Routh test
+/// passes; how far the slowest mode of the ideal chain ξ4' = μ is from instability (1/s).
+pub fn hurwitz_margin(k1: f64, k2: f64, k3: f64, k4: f64) -> f64 {
+    // Companion matrix of the monic quartic: ones on the subdiagonal, −coefficients in the
+    // last column.
+    let companion = nalgebra::Matrix4::new(
+        0.0, 0.0, 0.0, -k1, //
+        1.0, 0.0, 0.0, -k2, //
+        0.0, 1.0, 0.0, -k3, //
+        0.0, 0.0, 1.0, -k4,
+    );
+    let largest = companion
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    -largest
+}
+
 impl ControllerParams {
     /// Rejects parameters outside the conditions of Theorem 1 and §4, or for which the law is
     /// undefined; names are the controller FMU's variables.
@@ -237,6 +302,8 @@ impl ControllerParams {
             ("pscdc_kp", self.pscdc_kp),
             ("pscdc_kd", self.pscdc_kd),
             ("theta_limit", self.theta_limit),
+            ("force_limit", self.force_limit),
+            ("soft_start_time", self.soft_start_time),
         ])?;
         require(self.trolley_mass > 0.0, "M", "M > 0", self.trolley_mass)?;
         require(self.payload_mass >= 0.0, "m", "m >= 0", self.payload_mass)?;
@@ -273,6 +340,18 @@ impl ControllerParams {
             "theta_limit",
             "0 < theta_limit < pi/2",
             self.theta_limit,
+        )?;
+        require(
+            self.force_limit >= 0.0,
+            "force_limit",
+            "force_limit >= 0 (0 = no limit)",
+            self.force_limit,
+        )?;
+        require(
+            self.soft_start_time == 0.0 || self.soft_start_time >= MIN_SOFT_START_TIME,
+            "soft_start_time",
+            "soft_start_time = 0 (off) or >= 1e-6 s",
+            self.soft_start_time,
         )?;
         require(self.edc_kp > 0.0, "edc_kp", "edc_kp > 0", self.edc_kp)?;
         require(self.edc_kd > 0.0, "edc_kd", "edc_kd > 0", self.edc_kd)?;
@@ -325,6 +404,93 @@ pub fn sig(y: f64, a: f64) -> f64 {
 /// `sgn(y)` with `sgn(0) = 0` (unlike `f64::signum`); NaN propagates.
 fn sgn(y: f64) -> f64 {
     if y == 0.0 { 0.0 } else { y.signum() }
+}
+
+/// The unique root `e*` of `e* + h (c1 sig(e*)^a1 + c2 sig(e*)^a2) = r` for h, c1, c2 > 0,
+/// a1 ≥ 1, 0 < a2 < 1: one implicit Euler step of the observer's stiff term.
+///
+/// The left side is odd and strictly increasing, so `sgn e* = sgn r` and `|e*| ≤ |r|`. For
+/// `y = |e*|` it is convex and increasing in `v = ln y`, so Newton's method in v started at the
+/// upper bracket (each of the three terms alone reaching |r|) descends monotonically; the lower
+/// bracket uses |r|/3 (at the root the largest term is at least |r|/3), and an iterate that
+/// leaves the bracket (rounding) is replaced by bisection. Non-finite `r` gives NaN.
+pub fn implicit_observer_error(r: f64, h: f64, c1: f64, a1: f64, c2: f64, a2: f64) -> f64 {
+    if r == 0.0 || !r.is_finite() {
+        return if r == 0.0 { 0.0 } else { f64::NAN };
+    }
+    let s = r.abs();
+    let ln_s = s.ln();
+    let ln_a = (h * c1).ln();
+    let ln_b = (h * c2).ln();
+    let bound = |l: f64| l.min((l - ln_a) / a1).min((l - ln_b) / a2);
+    let mut hi = bound(ln_s);
+    let mut lo = bound(ln_s - LN_3);
+    let mut v = hi;
+    for _ in 0..IMPLICIT_MAX_ITERATIONS {
+        let t0 = v.exp();
+        let t1 = (ln_a + a1 * v).exp();
+        let t2 = (ln_b + a2 * v).exp();
+        let excess = t0 + t1 + t2 - s;
+        if excess > 0.0 {
+            hi = v;
+        } else if excess < 0.0 {
+            lo = v;
+        } else {
+            break;
+        }
+        let slope = t0 + a1 * t1 + a2 * t2;
+        let mut next = v - excess / slope;
+        if !(next >= lo && next <= hi) {
+            next = 0.5 * (lo + hi);
+        }
+        let converged = (next - v).abs() <= IMPLICIT_TOLERANCE;
+        v = next;
+        if converged || hi - lo <= IMPLICIT_TOLERANCE {
+            break;
+        }
+    }
+    r.signum() * v.exp()
+}
+
+/// ln 3, for the lower bracket.
+const LN_3: f64 = 1.098_612_288_668_109_8;
+/// A change of v = ln|e*| this small is a relative change of |e*| below 1e-14; Newton is then
+/// past its quadratic phase, so the next iterate would not differ in f64.
+const IMPLICIT_TOLERANCE: f64 = 1e-14;
+/// Bisection alone would reach the tolerance within this many halvings of any f64 bracket.
+const IMPLICIT_MAX_ITERATIONS: usize = 200;
+
+/// Below this the profile's snap, (p_d − x0)/Ts⁴, is not a number a crane can follow (and
+/// overflows f64 long before Ts reaches 0).
+const MIN_SOFT_START_TIME: f64 = 1e-6;
+
+/// The soft-start target and its first four time derivatives `[p_r, ṗ_r, p̈_r, p⃛_r, p⁗_r]`
+/// at time `t` after the start: `p_r = x0 + (p_d − x0) s(t/Ts)` with the 9th-order
+/// `s(τ) = 126τ⁵ − 420τ⁶ + 540τ⁷ − 315τ⁸ + 70τ⁹`, whose derivatives up to the fourth vanish at
+/// τ = 0 and τ = 1, so that the law, which needs p⁗_r, starts and ends without a force step.
+/// With `Ts = 0` or `t ≥ Ts` it is `[p_d, 0, 0, 0, 0]`.
+pub fn soft_start_reference(ts: f64, x0: f64, p_d: f64, t: f64) -> [f64; 5] {
+    if !(ts > 0.0 && t < ts) {
+        return [p_d, 0.0, 0.0, 0.0, 0.0];
+    }
+    let tau = t.max(0.0) / ts;
+    let q = tau * (1.0 - tau);
+    let slope = 1.0 - 2.0 * tau;
+    let d = p_d - x0;
+    // With q = τ(1 − τ): s' = 630 q⁴, s'' = 2520 q³(1 − 2τ), s⁽³⁾ = 2520 q²(3 − 14q),
+    // s⁽⁴⁾ = 15120 q(1 − 2τ)(1 − 7q); all vanish at both ends because q does.
+    let s0 = tau.powi(5) * (126.0 + tau * (-420.0 + tau * (540.0 + tau * (-315.0 + tau * 70.0))));
+    let s1 = 630.0 * q.powi(4);
+    let s2 = 2520.0 * q.powi(3) * slope;
+    let s3 = 2520.0 * q * q * (3.0 - 14.0 * q);
+    let s4 = 15120.0 * q * slope * (1.0 - 7.0 * q);
+    [
+        x0 + d * s0,
+        d * s1 / ts,
+        d * s2 / (ts * ts),
+        d * s3 / (ts * ts * ts),
+        d * s4 / (ts * ts * ts * ts),
+    ]
 }
 
 /// The sampled inputs of one controller step.
@@ -394,6 +560,16 @@ pub struct ControllerState {
     pub phi_d_hat: f64,
     /// ∫ sinθ dt for EDC and PSCDC.
     pub integral_sin: f64,
+    /// Implicit scheme: the observer correction fe* the last step applied.
+    pub fe_applied: f64,
+    /// Implicit scheme: cos²θ/g of the last step, which turns its e_d into a φd error.
+    pub c2g_prev: f64,
+    /// Implicit scheme: the φ̂d the last step predicted with.
+    pub phi_d_hat_prev: f64,
+    /// Soft start: the trolley position at the first step, where the target starts.
+    pub start_x: f64,
+    /// Soft start: time since the first step (the sum of the step sizes).
+    pub elapsed: f64,
 }
 
 /// What one sample produces.
@@ -587,20 +763,53 @@ impl Controller {
     ) -> Result<Evaluation, InputError> {
         let p = &self.params;
         let [a1, a2, a3, a4] = self.exponents;
-        let tr = transform(p, m);
-        let [xi1, xi2, xi3, xi4] = tr.xi;
         let g = p.gravity;
+        let implicit = p.discretization == Discretization::Implicit;
+        let (start_x, elapsed) = if state.started {
+            (state.start_x, state.elapsed)
+        } else {
+            (m.x, 0.0)
+        };
+        // Soft start: the transformed states track the moving target p_r and its derivatives
+        // (ξ1 = χ1 − p_r, ξ2 = χ2 − ṗ_r, ξ3 = χ3 − p̈_r, ξ4 = χ4 − p⃛_r); off, p_r = p_d.
+        let soft = p.soft_start_time > 0.0 && elapsed < p.soft_start_time;
+        let reference = soft_start_reference(p.soft_start_time, start_x, m.p_d, elapsed);
+        let tr = transform(
+            p,
+            &Measurement {
+                p_d: reference[0],
+                ..*m
+            },
+        );
+        // The observer works on χ4, which does not depend on the target.
+        let chi4 = tr.xi[3];
+        let [xi1, xi2, xi3, xi4] = if soft {
+            let [xi1, chi2, chi3, chi4] = tr.xi;
+            [
+                xi1,
+                chi2 - reference[1],
+                chi3 - reference[2],
+                chi4 - reference[3],
+            ]
+        } else {
+            tr.xi
+        };
 
         // Step 2: first-step initialisation (virtual until committed).
         let (zeta, e_prev, integral_mu, phi_d_hat) = if state.started {
             (state.zeta, state.e_prev, state.integral_mu, state.phi_d_hat)
         } else {
-            (xi4, 0.0, 0.0, 0.0)
+            (chi4, 0.0, 0.0, 0.0)
         };
 
-        // Step 3: observer error and the sliding variable ed.
-        let e = zeta - xi4;
-        let fe = p.c1d * sig(e, p.a1d) + p.c2d * sig(e, p.a2d);
+        // Step 3: observer error and the sliding variable ed. The implicit scheme's ed adds the
+        // correction the last step really applied, which makes it consistent (see the FMU page).
+        let e = zeta - chi4;
+        let fe = if implicit {
+            0.0 // not needed: its ζ update solves for the new correction
+        } else {
+            p.c1d * sig(e, p.a1d) + p.c2d * sig(e, p.a2d)
+        };
         let e_dot = if state.started {
             if !(state.h_prev.is_finite() && state.h_prev > 0.0) {
                 return Err(InputError::StepSize { h: state.h_prev });
@@ -609,7 +818,7 @@ impl Controller {
         } else {
             0.0
         };
-        let ed = e_dot + fe;
+        let ed = e_dot + if implicit { state.fe_applied } else { fe };
 
         // Step 4: control law (39)-(46) with the current estimate.
         let mu =
@@ -617,36 +826,91 @@ impl Controller {
         let w = xi4 - integral_mu;
         let c2g = tr.cos2 / g;
         let curvature = 2.0 * m.theta_dot * m.theta_dot * tr.tan;
-        let u = -phi_d_hat - curvature + p.kappa * c2g * w - c2g * mu;
+        let mut u = -phi_d_hat - curvature + p.kappa * c2g * w - c2g * mu;
+        if soft {
+            // w' = −κw − ed needs ξ4' = χ4' − p⁗_r, so u also feeds the target's snap forward.
+            u -= c2g * reference[4];
+        }
         let sin = m.theta.sin();
         let inertia = p.trolley_mass + p.payload_mass * sin * sin;
         let phi_u = -inertia * p.cable_length * tr.sec;
-        let force = phi_u * u
-            - p.payload_mass * p.cable_length * m.theta_dot * m.theta_dot * sin
-            - (p.trolley_mass + p.payload_mass) * g * tr.tan;
+        let swing = p.payload_mass * p.cable_length * m.theta_dot * m.theta_dot * sin;
+        let gravity = (p.trolley_mass + p.payload_mass) * g * tr.tan;
+        let force_cmd = finite(phi_u * u - swing - gravity, "F")?;
+
+        // Actuator limit: the observer must see the u of the force actually applied, or it
+        // reads the cut-off part as disturbance; ∫μ must not wind further into the limit
+        // (∂F/∂I = −φu κ cos²θ/g > 0, so μ of the limit's sign deepens it).
+        let limit = p.force_limit;
+        let (force, u_applied, integrate) = if limit > 0.0 && force_cmd.abs() > limit {
+            let force = limit.copysign(force_cmd);
+            (
+                force,
+                (force + swing + gravity) / phi_u,
+                mu * force_cmd <= 0.0,
+            )
+        } else {
+            (force_cmd, u, true)
+        };
 
         let output = ControlOutput {
-            force: finite(force, "F")?,
+            force,
             phi_d_hat,
             d_hat: finite(phi_d_hat * phi_u, "d_hat")?,
             w: finite(w, "w")?,
             e: finite(e, "e")?,
         };
 
-        // Step 5: explicit Euler over h with this step's u and φ̂d.
-        let next = match h {
-            None => *state,
-            Some(h) => {
-                let zeta_dot = -g * tr.sec * tr.sec * (u + phi_d_hat + curvature) - fe;
-                ControllerState {
-                    started: true,
-                    zeta: finite(zeta + h * zeta_dot, "zeta")?,
-                    e_prev: e,
-                    h_prev: h,
-                    integral_mu: finite(integral_mu + h * mu, "integral_mu")?,
-                    phi_d_hat: finite(phi_d_hat + h * (p.rho_d + p.k_d) * sgn(ed), "phi_d_hat")?,
-                    integral_sin: state.integral_sin,
-                }
+        // Step 5: advance the states over h with this step's applied u and φ̂d.
+        let Some(h) = h else {
+            return Ok(Evaluation {
+                output,
+                next: *state,
+            });
+        };
+        let predicted_rate = -g * tr.sec * tr.sec * (u_applied + phi_d_hat + curvature);
+        let integral_mu = if integrate {
+            integral_mu + h * mu
+        } else {
+            integral_mu
+        };
+        let gain = p.rho_d + p.k_d;
+        let next = if implicit {
+            // ζ' = b − fe(ζ − ξ4) by implicit Euler with ξ4 frozen at t_k: e* + h fe(e*) = r.
+            let r = e + h * predicted_rate;
+            let e_star = implicit_observer_error(r, h, p.c1d, p.a1d, p.c2d, p.a2d);
+            // φd − φ̂d as the last step measured it, minus how far φ̂d has moved since.
+            let phi_gap = if state.started {
+                state.phi_d_hat_prev + state.c2g_prev * ed - phi_d_hat
+            } else {
+                0.0
+            };
+            ControllerState {
+                started: true,
+                zeta: finite(chi4 + e_star, "zeta")?,
+                e_prev: e,
+                h_prev: h,
+                integral_mu: finite(integral_mu, "integral_mu")?,
+                phi_d_hat: finite(phi_d_hat + phi_gap.clamp(-h * gain, h * gain), "phi_d_hat")?,
+                integral_sin: state.integral_sin,
+                fe_applied: finite((r - e_star) / h, "fe_applied")?,
+                c2g_prev: c2g,
+                phi_d_hat_prev: phi_d_hat,
+                start_x,
+                elapsed: elapsed + h,
+            }
+        } else {
+            let zeta_dot = predicted_rate - fe;
+            ControllerState {
+                started: true,
+                zeta: finite(zeta + h * zeta_dot, "zeta")?,
+                e_prev: e,
+                h_prev: h,
+                integral_mu: finite(integral_mu, "integral_mu")?,
+                phi_d_hat: finite(phi_d_hat + h * gain * sgn(ed), "phi_d_hat")?,
+                start_x,
+                elapsed: elapsed + h,
+                ..*state
             }
         };
         Ok(Evaluation { output, next })
@@ -796,6 +1060,11 @@ mod tests {
             }
             let hurwitz = routh_hurwitz(k[0], k[1], k[2], k[3]).is_ok();
             assert_eq!(hurwitz, max_re < 0.0, "k = {k:?}, max Re = {max_re}");
+            let margin = hurwitz_margin(k[0], k[1], k[2], k[3]);
+            assert!(
+                (margin + max_re).abs() < 1e-6 * (1.0 + max_re.abs()),
+                "k = {k:?}: margin {margin} vs Durand-Kerner max Re {max_re}"
+            );
             if hurwitz {
                 stable += 1;
             } else {
@@ -809,6 +1078,11 @@ mod tests {
         assert!(
             routh_hurwitz(1.0, 3.0, 3.4, 1.7).is_ok(),
             "the paper's gains"
+        );
+        let paper = hurwitz_margin(1.0, 3.0, 3.4, 1.7);
+        assert!(
+            (0.05..0.5).contains(&paper),
+            "the paper's gains: margin {paper}"
         );
         assert_eq!(routh_hurwitz(1.0, 6.0, 3.4, 1.7), Err("k4 k3 > k2"));
         assert_eq!(
@@ -940,7 +1214,7 @@ mod tests {
                     h_prev: 1e-3,
                     integral_mu: rng.uniform(-1.0, 1.0),
                     phi_d_hat: rng.uniform(-0.2, 0.2),
-                    integral_sin: 0.0,
+                    ..ControllerState::default()
                 };
                 let d = rng.uniform(-10.0, 10.0);
                 let out = c.output(&state, &m).unwrap();
@@ -968,7 +1242,10 @@ mod tests {
 
     #[test]
     fn step_follows_section_5() {
-        let p = ControllerParams::default();
+        let p = ControllerParams {
+            discretization: Discretization::Explicit,
+            ..ControllerParams::default()
+        };
         let c = Controller::new(p).unwrap();
         let m = Measurement {
             x: 0.3,
