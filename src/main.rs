@@ -349,7 +349,7 @@ fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
             {
                 write_error = Some(e);
             }
-            if k % stride == 0 || k == n {
+            if k.is_multiple_of(stride) || k == n {
                 kept.push(*r);
             }
             k += 1;

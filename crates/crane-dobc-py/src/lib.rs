@@ -280,7 +280,7 @@ fn plot_run(
     observer_title: Option<String>,
 ) -> PyResult<()> {
     let width = Row::COLUMNS.len() * 8;
-    if signals.is_empty() || signals.len() % width != 0 {
+    if signals.is_empty() || !signals.len().is_multiple_of(width) {
         return Err(PyValueError::new_err(
             "signals must be the raw rows of crane_dobc.simulate",
         ));
