@@ -85,14 +85,12 @@ def test_the_connected_inputs_are_not_offered_as_settable(tmp_path):
 
 
 def test_a_sweep_whose_runs_all_failed_exits_non_zero(tmp_path):
-    done = _run("sweep", "--exponent-rule", "2", "--grid", "h=0.5,0.6", "--quiet",
-                "--out", str(tmp_path))
+    done = _run("sweep", "--grid", "force_limit=-1,-2", "--quiet", "--out", str(tmp_path))
     _refused(done, "all 2 runs of the sweep failed")
     runs = pd.read_csv(tmp_path / "runs.csv")
     assert list(runs["status"]) == ["failed", "failed"]
     # one failure of two is a result, not an error
-    done = _run("sweep", "--exponent-rule", "2", "--grid", "h=0.001,0.5", "--quiet",
-                "--out", str(tmp_path))
+    done = _run("sweep", "--grid", "force_limit=0,-1", "--quiet", "--out", str(tmp_path))
     assert done.returncode == 0, done.stderr
 
 
@@ -235,7 +233,7 @@ def test_a_2d_grid_sweep_draws_a_heatmap_per_metric_and_counts_the_limits(tmp_pa
 
 def test_a_monte_carlo_sweep_draws_histograms_and_scatters(tmp_path):
     done = _run("sweep", "--exponent-rule", "2", "--random", "m=10..14", "--random",
-                "l=1..3", "--samples", "12", "--grid", "h=0.001,0.5", "--quiet",
+                "l=1..3", "--samples", "12", "--grid", "force_limit=0,-1", "--quiet",
                 "--out", str(tmp_path))
     assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(
@@ -243,4 +241,5 @@ def test_a_monte_carlo_sweep_draws_histograms_and_scatters(tmp_path):
                                    "e_max", "F_max", "phi_err_max"))
     summary = (tmp_path / "summary.txt").read_text()
     assert "24 runs: 12 ok, 12 failed" in summary
-    assert "12 × controller fmi2DoStep failed, e.g. run 12 (--h 0.5 --set m=" in summary
+    assert ("12 × controller fmi2ExitInitializationMode failed, e.g. run 12 "
+            "(--set force_limit=-1 --set m=") in summary

@@ -23,11 +23,12 @@ import crane_dobc
 from conftest import REPO_ROOT
 from test_native_master import _binary
 
-# A small sweep with a grid axis that also sweeps h (0.5 s makes the observer diverge: a
-# failed run with the FMU's reason) and a Monte Carlo axis.
-SWEEP_GRID = {"h": [1e-3, 0.5]}
+# A small sweep: grid axes h and the controller's force_limit (-1 is refused by the FMU at
+# initialization: a failed run with the FMU's logged reason) and a Monte Carlo axis.
+SWEEP_GRID = {"h": [1e-3, 2e-3], "controller.force_limit": [0.0, -1.0]}
 SWEEP_RANDOM = {"m": (10.0, 14.0)}
-SWEEP_CLI = ["--grid", "h=0.001,0.5", "--random", "m=10.0..14.0"]
+SWEEP_CLI = ["--grid", "h=0.001,0.002", "--grid", "controller.force_limit=0.0,-1.0",
+             "--random", "m=10.0..14.0"]
 SAMPLES = 6
 
 
@@ -167,8 +168,10 @@ def test_bad_options_raise_with_the_valid_names():
 
 
 def test_fmu_errors_are_fmu_error_with_the_logged_reason():
-    with pytest.raises(crane_dobc.FmuError, match="fmi2DoStep at t = 1.5 s.*non-finite zeta"):
-        crane_dobc.simulate(exponent_rule=2, h=0.5)
+    with pytest.raises(crane_dobc.FmuError,
+                       match=r"controller fmi2ExitInitializationMode: returned fmi2Error\n"
+                             r"  \[controller\] .*force_limit = -1 violates"):
+        crane_dobc.simulate(exponent_rule=2, set={"controller.force_limit": -1.0})
 
 
 def test_sweep_on_local_threads_equals_cli(tmp_path):
@@ -177,9 +180,11 @@ def test_sweep_on_local_threads_equals_cli(tmp_path):
     cli = _cli_sweep(tmp_path, *SWEEP_CLI, "--samples", str(SAMPLES), "--seed", "7",
                      "--exponent-rule", "2", "--hold", "1")
     _same_frame(ours, cli)
-    assert (ours["status"] == "ok").sum() == SAMPLES
-    assert (ours["status"] == "failed").sum() == SAMPLES
-    assert ours.loc[ours["status"] == "failed", "reason"].str.contains("non-finite zeta").all()
+    assert (ours["status"] == "ok").sum() == 2 * SAMPLES
+    assert (ours["status"] == "failed").sum() == 2 * SAMPLES
+    failed = ours[ours["status"] == "failed"]
+    assert (failed["controller.force_limit"] == -1.0).all()
+    assert failed["reason"].str.contains("force_limit = -1 violates").all()
     # chunking does not change the result
     _same_frame(crane_dobc.sweep(grid=SWEEP_GRID, random=SWEEP_RANDOM, samples=SAMPLES,
                                  seed=7, exponent_rule=2, hold=1), cli)
