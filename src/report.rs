@@ -303,7 +303,9 @@ pub fn figures(dir: &Path, table: &Table, limits: &Limits) -> Result<Vec<PathBuf
         }
         if one_per_cell {
             let path = dir.join(format!("heatmap_{}.png", info.column));
-            heatmap(&path, grid[0], grid[1], col, info)?;
+            heatmap_png(
+                &path, grid[0], grid[1], col, info.label, info.unit, info.limit,
+            )?;
             files.push(path);
         } else {
             let path = dir.join(format!("hist_{}.png", info.column));
@@ -377,6 +379,28 @@ fn value_range(col: &[Option<f64>]) -> Range<f64> {
         return lo - w..hi + w;
     }
     lo..hi
+}
+
+/// A heatmap PNG of one value per run over two axes, with an optional limit drawn as the
+/// contour of the cells whose value is at most `limit` (the figure of the 2-D grid sweeps;
+/// reusable for any map over two swept axes, e.g. an envelope).
+pub fn heatmap_png(
+    path: &Path,
+    x: &TableAxis,
+    y: &TableAxis,
+    values: &[Option<f64>],
+    label: &'static str,
+    unit: &'static str,
+    limit: Option<f64>,
+) -> Result<()> {
+    ensure_font()?;
+    let info = MetricInfo {
+        column: "",
+        label,
+        unit,
+        limit,
+    };
+    heatmap(path, x, y, values, &info)
 }
 
 fn heatmap(
@@ -523,8 +547,14 @@ fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricIn
         info.unit,
         col.iter().flatten().count()
     );
+    let missing = (0..table.run.len())
+        .filter(|&i| table.ok(i) && col[i].is_none())
+        .count();
     if failed > 0 {
-        let _ = write!(title, " ({failed} failed runs not shown)");
+        let _ = write!(title, "; {failed} failed runs not shown");
+    }
+    if missing > 0 {
+        let _ = write!(title, "; {missing} runs without a value (never reached)");
     }
     if let Some(l) = info.limit {
         let _ = write!(title, "; red line: limit {l} {}", info.unit);
