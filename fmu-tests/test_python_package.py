@@ -230,25 +230,27 @@ def test_sweep_on_a_dask_cluster_equals_cli(tmp_path, dask_client):
     assert len(loads) == 2 and set(loads.values()) == {1}, loads
 
 
-def test_killing_a_worker_mid_sweep_loses_and_duplicates_nothing(tmp_path):
+KILL_GRID = {"m": list(np.linspace(10.0, 14.0, 24))}
+KILL_OPTS = dict(exponent_rule=2, hold=1, h=2.5e-4)
+
+
+def _sweep_killing_a_worker(allowed_failures: int, chunk: int):
+    """A sweep of 24 runs of 20 s at h = 0.25 ms (about 50 ms each) on a 2-worker LocalCluster
+    whose scheduler reruns a task after at most `allowed_failures` worker deaths; one worker
+    process is killed by its PID while it runs a chunk. Returns (frame, killed mid-sweep)."""
     dask = pytest.importorskip("dask")
     distributed = pytest.importorskip("distributed")
-    # 24 runs of 20 s at h = 0.25 ms (about 50 ms each), 2 per task: the sweep takes ~0.6 s
-    # per worker, long enough to kill one in the middle
-    grid = {"m": list(np.linspace(10.0, 14.0, 24))}
-    opts = dict(exponent_rule=2, hold=1, h=2.5e-4)
-    undisturbed = crane_dobc.sweep(grid=grid, jobs=2, **opts)
-    assert (undisturbed["status"] == "ok").all()
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures}):
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                       dashboard_address=":0") as cluster, \
                 distributed.Client(cluster) as client:
-            client.run(lambda: crane_dobc._native.loaded_count())  # workers are up
+            client.run(crane_dobc._native.loaded_count)  # workers are up
             pids = client.run(os.getpid)
             victim_addr, victim = sorted(pids.items())[0]
             result: dict = {}
             t = threading.Thread(target=lambda: result.setdefault(
-                "df", crane_dobc.sweep(grid=grid, client=client, chunk=2, **opts)))
+                "df", crane_dobc.sweep(grid=KILL_GRID, client=client, chunk=chunk,
+                                       **KILL_OPTS)))
             t.start()
             # wait until the victim is running a chunk, then kill it inside the chunk
             deadline = time.monotonic() + 30
@@ -261,11 +263,40 @@ def test_killing_a_worker_mid_sweep_loses_and_duplicates_nothing(tmp_path):
             t.join(120)
             assert not t.is_alive()
             after = client.run(os.getpid)
-    assert killed_mid_sweep
     assert victim not in after.values()  # the process is gone (the nanny started another)
-    df = result["df"]
+    return result["df"], killed_mid_sweep
+
+
+def test_killing_a_worker_mid_sweep_loses_and_duplicates_nothing():
+    undisturbed = crane_dobc.sweep(grid=KILL_GRID, jobs=2, **KILL_OPTS)
+    assert (undisturbed["status"] == "ok").all()
+    df, killed_mid_sweep = _sweep_killing_a_worker(allowed_failures=1, chunk=2)
+    assert killed_mid_sweep
     assert sorted(df["run"]) == list(range(24))  # every run exactly once
     _same_frame(df, undisturbed)
+
+
+def test_a_chunk_whose_worker_dies_too_often_becomes_failed_runs():
+    # allowed-failures 0: the scheduler gives up on a task at its first worker death; the
+    # sweep still returns every run once, that chunk's runs failed with the reason
+    undisturbed = crane_dobc.sweep(grid=KILL_GRID, jobs=2, **KILL_OPTS)
+    df, killed_mid_sweep = _sweep_killing_a_worker(allowed_failures=0, chunk=4)
+    assert killed_mid_sweep
+    assert sorted(df["run"]) == list(range(24))
+    failed = df[df["status"] == "failed"]
+    assert 1 <= len(failed) < 24
+    assert failed["reason"].str.startswith("KilledWorker").all()
+    assert failed[list(crane_dobc.METRICS)].isna().all().all()
+    ok = df["status"] == "ok"
+    _same_frame(df[ok].reset_index(drop=True), undisturbed[ok].reset_index(drop=True))
+    # whole chunks fail: every chunk (of 4 runs) with a failed run failed entirely
+    assert all(len(failed[failed["run"] // 4 == c]) == 4 for c in set(failed["run"] // 4))
+
+
+def test_progress_follows_dask_conventions(capsys):
+    crane_dobc.sweep(grid={"m": [11.0, 12.0]}, jobs=2, progress=True, t_end=12.0)
+    out = capsys.readouterr().out
+    assert "Completed" in out and "100%" in out  # dask.diagnostics.ProgressBar
 
 
 def test_readme_python_example_runs_as_written(tmp_path):
