@@ -163,6 +163,10 @@ def test_bad_options_raise_with_the_valid_names():
         crane_dobc.sweep(grid={"mass": [1, 2]})
     with pytest.raises(ValueError, match="samples must be at least 1"):
         crane_dobc.sweep(random={"m": (1, 2)}, samples=0)
+    with pytest.raises(ValueError, match="jobs must be at least 1"):
+        crane_dobc.sweep(grid={"m": [12]}, jobs=0)
+    with pytest.raises(ValueError, match="chunk must be at least 1"):
+        crane_dobc.sweep(grid={"m": [12]}, chunk=0)
     with pytest.raises(ValueError, match="t_end = 0 s must be a positive number"):
         crane_dobc.simulate(t_end=0.0)
 

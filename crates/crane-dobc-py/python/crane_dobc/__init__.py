@@ -249,7 +249,7 @@ def sweep(grid=None, random=None, samples: int = 100, seed: int = 1, client=None
     grid_columns = columns[:len(opts["grid"])]
     n = len(plan)
     if client is None:
-        workers = int(jobs or os.cpu_count() or 1)
+        workers = (os.cpu_count() or 1) if jobs is None else int(jobs)
         if workers < 1:
             raise ValueError(f"jobs must be at least 1, not {jobs}")
         chunks = _chunks(n, workers, chunk)
