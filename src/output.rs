@@ -163,4 +163,38 @@ mod tests {
         assert_eq!(exact(15.0), "15");
         assert_eq!(exact(-2.5e-7), "-2.5e-7");
     }
+
+    #[test]
+    fn params_toml_reads_back_as_a_scenario_file() {
+        use crate::cosim::Config;
+        use crate::fmu::Value;
+        use crate::spec::RunFile;
+        let cfg = Config {
+            controller: vec![
+                ("m".into(), Value::Real(12.0)),
+                ("k1".into(), Value::Real(0.1 + 0.2)),
+                ("law".into(), Value::Integer(2)),
+            ],
+            plant: vec![("disturbance_hold".into(), Value::Integer(1))],
+            h: 1e-7,
+            t_end: 20.0,
+            settle_from: 10.0,
+        };
+        let text = super::params_toml(&cfg);
+        let f: RunFile = toml::from_str(&text).unwrap();
+        assert_eq!(
+            (f.h, f.t_end, f.settle_from),
+            (Some(1e-7), Some(20.0), Some(10.0))
+        );
+        assert_eq!(f.controller["k1"].to_string(), format!("{:?}", 0.1 + 0.2));
+        assert_eq!(f.controller["law"].to_string(), "2");
+        assert_eq!(f.plant["disturbance_hold"].to_string(), "1");
+    }
+
+    #[test]
+    fn csv_header_names_every_column_with_its_unit() {
+        let h = super::csv_header();
+        assert!(h.starts_with("t [s],x [m],x_dot [m/s],theta [rad]"));
+        assert_eq!(h.split(',').count(), crate::cosim::Row::COLUMNS.len());
+    }
 }

@@ -262,3 +262,18 @@ pub fn observer(path: &Path, title: &str, rows: &[Row]) -> Result<()> {
         .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::tick;
+
+    #[test]
+    fn ticks_are_short_and_never_negative_zero() {
+        assert_eq!(tick(20.0), "20");
+        assert_eq!(tick(-0.0), "0");
+        assert_eq!(tick(1e-17), "0");
+        assert_eq!(tick(0.1 + 0.2), "0.3");
+        assert_eq!(tick(-0.05), "-0.05");
+        assert_eq!(tick(2.5e-4), "0.00025");
+    }
+}
