@@ -9,7 +9,7 @@
 
 use std::fmt;
 
-use crane_model::metrics::{Metrics, MetricsRecorder, Sample};
+use crane_model::metrics::{Metrics, MetricsRecorder, Sample, SettlingTime};
 use crane_model::plant::PlantState;
 use fmi::fmi2::Fmi2Error;
 use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
@@ -232,6 +232,9 @@ impl std::error::Error for RunError {}
 pub struct Outcome {
     /// The §7 measures, from `crane_model::metrics::MetricsRecorder`.
     pub metrics: Metrics,
+    /// Settling time (s): from when on |x − p_d| < 2 cm and |θ| < 0.5° hold to the end of the
+    /// run (`crane_model::metrics::SettlingTime`); `None` if the last sample is outside.
+    pub settling_time: Option<f64>,
     /// Plant steps taken.
     pub steps: u64,
     /// The target p_d the errors refer to.
@@ -418,6 +421,7 @@ impl Master {
 
         let mut recorder =
             MetricsRecorder::with_settings(target, MetricsRecorder::DEFAULT_BAND, cfg.settle_from);
+        let mut settling = SettlingTime::new(target);
         let mut c = [0.0f64; 3];
         let step_err = |side: Side, call: &'static str, t: f64| {
             move |e: Fmi2Error| RunError {
@@ -470,7 +474,9 @@ impl Master {
                 d: y[4],
                 d_hat: c[2],
             };
-            recorder.record(&row.sample());
+            let sample = row.sample();
+            recorder.record(&sample);
+            settling.record(&sample);
             on_row(&row);
             if k < n {
                 plant.set_real(&self.plant_in, &c[..1]).map_err(step_err(
@@ -494,6 +500,7 @@ impl Master {
         };
         Ok(Outcome {
             metrics: recorder.metrics(),
+            settling_time: settling.time(),
             steps: n,
             target,
             observer: law.is_none_or(|l| l == 1.0),

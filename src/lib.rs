@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 pub mod capture;
 pub mod cosim;
+pub mod envelope;
 pub mod fmu;
 pub mod output;
 pub mod paper;

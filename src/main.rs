@@ -16,7 +16,7 @@ use crane_dobc_fmu::plot::{self, Series};
 use crane_dobc_fmu::report::{self, Limits, Table};
 use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which};
 use crane_dobc_fmu::sweep::{self, Sweep};
-use crane_dobc_fmu::{capture, controller_fmu, plant_fmu};
+use crane_dobc_fmu::{capture, controller_fmu, envelope, plant_fmu};
 
 /// `println!` that ignores a closed stdout (e.g. `| head`) instead of panicking: the run's
 /// files are still written and the exit status stays that of the run.
@@ -47,6 +47,10 @@ enum Command {
     /// Many runs over a grid and/or Monte Carlo samples of any parameters, in parallel;
     /// writes one metrics row per run and a summary.
     Sweep(SweepArgs),
+    /// The operating envelope of a gain set: a grid of any two parameters (e.g. plant.m
+    /// against plant.l), run in parallel; a heatmap per metric with the pass region against
+    /// the limits, envelope.csv and a summary (fraction passing, worst cell, border).
+    Envelope(EnvelopeArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -204,6 +208,43 @@ struct SweepArgs {
     quiet: bool,
 }
 
+#[derive(Args, Debug)]
+struct EnvelopeArgs {
+    #[command(flatten)]
+    run: RunArgs,
+    /// The x axis: NAME=START:STOP:COUNT (COUNT values, ends included) or NAME=V1,V2,...;
+    /// any name `--set` takes (plant.m, plant.l, pd, controller.m, ...)
+    #[arg(long, value_name = "NAME=RANGE")]
+    x: String,
+    /// The y axis, as --x
+    #[arg(long, value_name = "NAME=RANGE")]
+    y: String,
+    /// Limit on θres (deg)
+    #[arg(long, default_value_t = 0.5, value_name = "DEG")]
+    theta_res_max: f64,
+    /// Limit on emax (m)
+    #[arg(long, default_value_t = 0.05, value_name = "M")]
+    e_max: f64,
+    /// Limit on θmax (deg) [default: none]
+    #[arg(long, value_name = "DEG")]
+    theta_max: Option<f64>,
+    /// Limit on Fmax (N) [default: none]
+    #[arg(long, value_name = "N")]
+    max_force: Option<f64>,
+    /// Worker threads [default: one per core]
+    #[arg(long, short = 'j')]
+    jobs: Option<usize>,
+    /// Output folder (envelope.csv, envelope.txt, envelope_<metric>.png)
+    #[arg(long, default_value = "out/envelope")]
+    out: PathBuf,
+    /// Write only envelope.csv and envelope.txt (no PNG figures)
+    #[arg(long)]
+    no_figures: bool,
+    /// No progress bar
+    #[arg(long, short = 'q')]
+    quiet: bool,
+}
+
 fn main() -> ExitCode {
     capture::install();
     let cli = Cli::parse();
@@ -211,6 +252,7 @@ fn main() -> ExitCode {
         Command::Paper(a) => cmd_paper(&a),
         Command::Simulate(a) => cmd_simulate(&a),
         Command::Sweep(a) => cmd_sweep(&a),
+        Command::Envelope(a) => cmd_envelope(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -286,6 +328,10 @@ fn print_metrics(o: &Outcome, settle_from: f64) {
     say!("  θres                {:.4} deg", m.theta_residual_deg);
     say!("  emax                {:.5} m", m.position_error_max);
     say!("  Fmax                {:.3} N", m.force_max);
+    say!(
+        "  ts (|x − pd| < 2 cm and |θ| < 0.5° to the end)  {}",
+        opt(o.settling_time)
+    );
     if o.observer {
         say!("  φ̃max                {:.5} 1/s²", m.phi_d_error_max);
     } else {
@@ -349,7 +395,7 @@ fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
             {
                 write_error = Some(e);
             }
-            if k % stride == 0 || k == n {
+            if k.is_multiple_of(stride) || k == n {
                 kept.push(*r);
             }
             k += 1;
@@ -412,6 +458,75 @@ fn write_figures(dir: &Path, name: &str, cfg: &Config, rows: &[Row], target: f64
     Ok(())
 }
 
+fn pool(jobs: Option<usize>) -> Result<(rayon::ThreadPool, usize)> {
+    let threads = jobs.unwrap_or_else(rayon::current_num_threads);
+    if threads == 0 {
+        bail!("-j/--jobs must be at least 1");
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
+    Ok((pool, threads))
+}
+
+fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
+    let master = a.run.fmus.load()?;
+    let base = a.run.spec()?;
+    let base_cfg = base.resolve(&master)?;
+    let axes = [a.x.clone(), a.y.clone()];
+    let sweep = Sweep::prepare(&master, base, &axes, &[], 1, 0)?;
+    let (pool, threads) = pool(a.jobs)?;
+    say!(
+        "envelope: {} cells over {} on {threads} threads; base: {}",
+        sweep.plan.len(),
+        sweep.columns().join(" × "),
+        describe(&base_cfg)
+    );
+    let (results, wall) = pool.install(|| sweep::run(&master, &sweep, a.quiet));
+    create_dir(&a.out)?;
+    let table = Table::of(&sweep.params, &results);
+    let limits = Limits {
+        theta_res_max: a.theta_res_max,
+        e_max: a.e_max,
+        theta_max: a.theta_max,
+        max_force: a.max_force,
+    };
+    let csv = a.out.join("envelope.csv");
+    std::fs::write(&csv, envelope::csv(&sweep, &results, &table, &limits))
+        .with_context(|| format!("cannot write {}", csv.display()))?;
+    let text = format!(
+        "{}\n{}",
+        envelope::summary(&table, &limits),
+        report::summary(&table, &limits, Some((wall.as_secs_f64(), threads)))
+    );
+    let path = a.out.join("envelope.txt");
+    std::fs::write(&path, &text).with_context(|| format!("cannot write {}", path.display()))?;
+    say!("{text}");
+    say!("wrote {} and {}", csv.display(), path.display());
+    if !a.no_figures {
+        let files = report::envelope_figures(&a.out, &table, &limits)?;
+        say!(
+            "wrote {} figures into {} ({})",
+            files.len(),
+            a.out.display(),
+            files
+                .iter()
+                .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    if results.iter().all(|r| r.result.is_err()) {
+        bail!(
+            "all {} runs of the envelope failed (see {})",
+            results.len(),
+            path.display()
+        );
+    }
+    Ok(())
+}
+
 fn cmd_sweep(a: &SweepArgs) -> Result<()> {
     let master = a.run.fmus.load()?;
     let base = a.run.spec()?;
@@ -440,6 +555,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
     let limits = Limits {
         theta_res_max: a.theta_res_max,
         e_max: a.e_max,
+        ..Limits::default()
     };
     let summary = report::summary(&table, &limits, Some((wall.as_secs_f64(), threads)));
     let path = a.out.join("summary.txt");

@@ -21,6 +21,10 @@ pub struct Limits {
     pub theta_res_max: f64,
     /// Largest acceptable emax (m); the paper's G1 run has 3.6 cm.
     pub e_max: f64,
+    /// Largest acceptable θmax (deg), if any.
+    pub theta_max: Option<f64>,
+    /// Largest acceptable Fmax (N), if any.
+    pub max_force: Option<f64>,
 }
 
 impl Default for Limits {
@@ -28,7 +32,49 @@ impl Default for Limits {
         Limits {
             theta_res_max: 0.5,
             e_max: 0.05,
+            theta_max: None,
+            max_force: None,
         }
+    }
+}
+
+impl Limits {
+    /// The limit on each [`sweep::METRIC_COLUMNS`] entry (None: no limit on that metric).
+    pub fn per_metric(&self) -> [Option<f64>; 7] {
+        [
+            None,
+            None,
+            self.theta_max,
+            Some(self.theta_res_max),
+            Some(self.e_max),
+            self.max_force,
+            None,
+        ]
+    }
+
+    /// The limits as text: `θres ≤ 0.5°, emax ≤ 0.05 m, θmax ≤ 12°`.
+    pub fn describe(&self) -> String {
+        let mut parts = vec![
+            format!("θres ≤ {}°", self.theta_res_max),
+            format!("emax ≤ {} m", self.e_max),
+        ];
+        if let Some(v) = self.theta_max {
+            parts.push(format!("θmax ≤ {v}°"));
+        }
+        if let Some(v) = self.max_force {
+            parts.push(format!("Fmax ≤ {v} N"));
+        }
+        parts.join(", ")
+    }
+
+    /// Whether run `i` of `table` completed and meets every limit.
+    pub fn passes(&self, table: &Table, i: usize) -> bool {
+        table.failure[i].is_none()
+            && self
+                .per_metric()
+                .iter()
+                .zip(&table.metrics)
+                .all(|(lim, col)| lim.is_none_or(|l| col[i].is_some_and(|v| v <= l)))
     }
 }
 
@@ -109,6 +155,7 @@ struct MetricInfo {
 }
 
 fn metric_info(limits: &Limits) -> [MetricInfo; 7] {
+    let l = limits.per_metric();
     let m = |column, label, unit, limit| MetricInfo {
         column,
         label,
@@ -116,13 +163,13 @@ fn metric_info(limits: &Limits) -> [MetricInfo; 7] {
         limit,
     };
     [
-        m("tr", "tr (x ≥ pd − 2 cm)", "s", None),
-        m("tr_strict", "tr (x ≥ pd)", "s", None),
-        m("theta_max_deg", "θmax", "deg", None),
-        m("theta_res_deg", "θres", "deg", Some(limits.theta_res_max)),
-        m("e_max", "emax", "m", Some(limits.e_max)),
-        m("F_max", "Fmax", "N", None),
-        m("phi_err_max", "φ̃max", "1/s²", None),
+        m("tr", "tr (x ≥ pd − 2 cm)", "s", l[0]),
+        m("tr_strict", "tr (x ≥ pd)", "s", l[1]),
+        m("theta_max_deg", "θmax", "deg", l[2]),
+        m("theta_res_deg", "θres", "deg", l[3]),
+        m("e_max", "emax", "m", l[4]),
+        m("F_max", "Fmax", "N", l[5]),
+        m("phi_err_max", "φ̃max", "1/s²", l[6]),
     ]
 }
 
@@ -194,6 +241,15 @@ pub fn summary(table: &Table, limits: &Limits, timing: Option<(f64, usize)>) -> 
             ok.len(),
             limits.e_max
         );
+        if limits.theta_max.is_some() || limits.max_force.is_some() {
+            let all = ok.iter().filter(|&&i| limits.passes(table, i)).count();
+            let _ = writeln!(
+                out,
+                "all limits ({}) in {all} of {} ok runs",
+                limits.describe(),
+                ok.len()
+            );
+        }
         let _ = writeln!(
             out,
             "\nworst run per metric (rerun with the sweep's options and the ones shown):"
@@ -303,7 +359,7 @@ pub fn figures(dir: &Path, table: &Table, limits: &Limits) -> Result<Vec<PathBuf
         }
         if one_per_cell {
             let path = dir.join(format!("heatmap_{}.png", info.column));
-            heatmap(&path, grid[0], grid[1], col, info)?;
+            heatmap(&path, grid[0], grid[1], col, info, None)?;
             files.push(path);
         } else {
             let path = dir.join(format!("hist_{}.png", info.column));
@@ -312,6 +368,60 @@ pub fn figures(dir: &Path, table: &Table, limits: &Limits) -> Result<Vec<PathBuf
         }
     }
     Ok(files)
+}
+
+/// The metrics an operating envelope is drawn for (`crane-dobc-fmu envelope`): θmax, θres,
+/// emax, Fmax and tr, as indices into [`sweep::METRIC_COLUMNS`].
+pub const ENVELOPE_METRICS: [usize; 5] = [2, 3, 4, 5, 0];
+
+/// Writes the heatmaps of an operating envelope: the same figure as a 2-D sweep's, for each
+/// of [`ENVELOPE_METRICS`], with the border of the pass region (every run that completes and
+/// meets all `limits`) drawn in red on top of the metric's own limit. `table` must be a 2-D
+/// grid (two grid axes, one run per cell). Returns the files written.
+pub fn envelope_figures(dir: &Path, table: &Table, limits: &Limits) -> Result<Vec<PathBuf>> {
+    ensure_font()?;
+    if table.axes.len() != 2 || !table.axes.iter().all(|a| a.grid) {
+        return Err(anyhow!("an envelope needs exactly two grid axes"));
+    }
+    let pass: Vec<bool> = (0..table.run.len())
+        .map(|i| limits.passes(table, i))
+        .collect();
+    let infos = metric_info(limits);
+    let mut files = Vec::new();
+    for k in ENVELOPE_METRICS {
+        let info = &infos[k];
+        let path = dir.join(format!("envelope_{}.png", info.column));
+        let region = (pass.as_slice(), limits.describe());
+        heatmap(
+            &path,
+            &table.axes[0],
+            &table.axes[1],
+            &table.metrics[k],
+            info,
+            Some(region),
+        )?;
+        files.push(path);
+    }
+    Ok(files)
+}
+
+/// The cell edges between neighbouring cells of which one is in the set and the other not,
+/// as line segments in axis coordinates (`inside[iy][ix]`, `xe`/`ye` the cell edges).
+fn border(inside: &[Vec<bool>], xe: &[f64], ye: &[f64]) -> Vec<[(f64, f64); 2]> {
+    let mut lines = Vec::new();
+    let ny = inside.len();
+    for iy in 0..ny {
+        let nx = inside[iy].len();
+        for ix in 0..nx {
+            if ix + 1 < nx && inside[iy][ix] != inside[iy][ix + 1] {
+                lines.push([(xe[ix + 1], ye[iy]), (xe[ix + 1], ye[iy + 1])]);
+            }
+            if iy + 1 < ny && inside[iy][ix] != inside[iy + 1][ix] {
+                lines.push([(xe[ix], ye[iy + 1]), (xe[ix + 1], ye[iy + 1])]);
+            }
+        }
+    }
+    lines
 }
 
 fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
@@ -385,6 +495,7 @@ fn heatmap(
     ya: &TableAxis,
     col: &[Option<f64>],
     info: &MetricInfo,
+    pass: Option<(&[bool], String)>,
 ) -> Result<()> {
     let (xs, xe) = cells(&xa.values);
     let (ys, ye) = cells(&ya.values);
@@ -394,11 +505,19 @@ fn heatmap(
     for (r, v) in col.iter().enumerate() {
         grid[at(&ys, ya.values[r])][at(&xs, xa.values[r])] = *v;
     }
+    let pass_grid = pass.as_ref().map(|(p, _)| {
+        let mut g = vec![vec![false; xs.len()]; ys.len()];
+        for (r, ok) in p.iter().enumerate() {
+            g[at(&ys, ya.values[r])][at(&xs, xa.values[r])] = *ok;
+        }
+        g
+    });
     let range = value_range(col);
     let frac = |v: f64| (v - range.start) / (range.end - range.start);
-    let root = BitMapBackend::new(path, (1000, 760)).into_drawing_area();
+    let header = if pass.is_some() { 94 } else { 70 };
+    let root = BitMapBackend::new(path, (1000, 690 + header)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;
-    let (top, body) = root.split_vertically(70);
+    let (top, body) = root.split_vertically(header);
     let title = format!(
         "{} ({}) over {} × {}",
         info.label, info.unit, xa.name, ya.name
@@ -414,6 +533,14 @@ fn heatmap(
     };
     top.draw_text(&note, &("sans-serif", 16).into_text_style(&top), (20, 42))
         .map_err(plot_err)?;
+    if let Some((_, text)) = &pass {
+        top.draw_text(
+            &format!("red line: border of the pass region ({text}, run completes)"),
+            &("sans-serif", 16).into_text_style(&top).color(&PASS_COLOR),
+            (20, 66),
+        )
+        .map_err(plot_err)?;
+    }
     let (left, right) = body.split_horizontally(840);
     let mut chart = ChartBuilder::on(&left)
         .margin(14)
@@ -450,21 +577,20 @@ fn heatmap(
     if let Some(limit) = info.limit {
         // The contour of the limit on the grid: every cell edge between a cell that meets it
         // and one that does not.
-        let meets = |iy: usize, ix: usize| grid[iy][ix].is_some_and(|v| v <= limit);
-        let mut lines: Vec<[(f64, f64); 2]> = Vec::new();
-        for iy in 0..ys.len() {
-            for ix in 0..xs.len() {
-                if ix + 1 < xs.len() && meets(iy, ix) != meets(iy, ix + 1) {
-                    lines.push([(xe[ix + 1], ye[iy]), (xe[ix + 1], ye[iy + 1])]);
-                }
-                if iy + 1 < ys.len() && meets(iy, ix) != meets(iy + 1, ix) {
-                    lines.push([(xe[ix], ye[iy + 1]), (xe[ix + 1], ye[iy + 1])]);
-                }
-            }
-        }
-        for l in lines {
+        let meets: Vec<Vec<bool>> = grid
+            .iter()
+            .map(|row| row.iter().map(|v| v.is_some_and(|v| v <= limit)).collect())
+            .collect();
+        for l in border(&meets, &xe, &ye) {
             chart
                 .draw_series(segments(&l, BLACK.stroke_width(3)))
+                .map_err(plot_err)?;
+        }
+    }
+    if let Some(g) = &pass_grid {
+        for l in border(g, &xe, &ye) {
+            chart
+                .draw_series(segments(&l, PASS_COLOR.stroke_width(5)))
                 .map_err(plot_err)?;
         }
     }
@@ -646,3 +772,6 @@ fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricIn
 }
 
 const COLORS_DOT: RGBColor = RGBColor(31, 119, 180);
+
+/// The border of an envelope's pass region.
+const PASS_COLOR: RGBColor = RGBColor(214, 39, 40);

@@ -368,6 +368,7 @@ fn report(
     let limits = Limits {
         theta_res_max,
         e_max,
+        ..Limits::default()
     };
     py.detach(|| {
         let text = crane_dobc_fmu::report::summary(&table, &limits, None);

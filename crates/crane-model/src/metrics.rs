@@ -115,6 +115,55 @@ impl MetricsRecorder {
     }
 }
 
+/// Settling time: the first sample time from which |x − pd| < band and |θ| < the angle band hold
+/// at every later sample to the end of the run (`None` if the last sample is outside). Online,
+/// fixed size: it keeps the start of the current run of samples inside both bands.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SettlingTime {
+    target: f64,
+    band: f64,
+    theta_band: f64,
+    since: Option<f64>,
+}
+
+impl SettlingTime {
+    /// The position band (m) of `tune`'s settling time.
+    pub const DEFAULT_BAND: f64 = 0.02;
+    /// The swing band (rad) of `tune`'s settling time: 0.5°.
+    pub const DEFAULT_THETA_BAND: f64 = 0.5 * std::f64::consts::PI / 180.0;
+
+    /// Settling into |x − target| < 2 cm and |θ| < 0.5°.
+    pub const fn new(target: f64) -> Self {
+        Self::with_bands(target, Self::DEFAULT_BAND, Self::DEFAULT_THETA_BAND)
+    }
+
+    /// Settling into |x − target| < `band` (m) and |θ| < `theta_band` (rad).
+    pub const fn with_bands(target: f64, band: f64, theta_band: f64) -> Self {
+        Self {
+            target,
+            band,
+            theta_band,
+            since: None,
+        }
+    }
+
+    /// Adds one sample.
+    pub fn record(&mut self, s: &Sample) {
+        let inside =
+            (s.state.x - self.target).abs() < self.band && s.state.theta.abs() < self.theta_band;
+        if !inside {
+            self.since = None;
+        } else if self.since.is_none() {
+            self.since = Some(s.t);
+        }
+    }
+
+    /// The settling time so far (s).
+    pub const fn time(&self) -> Option<f64> {
+        self.since
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -168,5 +217,39 @@ mod tests {
         assert_eq!(m.rise_time_strict, Some(6.5));
         assert!((m.position_error_max - 0.01).abs() < 1e-12);
         assert_eq!(r.target(), 0.4);
+    }
+    #[test]
+    fn settling_time_is_the_start_of_the_last_stretch_inside_both_bands() {
+        let mut s = SettlingTime::new(15.0);
+        assert_eq!(s.time(), None);
+        // Inside at 1 s, out at 2 s (swing), inside from 3 s on except a position excursion at 5 s.
+        let samples = [
+            (0.0, 0.0, 0.0),
+            (1.0, 14.99, 0.1),
+            (2.0, 14.99, 0.6),
+            (3.0, 15.01, -0.4),
+            (4.0, 14.985, 0.0),
+            (5.0, 14.975, 0.0),
+            (6.0, 15.0, 0.49),
+            (7.0, 15.019, -0.2),
+        ];
+        let mut expect = [
+            None,
+            Some(1.0),
+            None,
+            Some(3.0),
+            Some(3.0),
+            None,
+            Some(6.0),
+            Some(6.0),
+        ];
+        for ((t, x, th), want) in samples.into_iter().zip(expect.iter_mut()) {
+            s.record(&sample(t, x, th, 0.0, 0.0, 0.0));
+            assert_eq!(s.time(), *want, "after t = {t}");
+        }
+        // The bands are strict: exactly 2 cm off is outside.
+        let mut s = SettlingTime::with_bands(1.0, 0.5, 0.1);
+        s.record(&sample(0.0, 1.5, 0.0, 0.0, 0.0, 0.0));
+        assert_eq!(s.time(), None);
     }
 }
