@@ -15,6 +15,7 @@ pub mod plot;
 pub mod report;
 pub mod spec;
 pub mod sweep;
+pub mod tune;
 
 /// Folder the build script packs the FMUs into (`<target>/fmu`).
 pub const FMU_DIR: &str = env!("CRANE_FMU_DIR");

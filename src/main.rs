@@ -51,6 +51,11 @@ enum Command {
     /// against plant.l), run in parallel; a heatmap per metric with the pass region against
     /// the limits, envelope.csv and a summary (fraction passing, worst cell, border).
     Envelope(EnvelopeArgs),
+    /// Optimize the DOBC gains for a crane and a set of scenarios: minimize the worst-case
+    /// settling time subject to θmax, Fmax, Hurwitz-margin and run-completion constraints
+    /// (particle swarm, seeded); writes gains.toml, a convergence plot and a before/after
+    /// table.
+    Tune(TuneArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -245,6 +250,69 @@ struct EnvelopeArgs {
     quiet: bool,
 }
 
+#[derive(Args, Debug)]
+struct TuneArgs {
+    /// A scenario of the set (G1, G2.1, G2.2), repeatable [default: G1, G2.1, G2.2]
+    #[arg(long = "scenario", value_name = "NAME")]
+    scenarios: Vec<String>,
+    /// Cross the scenario set with payload masses m (both FMUs) from LO to HI (kg), sampled
+    /// at --payload-points points, ends included
+    #[arg(long, value_name = "LO..HI")]
+    payload_range: Option<String>,
+    /// Number of payload masses of --payload-range
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    payload_points: usize,
+    /// Decision variables: NAME or NAME=LO:HI, comma-separated or repeated [default: kappa,
+    /// k1, k2, k3, k4, alpha, rho_d, k_d with the bounds of `tune::DEFAULT_FREE`]
+    #[arg(long, value_name = "NAME[=LO:HI],...")]
+    free: Vec<String>,
+    /// Evaluations (candidate gain sets, each run on the whole scenario set)
+    #[arg(long, default_value_t = 300)]
+    budget: u64,
+    /// Particles of the swarm
+    #[arg(long, default_value_t = 20)]
+    particles: usize,
+    /// Seed of the swarm (same seed, same result)
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Largest θmax over the set (deg) [default: the default gains' on the same set]
+    #[arg(long, value_name = "DEG")]
+    theta_max: Option<f64>,
+    /// Largest Fmax over the set (N) [default: the default gains' on the same set]
+    #[arg(long, value_name = "N")]
+    max_force: Option<f64>,
+    /// Smallest Hurwitz margin of k1..k4: −max Re of the roots of s⁴ + k4 s³ + k3 s² + k2 s
+    /// + k1 (1/s; the paper's gains have 0.2615)
+    #[arg(long, default_value_t = 0.2, value_name = "1/S")]
+    margin: f64,
+    /// DOBC exponent rule: 1 = theory, 2 = published [default: FMU's, 1]
+    #[arg(long)]
+    exponent_rule: Option<i32>,
+    /// Plant disturbance_hold (0 continuous, 1 held per step) [default: 0]
+    #[arg(long)]
+    hold: Option<i32>,
+    /// Communication step h (s) [default: 0.001]
+    #[arg(long)]
+    h: Option<f64>,
+    /// Stop time (s) [default: 20]
+    #[arg(long)]
+    t_end: Option<f64>,
+    /// Set any other parameter for every run (e.g. --set controller.force_limit=60)
+    #[arg(long = "set", short = 's', value_name = "NAME=VALUE")]
+    set: Vec<Setting>,
+    /// Worker threads [default: one per core]
+    #[arg(long, short = 'j')]
+    jobs: Option<usize>,
+    /// Output folder (gains.toml, tune.txt, convergence.png)
+    #[arg(long, default_value = "out/tune")]
+    out: PathBuf,
+    /// No progress bar
+    #[arg(long, short = 'q')]
+    quiet: bool,
+    #[command(flatten)]
+    fmus: FmuArgs,
+}
+
 fn main() -> ExitCode {
     capture::install();
     let cli = Cli::parse();
@@ -253,6 +321,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => cmd_simulate(&a),
         Command::Sweep(a) => cmd_sweep(&a),
         Command::Envelope(a) => cmd_envelope(&a),
+        Command::Tune(a) => cmd_tune(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -524,6 +593,207 @@ fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
             path.display()
         );
     }
+    Ok(())
+}
+
+fn cmd_tune(a: &TuneArgs) -> Result<()> {
+    use crane_dobc_fmu::tune::{self, Case, Constraints, Problem};
+    let master = a.fmus.load()?;
+    let options = Options {
+        exponent_rule: a.exponent_rule,
+        disturbance_hold: a.hold,
+        h: a.h,
+        t_end: a.t_end,
+        ..Options::default()
+    };
+    let scenarios: Vec<String> = if a.scenarios.is_empty() {
+        ["G1", "G2.1", "G2.2"].map(String::from).to_vec()
+    } else {
+        a.scenarios.clone()
+    };
+    let masses: Vec<Option<f64>> = match &a.payload_range {
+        None => vec![None],
+        Some(r) => {
+            let (lo, hi) = r
+                .split_once("..")
+                .ok_or_else(|| anyhow::anyhow!("--payload-range `{r}`: expected LO..HI"))?;
+            let (lo, hi): (f64, f64) = (
+                lo.trim().parse().context("--payload-range LO")?,
+                hi.trim().parse().context("--payload-range HI")?,
+            );
+            if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+                bail!("--payload-range `{r}`: need 0 < LO <= HI");
+            }
+            let n = a.payload_points;
+            if n == 0 {
+                bail!("--payload-points must be at least 1");
+            }
+            (0..n)
+                .map(|i| {
+                    Some(if n == 1 {
+                        lo
+                    } else {
+                        lo + (hi - lo) * i as f64 / (n - 1) as f64
+                    })
+                })
+                .collect()
+        }
+    };
+    let mut cases = Vec::new();
+    for s in &scenarios {
+        for m in &masses {
+            let mut set = a.set.clone();
+            let mut label = s.clone();
+            if let Some(m) = m {
+                set.push(Setting {
+                    which: Which::Both,
+                    name: "m".into(),
+                    value: format!("{m:?}"),
+                });
+                label = format!("{s} m={}", crane_dobc_fmu::output::exact(*m));
+            }
+            let spec = RunRequest {
+                config: None,
+                scenario: Some(s.clone()),
+                options,
+                set,
+            }
+            .spec()?;
+            spec.resolve(&master)?;
+            cases.push(Case { label, spec });
+        }
+    }
+    let free = tune::parse_free(&a.free)?;
+    let (pool, threads) = pool(a.jobs)?;
+    // The default gains on the set give the default limits.
+    let probe = Problem::new(
+        &master,
+        cases.clone(),
+        free.clone(),
+        Constraints {
+            theta_max: f64::INFINITY,
+            max_force: f64::INFINITY,
+            margin: f64::NEG_INFINITY,
+        },
+    )?;
+    let base = pool.install(|| probe.evaluate(&probe.start().expect("start values")));
+    if !base.complete() {
+        bail!("the default gains do not complete every run of the set, so they give no limits");
+    }
+    let constraints = Constraints {
+        theta_max: a.theta_max.unwrap_or_else(|| base.theta_max()),
+        max_force: a.max_force.unwrap_or_else(|| base.force_max()),
+        margin: a.margin,
+    };
+    let problem = Problem::new(&master, cases.clone(), free.clone(), constraints)?;
+    let t_end = cases[0].spec.t_end;
+    say!(
+        "tune: {} over {} runs per evaluation ({}), budget {} evaluations, {} particles, seed {}, {threads} threads",
+        free.iter()
+            .map(|f| format!("{} ∈ [{}, {}]", f.name, f.lo, f.hi))
+            .collect::<Vec<_>>()
+            .join(", "),
+        cases.len(),
+        cases
+            .iter()
+            .map(|c| c.label.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        a.budget,
+        a.particles,
+        a.seed
+    );
+    say!(
+        "constraints: θmax ≤ {:.4}°, Fmax ≤ {:.3} N{}, Hurwitz margin ≥ {} 1/s, every run completes",
+        constraints.theta_max,
+        constraints.max_force,
+        if a.theta_max.is_none() || a.max_force.is_none() {
+            " (defaults: the default gains' worst case on the set)"
+        } else {
+            ""
+        },
+        constraints.margin
+    );
+    let start = Instant::now();
+    let tuned = pool.install(|| tune::run(problem, a.budget, a.particles, a.seed, a.quiet))?;
+    let wall = start.elapsed();
+    let table = tune::table(&cases, &tuned.before, &tuned.after);
+    let verdict = tune::verdict(&constraints, &tuned);
+    let gains: Vec<String> = free
+        .iter()
+        .zip(&tuned.best)
+        .map(|(f, v)| format!("{} = {}", f.name, tune::toml_float(*v)))
+        .collect();
+    let text = format!(
+        "{} evaluations in {:.1} s on {threads} threads\ntuned: {}\n{verdict}\n{table}",
+        tuned.evaluations,
+        wall.as_secs_f64(),
+        gains.join(", ")
+    );
+    say!("{text}");
+    create_dir(&a.out)?;
+    // gains.toml: the options of the tune's runs, then the tuned controller values.
+    let mut head = String::new();
+    head.push_str(&format!(
+        "exponent_rule = {}\n",
+        a.exponent_rule.unwrap_or_else(|| master
+            .controller()
+            .var("exponent_rule")
+            .and_then(|v| v.start)
+            .map_or(1, |v| v as i32))
+    ));
+    if let Some(v) = a.hold {
+        head.push_str(&format!("disturbance_hold = {v}\n"));
+    }
+    head.push_str(&format!("h = {}\n", tune::toml_float(cases[0].spec.h)));
+    head.push_str(&format!("t_end = {}\n", tune::toml_float(t_end)));
+    let mut controller: Vec<(String, String)> = Vec::new();
+    let mut tables: [(&str, Vec<(String, String)>); 2] =
+        [("both", Vec::new()), ("plant", Vec::new())];
+    for s in &a.set {
+        let v = s.value.clone();
+        match s.which {
+            Which::Controller => controller.push((s.name.clone(), v)),
+            Which::Both => tables[0].1.push((s.name.clone(), v)),
+            Which::Plant => tables[1].1.push((s.name.clone(), v)),
+        }
+    }
+    for (name, entries) in &tables {
+        if !entries.is_empty() {
+            head.push_str(&format!("\n[{name}]\n"));
+            for (k, v) in entries {
+                head.push_str(&format!("{k} = {v}\n"));
+            }
+        }
+    }
+    controller.retain(|(k, _)| !free.iter().any(|f| f.name == *k));
+    for (f, v) in free.iter().zip(&tuned.best) {
+        controller.push((f.name.clone(), tune::toml_float(*v)));
+    }
+    let note = format!(
+        "crane-dobc-fmu tune: seed {}, budget {}, scenarios {}.\n{}Load with: crane-dobc-fmu simulate --config gains.toml --scenario G1",
+        a.seed,
+        a.budget,
+        cases
+            .iter()
+            .map(|c| c.label.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        verdict
+    );
+    let path = a.out.join("gains.toml");
+    std::fs::write(&path, tune::gains_toml(&head, &controller, &note))
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    let txt = a.out.join("tune.txt");
+    std::fs::write(&txt, &text).with_context(|| format!("cannot write {}", txt.display()))?;
+    let png = a.out.join("convergence.png");
+    tune::convergence_plot(&png, &tuned, t_end)?;
+    say!(
+        "wrote {}, {} and {}",
+        path.display(),
+        txt.display(),
+        png.display()
+    );
     Ok(())
 }
 
