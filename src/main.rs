@@ -794,6 +794,18 @@ fn cmd_tune(a: &TuneArgs) -> Result<()> {
         txt.display(),
         png.display()
     );
+    let e = &tuned.after;
+    if !(e.complete()
+        && e.margin >= constraints.margin
+        && e.theta_max() <= constraints.theta_max
+        && e.force_max() <= constraints.max_force)
+    {
+        bail!(
+            "no evaluated gain set met every constraint (the best is in {}): relax the limits \
+             or widen --free's bounds",
+            path.display()
+        );
+    }
     Ok(())
 }
 

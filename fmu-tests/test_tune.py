@@ -1,0 +1,110 @@
+"""`crane-dobc-fmu tune`: the written gains.toml, rerun through `simulate --config` (and
+`sweep --config`), gives the numbers of tune's before/after table; the constraints hold when
+checked independently (Hurwitz margin from numpy's polynomial roots); a seed reproduces a run;
+limits no candidate can meet make tune fail instead of reporting a violating gain set.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import tomllib
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from test_native_master import _binary
+
+SCENARIOS = ["G1", "G2.2"]
+# small budget: 3 populations of 8 candidates, each run on both scenarios (~50 runs)
+TUNE = ["tune", "--scenario", "G1", "--scenario", "G2.2", "--budget", "24", "--particles", "8",
+        "--seed", "2", "-q"]
+
+
+def _run(*args: str, ok: bool = True) -> subprocess.CompletedProcess:
+    done = subprocess.run([str(_binary()), *args], capture_output=True, text=True, timeout=300)
+    if ok:
+        assert done.returncode == 0, done.stdout + done.stderr
+    return done
+
+
+def _table(text: str) -> dict[tuple[str, str], list[str]]:
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 10 and cells[1] in ("default", "tuned"):
+            rows[(cells[0], cells[1])] = cells[2:]
+    return rows
+
+
+def _printed(stdout: str) -> list[str]:
+    """simulate's metrics in the table's column order, as printed."""
+    pats = [r"tr \(x ≥ pd − 2 cm\)\s+(\S+)", r"tr \(x ≥ pd\)\s+(\S+)", r"θmax\s+(\S+) deg",
+            r"θres\s+(\S+) deg", r"emax\s+(\S+) m", r"Fmax\s+(\S+) N", r"φ̃max\s+(\S+) 1/s²",
+            r"ts \(.*\)\s+(\S+)"]
+    return [re.search(p, stdout).group(1) for p in pats]
+
+
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tune")
+    done = _run(*TUNE, "--out", str(out))
+    return out, done.stdout
+
+
+def test_gains_toml_reruns_to_the_reported_numbers(tuned, tmp_path):
+    out, stdout = tuned
+    rows = _table((out / "tune.txt").read_text())
+    assert set(rows) == {(s, g) for s in SCENARIOS for g in ("default", "tuned")}
+    for s in SCENARIOS:
+        after = _run("simulate", "--config", str(out / "gains.toml"), "--scenario", s,
+                     "--no-figures", "--out", str(tmp_path / s))
+        assert _printed(after.stdout) == rows[(s, "tuned")], s
+        before = _run("simulate", "--scenario", s, "--no-figures", "--out", str(tmp_path / s))
+        assert _printed(before.stdout) == rows[(s, "default")], s
+    # sweep --config loads the same file: its one run is the G1 run above
+    _run("sweep", "--config", str(out / "gains.toml"), "--scenario", "G1", "--grid", "l=2",
+         "--no-figures", "-q", "--out", str(tmp_path / "sweep"))
+    runs = pd.read_csv(tmp_path / "sweep" / "runs.csv")
+    assert f"{runs['theta_max_deg'][0]:.4f}" == rows[("G1", "tuned")][2]
+
+
+def test_constraints_hold_and_the_result_is_never_worse(tuned):
+    out, stdout = tuned
+    rows = _table((out / "tune.txt").read_text())
+    col = lambda g, k: [float(rows[(s, g)][k]) for s in SCENARIOS]  # noqa: E731
+    # θmax and Fmax limits default to the default gains' worst case on the set
+    assert max(col("tuned", 2)) <= max(col("default", 2))
+    assert max(col("tuned", 5)) <= max(col("default", 5))
+    # worst-case settling time: lower than the default gains' (seed 2 finds better gains within
+    # this budget, so the rerun test above checks gains that are not the defaults)
+    assert max(col("tuned", 7)) < max(col("default", 7))
+    gains = tomllib.loads((out / "gains.toml").read_text())["controller"]
+    assert set(gains) == {"kappa", "k1", "k2", "k3", "k4", "alpha", "rho_d", "k_d"}
+    roots = np.roots([1.0, gains["k4"], gains["k3"], gains["k2"], gains["k1"]])
+    margin = -roots.real.max()
+    assert margin >= 0.2
+    m = re.search(r"Hurwitz margin ([\d.]+) 1/s ≥ 0.2 1/s met", stdout)
+    assert abs(float(m.group(1)) - margin) < 5e-5
+    bounds = {"kappa": (1, 6), "k1": (0.3, 4), "k2": (0.5, 8), "k3": (0.5, 8), "k4": (0.5, 6),
+              "alpha": (0.6, 0.98), "rho_d": (0.002, 0.05), "k_d": (0.3, 3)}
+    for name, (lo, hi) in bounds.items():
+        assert lo <= gains[name] <= hi, name
+
+
+def test_the_same_seed_gives_the_same_gains(tuned, tmp_path):
+    out, _ = tuned
+    _run(*TUNE, "--out", str(tmp_path))
+    assert (tmp_path / "gains.toml").read_text() == (out / "gains.toml").read_text()
+    other = tmp_path / "other"
+    _run(*[a if a != "2" else "3" for a in TUNE], "--out", str(other))
+    assert (other / "gains.toml").read_text() != (out / "gains.toml").read_text()
+
+
+def test_limits_no_gain_set_meets_make_tune_fail(tmp_path):
+    done = _run("tune", "--scenario", "G1", "--budget", "8", "--particles", "4", "--free", "kappa",
+                "--theta-max", "2", "-q", "--out", str(tmp_path), ok=False)
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "no evaluated gain set met every constraint" in done.stderr
+    assert "θmax" in done.stdout and "MISSED" in done.stdout
