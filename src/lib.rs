@@ -13,6 +13,7 @@ pub mod output;
 pub mod paper;
 pub mod plot;
 pub mod report;
+pub mod softstart;
 pub mod spec;
 pub mod sweep;
 pub mod tune;

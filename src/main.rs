@@ -56,6 +56,10 @@ enum Command {
     /// (particle swarm, seeded); writes gains.toml, a convergence plot and a before/after
     /// table.
     Tune(TuneArgs),
+    /// Remark 4's soft cart start: θmax and settling time against the transport distance,
+    /// with the paper's step target and with soft_start_time = 10 s·√(p_d/30 m) (G1, published
+    /// rule); writes a table and a figure.
+    Softstart(SoftstartArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -313,6 +317,27 @@ struct TuneArgs {
     fmus: FmuArgs,
 }
 
+#[derive(Args, Debug)]
+struct SoftstartArgs {
+    /// Transport distances p_d (m), comma-separated
+    #[arg(long, value_delimiter = ',', default_value = "5,10,15,20,30")]
+    pd: Vec<f64>,
+    /// Communication step h (s)
+    #[arg(long, default_value_t = 1e-3)]
+    h: f64,
+    /// Stop time (s), long enough for the longest transfer to settle
+    #[arg(long, default_value_t = 30.0)]
+    t_end: f64,
+    /// Output folder (softstart.md, softstart.png)
+    #[arg(long, default_value = "out/softstart")]
+    out: PathBuf,
+    /// Worker threads [default: one per core]
+    #[arg(long, short = 'j')]
+    jobs: Option<usize>,
+    #[command(flatten)]
+    fmus: FmuArgs,
+}
+
 fn main() -> ExitCode {
     capture::install();
     let cli = Cli::parse();
@@ -322,6 +347,7 @@ fn main() -> ExitCode {
         Command::Sweep(a) => cmd_sweep(&a),
         Command::Envelope(a) => cmd_envelope(&a),
         Command::Tune(a) => cmd_tune(&a),
+        Command::Softstart(a) => cmd_softstart(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -806,6 +832,32 @@ fn cmd_tune(a: &TuneArgs) -> Result<()> {
             path.display()
         );
     }
+    Ok(())
+}
+
+fn cmd_softstart(a: &SoftstartArgs) -> Result<()> {
+    use crane_dobc_fmu::softstart;
+    let master = a.fmus.load()?;
+    let (pool, threads) = pool(a.jobs)?;
+    say!(
+        "softstart: p_d ∈ {{{}}} m, G1 disturbance, published rule, h = {} s, t_end = {} s, \
+         Ts = 10 s·√(p_d/30 m); {threads} threads",
+        a.pd.iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        a.h,
+        a.t_end
+    );
+    let points = pool.install(|| softstart::run(&master, &a.pd, a.h, a.t_end))?;
+    let table = softstart::table(&points);
+    say!("\n{table}");
+    create_dir(&a.out)?;
+    let md = a.out.join("softstart.md");
+    std::fs::write(&md, &table).with_context(|| format!("cannot write {}", md.display()))?;
+    let png = a.out.join("softstart.png");
+    softstart::figure(&png, &points, a.t_end)?;
+    say!("wrote {} and {}", md.display(), png.display());
     Ok(())
 }
 
