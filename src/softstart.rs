@@ -114,6 +114,9 @@ pub fn table(points: &[Point]) -> String {
     out
 }
 
+/// A figure panel's value of a point, without (false) or with (true) soft start.
+type Metric = Box<dyn Fn(&Point, bool) -> Option<f64>>;
+
 /// The figure: θmax (left) and settling time (right) against p_d, step target and soft start.
 pub fn figure(path: &Path, points: &[Point], t_end: f64) -> Result<()> {
     ensure_font()?;
@@ -131,7 +134,7 @@ pub fn figure(path: &Path, points: &[Point], t_end: f64) -> Result<()> {
     let xmax = points.iter().map(|p| p.pd).fold(1.0, f64::max) * 1.05;
     let blue = RGBColor(31, 119, 180);
     let orange = RGBColor(255, 127, 14);
-    let panels: [(&str, &str, Box<dyn Fn(&Point, bool) -> Option<f64>>); 2] = [
+    let panels: [(&str, &str, Metric); 2] = [
         (
             "maximum swing θmax",
             "θmax (deg)",
