@@ -84,6 +84,9 @@ class ControllerParams:
     # 1 = explicit (section 5), 2 = implicit consistent (the FMU's default)
     discretization: int = DISC_IMPLICIT
     force_limit: float = 0.0  # N; 0 = no limit
+    # soft cart start (Remark 4): time Ts (s) over which the target moves from the trolley
+    # position of the first step to p_d; 0 = off (the paper's step target)
+    soft_start_time: float = 0.0
 
     def exponents(self):
         """(a1, a2, a3, a4) of the control law (40)."""
@@ -176,6 +179,27 @@ class ControllerState:
     xi4_prev: float = 0.0      # xi4 at t_{k-1}
     c_prev: float = 0.0        # cos^2(theta_{k-1}) / g
     phi_hat_prev: float = 0.0  # phi_d_hat used at t_{k-1}
+    # soft start: controller time (sum of the steps since the first) and x of the first step
+    elapsed: float = 0.0
+    x_start: float = 0.0
+
+
+# Soft cart start, from the CraneController documentation ("Soft cart start"):
+# p_r(t) = x0 + (p_d - x0) s(t / Ts) with s(tau) = 126 tau^5 - 420 tau^6 + 540 tau^7
+# - 315 tau^8 + 70 tau^9 for t < Ts, p_r = p_d after; the law needs p_r and its first four
+# derivatives. Here they come from numpy's polynomial derivatives of s.
+_SOFT_S = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
+_SOFT_DERIVS = [_SOFT_S.deriv(k) for k in range(5)]
+
+
+def soft_start_profile(ts: float, x0: float, p_d: float, t: float) -> tuple:
+    """(p_r, p_r', p_r'', p_r''', p_r'''') at controller time t."""
+    if not (ts > 0.0) or t >= ts:
+        return (p_d, 0.0, 0.0, 0.0, 0.0)
+    tau = t / ts
+    D = p_d - x0
+    return tuple((x0 if k == 0 else 0.0) + D * float(_SOFT_DERIVS[k](tau)) / ts ** k
+                 for k in range(5))
 
 
 @dataclass
@@ -241,15 +265,21 @@ class Controller:
         td2 = theta_dot * theta_dot
 
         if p.law == LAW_DOBC:
-            xi1 = x + l * math.log(sec + tan) - p_d
-            xi2 = x_dot + l * theta_dot * sec
-            xi3 = -g * tan
-            xi4 = -g * sec * sec * theta_dot
+            # the transformed states chi (9) and the tracking errors xi = chi - p_r^(i-1);
+            # with Ts = 0, p_r = p_d and its derivatives 0 (the paper's xi)
+            x0 = x if st.first else st.x_start
+            pr = soft_start_profile(p.soft_start_time, x0, p_d, 0.0 if st.first else st.elapsed)
+            chi4 = -g * sec * sec * theta_dot
+            xi1 = x + l * math.log(sec + tan) - pr[0]
+            xi2 = x_dot + l * theta_dot * sec - pr[1]
+            xi3 = -g * tan - pr[2]
+            xi4 = chi4 - pr[3]
+            # the observer runs on chi4 (it does not involve the target)
             if st.first:
-                zeta, e_prev, I, phi_hat = xi4, 0.0, 0.0, 0.0
+                zeta, e_prev, I, phi_hat = chi4, 0.0, 0.0, 0.0
             else:
                 zeta, e_prev, I, phi_hat = st.zeta, st.e_prev, st.I, st.phi_d_hat
-            e = zeta - xi4
+            e = zeta - chi4
             if p.discretization == DISC_EXPLICIT:
                 fe = p.c1d * sig(e, p.a1d) + p.c2d * sig(e, p.a2d)
                 if st.first:
@@ -262,8 +292,9 @@ class Controller:
             mu = (-p.k4 * sig(xi4, self.a4) - p.k3 * sig(xi3, self.a3)
                   - p.k2 * sig(xi2, self.a2) - p.k1 * sig(xi1, self.a1))
             w = xi4 - I
+            # the target's snap p_r'''' fed forward (0 without soft start)
             u = (-phi_hat - 2.0 * td2 * tan + p.kappa * (cos2 / g) * w
-                 - (cos2 / g) * mu)
+                 - (cos2 / g) * mu - (cos2 / g) * pr[4])
             phi_u = -den * l * sec
             F = phi_u * u - m * l * td2 * s - (M + m) * g * tan
             # force limit: F clamped; sat = +1 / -1 when the command is cut off
@@ -286,8 +317,8 @@ class Controller:
             zeta_dot = -g * sec * sec * (ua + phi_hat + 2.0 * td2 * tan) - fe
             # for discretization 2: b_k and cos^2/g
             b = -g * sec * sec * (ua + phi_hat + 2.0 * td2 * tan)
-            return out, ("dobc", zeta, zeta_dot, phi_hat, ed, I, mu, e, hold_I, xi4, b,
-                         cos2 / g)
+            return out, ("dobc", zeta, zeta_dot, phi_hat, ed, I, mu, e, hold_I, chi4, b,
+                         cos2 / g, x0)
 
         S = 0.0 if st.first else st.S
         grav = m * s * (g * c + l * td2)
@@ -321,7 +352,10 @@ class Controller:
         out, der = self._compute(x, x_dot, theta, theta_dot, p_d, h)
         st = self.state
         if der[0] == "dobc":
-            _, zeta, zeta_dot, phi_hat, ed, I, mu, e, hold_I, xi4, b, c = der
+            _, zeta, zeta_dot, phi_hat, ed, I, mu, e, hold_I, xi4, b, c, x0 = der
+            # xi4 here is chi4, the observer's state (= the law's xi4 when Ts = 0)
+            st.x_start = x0
+            st.elapsed = st.elapsed + h
             p = self.p
             if p.discretization == DISC_EXPLICIT:
                 # section 5, step 5
