@@ -533,9 +533,15 @@ fn heatmap(
     };
     top.draw_text(&note, &("sans-serif", 16).into_text_style(&top), (20, 42))
         .map_err(plot_err)?;
-    if let Some((_, text)) = &pass {
+    if let Some((cells, text)) = &pass {
+        let passing = cells.iter().filter(|&&p| p).count();
+        let what = match passing {
+            0 => "no cell passes".to_owned(),
+            n if n == cells.len() => "every cell passes".to_owned(),
+            n => format!("{n} of {} cells pass", cells.len()),
+        };
         top.draw_text(
-            &format!("red line: border of the pass region ({text}, run completes)"),
+            &format!("red line: border of the pass region ({text}, run completes): {what}"),
             &("sans-serif", 16).into_text_style(&top).color(&PASS_COLOR),
             (20, 66),
         )
