@@ -7,13 +7,16 @@ use std::path::PathBuf;
 
 pub mod capture;
 pub mod cosim;
+pub mod envelope;
 pub mod fmu;
 pub mod output;
 pub mod paper;
 pub mod plot;
 pub mod report;
+pub mod softstart;
 pub mod spec;
 pub mod sweep;
+pub mod tune;
 
 /// Folder the build script packs the FMUs into (`<target>/fmu`).
 pub const FMU_DIR: &str = env!("CRANE_FMU_DIR");
