@@ -48,6 +48,14 @@ fn master(py: Python<'_>, controller: &str, plant: &str) -> PyResult<Arc<Master>
     .map_err(|e: anyhow::Error| FmuError::new_err(format!("{e:#}")))
 }
 
+/// Unloads every cached FMU pair, so that their extracted archives are deleted; the package
+/// calls it at interpreter exit, since a static is never dropped.
+#[pyfunction]
+fn release_fmus(py: Python<'_>) {
+    let cached = MASTERS.lock().unwrap_or_else(|e| e.into_inner()).take();
+    py.detach(move || drop(cached));
+}
+
 /// Number of FMU pairs this process has loaded (the tests check the cache with it).
 #[pyfunction]
 fn loaded_count() -> usize {
@@ -408,5 +416,6 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(report, m)?)?;
     m.add_function(wrap_pyfunction!(plot_run, m)?)?;
     m.add_function(wrap_pyfunction!(loaded_count, m)?)?;
+    m.add_function(wrap_pyfunction!(release_fmus, m)?)?;
     Ok(())
 }

@@ -16,6 +16,7 @@ raise :class:`ValueError` with the valid names; an FMU that refuses a call raise
 
 from __future__ import annotations
 
+import atexit
 import math
 import os
 from dataclasses import dataclass, field
@@ -27,6 +28,10 @@ import numpy as np
 import pandas as _pd
 
 from . import _native
+
+# The loaded FMUs are cached for the process; unloading them at exit deletes their extracted
+# archives (one temporary folder per FMU), which a process would otherwise leave behind.
+atexit.register(_native.release_fmus)
 from ._native import FmuError
 
 __all__ = ["FmuError", "Run", "simulate", "sweep", "report", "default_fmus", "UNITS",
