@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import REPO_ROOT
 from test_native_master import _binary
 
 SCENARIOS = ["G1", "G2.2"]
@@ -108,3 +109,20 @@ def test_limits_no_gain_set_meets_make_tune_fail(tmp_path):
     assert done.returncode == 1, done.stdout + done.stderr
     assert "no evaluated gain set met every constraint" in done.stderr
     assert "θmax" in done.stdout and "MISSED" in done.stdout
+
+
+def test_the_readme_run_settles_at_least_20_percent_sooner(tmp_path):
+    """The README's run, as written (default scenario set, default gains, theory rule,
+    --budget 300, default seed): every constraint met and the worst-case settling time at
+    least 20 % below the default gains'. The seeded run is deterministic, so its printed
+    summary is also the README's, to the digit."""
+    done = _run("tune", "--budget", "300", "-q", "--out", str(tmp_path))
+    line = re.search(r"worst-case settling time: default (\S+) s, tuned (\S+) s \((\S+) % lower\)",
+                     done.stdout)
+    assert line, done.stdout
+    default, tuned, lower = (float(v) for v in line.groups())
+    assert tuned <= 0.8 * default, done.stdout
+    assert "every run completes: yes" in done.stdout
+    assert done.stdout.count(" met") >= 3 and "violated" not in done.stdout, done.stdout
+    readme = (REPO_ROOT / "README.md").read_text()
+    assert line.group(0) in readme, "the README quotes this run's summary"
