@@ -565,6 +565,37 @@ fn pool(jobs: Option<usize>) -> Result<(rayon::ThreadPool, usize)> {
     Ok((pool, threads))
 }
 
+/// Says which figures a sweep-like command wrote, and fails it when every run failed (its
+/// summary at `summary` says why).
+fn finish_batch(
+    what: &str,
+    out: &Path,
+    figures: Option<Vec<PathBuf>>,
+    results: &[sweep::RunResult],
+    summary: &Path,
+) -> Result<()> {
+    if let Some(files) = figures {
+        say!(
+            "wrote {} figures into {} ({})",
+            files.len(),
+            out.display(),
+            files
+                .iter()
+                .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    if results.iter().all(|r| r.result.is_err()) {
+        bail!(
+            "all {} runs of the {what} failed (see {})",
+            results.len(),
+            summary.display()
+        );
+    }
+    Ok(())
+}
+
 fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
     let master = a.run.fmus.load()?;
     let base = a.run.spec()?;
@@ -599,27 +630,10 @@ fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
     std::fs::write(&path, &text).with_context(|| format!("cannot write {}", path.display()))?;
     say!("{text}");
     say!("wrote {} and {}", csv.display(), path.display());
-    if !a.no_figures {
-        let files = report::envelope_figures(&a.out, &table, &limits)?;
-        say!(
-            "wrote {} figures into {} ({})",
-            files.len(),
-            a.out.display(),
-            files
-                .iter()
-                .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-    if results.iter().all(|r| r.result.is_err()) {
-        bail!(
-            "all {} runs of the envelope failed (see {})",
-            results.len(),
-            path.display()
-        );
-    }
-    Ok(())
+    let figures = (!a.no_figures)
+        .then(|| report::envelope_figures(&a.out, &table, &limits))
+        .transpose()?;
+    finish_batch("envelope", &a.out, figures, &results, &path)
 }
 
 fn cmd_tune(a: &TuneArgs) -> Result<()> {
@@ -866,14 +880,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
     let base = a.run.spec()?;
     let base_cfg = base.resolve(&master)?;
     let sweep = Sweep::prepare(&master, base, &a.grid, &a.random, a.samples, a.seed)?;
-    let threads = a.jobs.unwrap_or_else(rayon::current_num_threads);
-    if threads == 0 {
-        bail!("-j/--jobs must be at least 1");
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("cannot start the worker threads")?;
+    let (pool, threads) = pool(a.jobs)?;
     say!(
         "sweep: {} runs over {} on {threads} threads; base: {}",
         sweep.plan.len(),
@@ -896,25 +903,8 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
     std::fs::write(&path, &summary).with_context(|| format!("cannot write {}", path.display()))?;
     say!("{summary}");
     say!("wrote {} and {}", runs.display(), path.display());
-    if !a.no_figures {
-        let files = report::figures(&a.out, &table, &limits)?;
-        say!(
-            "wrote {} figures into {} ({})",
-            files.len(),
-            a.out.display(),
-            files
-                .iter()
-                .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-    if results.iter().all(|r| r.result.is_err()) {
-        bail!(
-            "all {} runs of the sweep failed (see {})",
-            results.len(),
-            path.display()
-        );
-    }
-    Ok(())
+    let figures = (!a.no_figures)
+        .then(|| report::figures(&a.out, &table, &limits))
+        .transpose()?;
+    finish_batch("sweep", &a.out, figures, &results, &path)
 }

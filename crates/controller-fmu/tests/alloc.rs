@@ -18,25 +18,31 @@ use fmi_export::types::Fmi2Status;
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
 
-#[test]
-fn set_step_get_allocate_nothing_after_initialization() {
-    const STEPS: usize = 10_000;
-    let h = 1e-3;
-    let c = Driver::<CraneController>::new();
+const INPUTS: [u32; 5] = [
+    vr::x.0,
+    vr::x_dot.0,
+    vr::theta.0,
+    vr::theta_dot.0,
+    vr::p_d.0,
+];
+const OUTPUTS: [u32; 3] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0];
+
+/// Published exponents, p_d = 15 m, through Initialization Mode (which may allocate).
+fn initialize_published(c: &Driver<CraneController>) {
     let st = c.initialize(|c| {
         assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
         assert_eq!(c.set_reals(&[vr::p_d.0], &[15.0]), Fmi2Status::Ok);
     });
     assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
+}
 
-    let inputs = [
-        vr::x.0,
-        vr::x_dot.0,
-        vr::theta.0,
-        vr::theta_dot.0,
-        vr::p_d.0,
-    ];
-    let outputs = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0];
+#[test]
+fn set_step_get_allocate_nothing_after_initialization() {
+    const STEPS: usize = 10_000;
+    let h = 1e-3;
+    let c = Driver::<CraneController>::new();
+    initialize_published(&c);
+    let (inputs, outputs) = (INPUTS, OUTPUTS);
     let plant = PlantParams::default();
     let mut integrator = Dopri5::new(1e-10, 1e-12);
     let mut state = [0.0f64; 4];
@@ -92,19 +98,8 @@ fn model_exchange_event_loop_allocates_nothing_after_initialization() {
     const STEPS: usize = 10_000;
     let h = 1e-3;
     let c = Driver::<CraneController>::new_me();
-    let st = c.initialize(|c| {
-        assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
-        assert_eq!(c.set_reals(&[vr::p_d.0], &[15.0]), Fmi2Status::Ok);
-    });
-    assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
-    let inputs = [
-        vr::x.0,
-        vr::x_dot.0,
-        vr::theta.0,
-        vr::theta_dot.0,
-        vr::p_d.0,
-    ];
-    let outputs = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0];
+    initialize_published(&c);
+    let (inputs, outputs) = (INPUTS, OUTPUTS);
     let plant = PlantParams::default();
     let mut integrator = Dopri5::new(1e-10, 1e-12);
     let mut state = [0.0f64; 4];
