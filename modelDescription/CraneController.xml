@@ -77,14 +77,14 @@
       <Real/></ScalarVariable>
     <!-- 10 --><ScalarVariable name="e" valueReference="9" causality="local" variability="discrete" initial="calculated" description="Observer error e = zeta - xi4, eq. (24)">
       <Real/></ScalarVariable>
-    <!-- 11 --><ScalarVariable name="M" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="Trolley mass known to the law (M &gt; 0)">
-      <Real unit="kg" start="24" min="0"/></ScalarVariable>
+    <!-- 11 --><ScalarVariable name="M" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="Trolley mass known to the law (M &gt; 0; the range starts 1e-6 kg above 0)">
+      <Real unit="kg" start="24" min="1e-6"/></ScalarVariable>
     <!-- 12 --><ScalarVariable name="m" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="Payload mass known to the law (m &gt;= 0)">
       <Real unit="kg" start="12" min="0"/></ScalarVariable>
-    <!-- 13 --><ScalarVariable name="l" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="Cable length known to the law (l &gt; 0)">
-      <Real unit="m" start="2" min="0"/></ScalarVariable>
-    <!-- 14 --><ScalarVariable name="g" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="Gravitational acceleration (g &gt; 0)">
-      <Real unit="m/s2" start="9.8" min="0"/></ScalarVariable>
+    <!-- 13 --><ScalarVariable name="l" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="Cable length known to the law (l &gt; 0; the range starts 1e-6 m above 0)">
+      <Real unit="m" start="2" min="1e-6"/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="g" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="Gravitational acceleration (g &gt; 0; the range starts 1e-6 m/s2 above 0)">
+      <Real unit="m/s2" start="9.8" min="1e-6"/></ScalarVariable>
     <!-- 15 --><ScalarVariable name="kappa" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Manifold convergence gain kappa &gt; 0, eq. (45)">
       <Real start="3"/></ScalarVariable>
     <!-- 16 --><ScalarVariable name="k1" valueReference="15" causality="parameter" variability="fixed" initial="exact" description="Gain k1 of mu, eq. (40); s^4 + k4 s^3 + k3 s^2 + k2 s + k1 must be Hurwitz">
@@ -95,8 +95,8 @@
       <Real start="3.4"/></ScalarVariable>
     <!-- 19 --><ScalarVariable name="k4" valueReference="18" causality="parameter" variability="fixed" initial="exact" description="Gain k4 of mu, eq. (40)">
       <Real start="1.7"/></ScalarVariable>
-    <!-- 20 --><ScalarVariable name="alpha" valueReference="19" causality="parameter" variability="fixed" initial="exact" description="Finite-time exponent a4 = alpha in (0, 1); the other exponents follow from exponent_rule">
-      <Real start="0.9" min="0" max="1"/></ScalarVariable>
+    <!-- 20 --><ScalarVariable name="alpha" valueReference="19" causality="parameter" variability="fixed" initial="exact" description="Finite-time exponent a4 = alpha in (0, 1), the range 1e-6 inside it; the other exponents follow from exponent_rule">
+      <Real start="0.9" min="1e-6" max="0.999999"/></ScalarVariable>
     <!-- 21 --><ScalarVariable name="rho_d" valueReference="20" causality="parameter" variability="fixed" initial="exact" description="Observer gain rho_d &gt; 0, eq. (27)">
       <Real start="0.01"/></ScalarVariable>
     <!-- 22 --><ScalarVariable name="k_d" valueReference="21" causality="parameter" variability="fixed" initial="exact" description="Observer gain k_d &gt; 0, an upper bound of |d(phi_d)/dt|, eq. (27)">
@@ -107,8 +107,8 @@
       <Real start="2"/></ScalarVariable>
     <!-- 25 --><ScalarVariable name="a1d" valueReference="24" causality="parameter" variability="fixed" initial="exact" description="Observer exponent a1d &gt;= 1, eq. (25)">
       <Real start="30" min="1"/></ScalarVariable>
-    <!-- 26 --><ScalarVariable name="a2d" valueReference="25" causality="parameter" variability="fixed" initial="exact" description="Observer exponent a2d in (0, 1), eq. (25)">
-      <Real start="0.5" min="0" max="1"/></ScalarVariable>
+    <!-- 26 --><ScalarVariable name="a2d" valueReference="25" causality="parameter" variability="fixed" initial="exact" description="Observer exponent a2d in (0, 1), the range 1e-6 inside it, eq. (25)">
+      <Real start="0.5" min="1e-6" max="0.999999"/></ScalarVariable>
     <!-- 27 --><ScalarVariable name="edc_kp" valueReference="26" causality="parameter" variability="fixed" initial="exact" description="EDC (law 2) proportional gain kp &gt; 0, eq. (55)">
       <Real start="0.3"/></ScalarVariable>
     <!-- 28 --><ScalarVariable name="edc_kd" valueReference="27" causality="parameter" variability="fixed" initial="exact" description="EDC (law 2) derivative gain kd &gt; 0, eq. (55)">
@@ -121,8 +121,8 @@
       <Real start="1.8"/></ScalarVariable>
     <!-- 32 --><ScalarVariable name="pscdc_kd" valueReference="31" causality="parameter" variability="fixed" initial="exact" description="PSCDC (law 3) derivative gain kd &gt; 0, eq. (57)">
       <Real start="1000"/></ScalarVariable>
-    <!-- 33 --><ScalarVariable name="theta_limit" valueReference="32" causality="parameter" variability="fixed" initial="exact" description="A step whose |theta| is at or above this limit (in (0, pi/2)) is refused: the sway transformation is singular at 90 deg">
-      <Real unit="rad" displayUnit="deg" start="1.3962634015954636" min="0" max="1.5707963267948966"/></ScalarVariable>
+    <!-- 33 --><ScalarVariable name="theta_limit" valueReference="32" causality="parameter" variability="fixed" initial="exact" description="A step whose |theta| is at or above this limit (in (0, pi/2), the range 1e-6 rad inside it) is refused: the sway transformation is singular at 90 deg">
+      <Real unit="rad" displayUnit="deg" start="1.3962634015954636" min="1e-6" max="1.5707953267948966"/></ScalarVariable>
     <!-- 34 --><ScalarVariable name="law" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="Control law: 1 = DOBC (the paper's method, eqs. 39-46), 2 = EDC (eq. 55), 3 = PSCDC (eq. 57)">
       <Integer start="1" min="1" max="3"/></ScalarVariable>
     <!-- 35 --><ScalarVariable name="exponent_rule" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="Exponents of mu: 1 = theory (eq. 42, needed by the finite-time proof), 2 = published (xi1 exponent = a3, reproduces the paper's Table 1)">
@@ -133,8 +133,8 @@
       <Real unit="s" start="0" min="0"/></ScalarVariable>
     <!-- 38 --><ScalarVariable name="discretization" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="Discretization of the observer: 1 = explicit Euler (the reference algorithm of the paper's equations, unstable for large steps or large observer errors), 2 = implicit and consistent (cannot blow up for any step size; the default)">
       <Integer start="2" min="1" max="2"/></ScalarVariable>
-    <!-- 39 --><ScalarVariable name="sample_period" valueReference="35" causality="parameter" variability="fixed" initial="exact" description="Sample period (s, &gt; 0). Model Exchange: the controller samples its inputs and updates F at the time events t_k = startTime + k sample_period. Co-Simulation: not used; the communication step is the sample period">
-      <Real unit="s" start="0.001" min="0"/></ScalarVariable>
+    <!-- 39 --><ScalarVariable name="sample_period" valueReference="35" causality="parameter" variability="fixed" initial="exact" description="Sample period (s, &gt; 0; the range starts at 1e-6 s). Model Exchange: the controller samples its inputs and updates F at the time events t_k = startTime + k sample_period. Co-Simulation: not used; the communication step is the sample period">
+      <Real unit="s" start="0.001" min="1e-6"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

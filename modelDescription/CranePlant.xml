@@ -74,28 +74,28 @@
       <Real unit="N"/></ScalarVariable>
     <!-- 8 --><ScalarVariable name="phi_d" valueReference="7" causality="output" variability="continuous" initial="calculated" description="True lumped disturbance seen by the swing dynamics, -d cos(theta) / ((M + m sin^2 theta) l), for observer checks">
       <Real unit="1/s2"/></ScalarVariable>
-    <!-- 9 --><ScalarVariable name="M" valueReference="8" causality="parameter" variability="fixed" initial="exact" description="Trolley mass (M &gt; 0)">
-      <Real unit="kg" start="24" min="0"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="M" valueReference="8" causality="parameter" variability="fixed" initial="exact" description="Trolley mass (M &gt; 0; the range starts 1e-6 kg above 0)">
+      <Real unit="kg" start="24" min="1e-6"/></ScalarVariable>
     <!-- 10 --><ScalarVariable name="m" valueReference="9" causality="parameter" variability="fixed" initial="exact" description="Payload mass (m &gt;= 0)">
       <Real unit="kg" start="12" min="0"/></ScalarVariable>
-    <!-- 11 --><ScalarVariable name="l" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="Cable length (l &gt; 0)">
-      <Real unit="m" start="2" min="0"/></ScalarVariable>
-    <!-- 12 --><ScalarVariable name="g" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="Gravitational acceleration (g &gt; 0)">
-      <Real unit="m/s2" start="9.8" min="0"/></ScalarVariable>
+    <!-- 11 --><ScalarVariable name="l" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="Cable length (l &gt; 0; the range starts 1e-6 m above 0)">
+      <Real unit="m" start="2" min="1e-6"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="g" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="Gravitational acceleration (g &gt; 0; the range starts 1e-6 m/s2 above 0)">
+      <Real unit="m/s2" start="9.8" min="1e-6"/></ScalarVariable>
     <!-- 13 --><ScalarVariable name="x0" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="Initial trolley position">
       <Real unit="m" start="0"/></ScalarVariable>
     <!-- 14 --><ScalarVariable name="x_dot0" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="Initial trolley velocity">
       <Real unit="m/s" start="0"/></ScalarVariable>
-    <!-- 15 --><ScalarVariable name="theta0" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Initial swing angle (|theta0| &lt; pi/2)">
-      <Real unit="rad" displayUnit="deg" start="0"/></ScalarVariable>
+    <!-- 15 --><ScalarVariable name="theta0" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Initial swing angle (|theta0| &lt; pi/2, the range 1e-6 rad inside it: the payload hangs below the trolley)">
+      <Real unit="rad" displayUnit="deg" start="0" min="-1.5707953267948966" max="1.5707953267948966"/></ScalarVariable>
     <!-- 16 --><ScalarVariable name="theta_dot0" valueReference="15" causality="parameter" variability="fixed" initial="exact" description="Initial swing rate">
       <Real unit="rad/s" start="0"/></ScalarVariable>
-    <!-- 17 --><ScalarVariable name="b_x" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="Viscous trolley friction coefficient (b_x &gt;= 0): friction force b_x x_dot + F_c tanh(x_dot / 0.01 m/s)">
+    <!-- 17 --><ScalarVariable name="b_x" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="Viscous trolley friction coefficient (b_x &gt;= 0): friction force b_x x_dot + F_c tanh(x_dot / v_eps)">
       <Real unit="N.s/m" start="0" min="0"/></ScalarVariable>
-    <!-- 18 --><ScalarVariable name="F_c" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="Coulomb trolley friction force (F_c &gt;= 0), smoothed by tanh over 0.01 m/s">
+    <!-- 18 --><ScalarVariable name="F_c" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="Coulomb trolley friction force (F_c &gt;= 0), smoothed by tanh over v_eps">
       <Real unit="N" start="0" min="0"/></ScalarVariable>
-    <!-- 19 --><ScalarVariable name="rtol" valueReference="18" causality="parameter" variability="fixed" initial="exact" description="Relative (and absolute) error tolerance of the embedded Dormand-Prince 5(4) integrator, in (0, 1e-3]">
-      <Real start="1e-9" min="0" max="0.001"/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="rtol" valueReference="18" causality="parameter" variability="fixed" initial="exact" description="Relative (and absolute) error tolerance of the embedded Dormand-Prince 5(4) integrator, in (0, 1e-3]; the range starts at 1e-15, near the double precision a tolerance can still mean">
+      <Real start="1e-9" min="1e-15" max="0.001"/></ScalarVariable>
     <!-- 20 --><ScalarVariable name="disturbance" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="Disturbance profile d(t): 0 = none, 1 = G1 eq. (60) 5 sin(0.4 pi t), 2 = G2.1 eq. (61) 10 sin(t)/(1 + 0.5 t^2), 3 = G2.2 eq. (62) step, ramp and periodic; all are 0 after t = 20 s">
       <Integer start="0" min="0" max="3"/></ScalarVariable>
     <!-- 21 --><ScalarVariable name="disturbance_hold" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="How the profile acts within a step: 0 = d(t) evaluated continuously in time (default, the physical plant); 1 = d sampled at the start of each communication step and held over it (zero-order hold, like a discrete source block; this reproduces the paper's Table 1). Co-Simulation only: Model Exchange has no communication step and refuses 1 at initialization">
@@ -108,6 +108,8 @@
       <Real unit="rad/s" derivative="5"/></ScalarVariable>
     <!-- 25 --><ScalarVariable name="der_theta_dot" valueReference="22" causality="local" variability="continuous" initial="calculated" description="Time derivative of theta_dot, the swing acceleration (Model Exchange)">
       <Real unit="1/s2" derivative="6"/></ScalarVariable>
+    <!-- 26 --><ScalarVariable name="v_eps" valueReference="23" causality="parameter" variability="fixed" initial="exact" description="Velocity scale of the tanh that smooths the Coulomb friction F_c tanh(x_dot / v_eps) (v_eps &gt; 0; the range starts at 1e-6 m/s): smaller is closer to dry friction and stiffer for the integrator; it keeps the dynamics Lipschitz at x_dot = 0">
+      <Real unit="m/s" start="0.01" min="1e-6"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

@@ -24,7 +24,6 @@ use serde::{Deserialize, Serialize};
 pub mod md {
     include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
 }
-use md::vr;
 
 /// The model behind the FMU: the validated law (fixed after initialization) and its states.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -77,69 +76,75 @@ impl Sampling {
     }
 }
 
-fn parameters(vars: &Variables, log: &mut Logger) -> Result<ControllerParams, Reject> {
-    let law = Law::try_from(vars.integer(vr::law));
-    let rule = ExponentRule::try_from(vars.integer(vr::exponent_rule));
-    let discretization = Discretization::try_from(vars.integer(vr::discretization));
-    let (law, exponent_rule, discretization) = match (law, rule, discretization) {
-        (Ok(l), Ok(r), Ok(d)) => (l, r, d),
-        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => {
-            return Err(log.error(format_args!("invalid parameter: {e}")));
-        }
+/// The law's parameters from the FMU's, refused (and logged) outside the XML's ranges or the
+/// law's own conditions.
+fn validated(vars: &Variables, log: &mut Logger) -> Result<Controller, Reject> {
+    let p = md::Parameters::read(vars);
+    let invalid = |log: &mut Logger, e: &dyn std::fmt::Display| {
+        log.error(format_args!("invalid parameter: {e}"))
     };
-    Ok(ControllerParams {
+    p.check().map_err(|e| invalid(log, &e))?;
+    let selectors = (
+        Law::try_from(p.law),
+        ExponentRule::try_from(p.exponent_rule),
+        Discretization::try_from(p.discretization),
+    );
+    let (law, exponent_rule, discretization) = match selectors {
+        (Ok(l), Ok(r), Ok(d)) => (l, r, d),
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => return Err(invalid(log, &e)),
+    };
+    Controller::new(ControllerParams {
         law,
         exponent_rule,
         discretization,
-        force_limit: vars.real(vr::force_limit),
-        soft_start_time: vars.real(vr::soft_start_time),
-        trolley_mass: vars.real(vr::M),
-        payload_mass: vars.real(vr::m),
-        cable_length: vars.real(vr::l),
-        gravity: vars.real(vr::g),
-        kappa: vars.real(vr::kappa),
-        k1: vars.real(vr::k1),
-        k2: vars.real(vr::k2),
-        k3: vars.real(vr::k3),
-        k4: vars.real(vr::k4),
-        alpha: vars.real(vr::alpha),
-        rho_d: vars.real(vr::rho_d),
-        k_d: vars.real(vr::k_d),
-        c1d: vars.real(vr::c1d),
-        c2d: vars.real(vr::c2d),
-        a1d: vars.real(vr::a1d),
-        a2d: vars.real(vr::a2d),
-        edc_kp: vars.real(vr::edc_kp),
-        edc_kd: vars.real(vr::edc_kd),
-        edc_ke: vars.real(vr::edc_kE),
-        edc_lambda: vars.real(vr::edc_lambda),
-        pscdc_kp: vars.real(vr::pscdc_kp),
-        pscdc_kd: vars.real(vr::pscdc_kd),
-        theta_limit: vars.real(vr::theta_limit),
+        force_limit: p.force_limit,
+        soft_start_time: p.soft_start_time,
+        trolley_mass: p.M,
+        payload_mass: p.m,
+        cable_length: p.l,
+        gravity: p.g,
+        kappa: p.kappa,
+        k1: p.k1,
+        k2: p.k2,
+        k3: p.k3,
+        k4: p.k4,
+        alpha: p.alpha,
+        rho_d: p.rho_d,
+        k_d: p.k_d,
+        c1d: p.c1d,
+        c2d: p.c2d,
+        a1d: p.a1d,
+        a2d: p.a2d,
+        edc_kp: p.edc_kp,
+        edc_kd: p.edc_kd,
+        edc_ke: p.edc_kE,
+        edc_lambda: p.edc_lambda,
+        pscdc_kp: p.pscdc_kp,
+        pscdc_kd: p.pscdc_kd,
+        theta_limit: p.theta_limit,
     })
-}
-
-fn validated(vars: &Variables, log: &mut Logger) -> Result<Controller, Reject> {
-    let params = parameters(vars, log)?;
-    Controller::new(params).map_err(|e| log.error(format_args!("invalid parameter: {e}")))
+    .map_err(|e| invalid(log, &e))
 }
 
 fn measurement(vars: &Variables) -> Measurement {
+    let u = md::Inputs::read(vars);
     Measurement {
-        x: vars.real(vr::x),
-        x_dot: vars.real(vr::x_dot),
-        theta: vars.real(vr::theta),
-        theta_dot: vars.real(vr::theta_dot),
-        p_d: vars.real(vr::p_d),
+        x: u.x,
+        x_dot: u.x_dot,
+        theta: u.theta,
+        theta_dot: u.theta_dot,
+        p_d: u.p_d,
     }
 }
 
 fn write_outputs(vars: &mut Variables, out: &ControlOutput) {
-    vars.set_real(vr::F, out.force);
-    vars.set_real(vr::phi_d_hat, out.phi_d_hat);
-    vars.set_real(vr::d_hat, out.d_hat);
-    vars.set_real(vr::w, out.w);
-    vars.set_real(vr::e, out.e);
+    let outputs = md::Outputs {
+        F: out.force,
+        phi_d_hat: out.phi_d_hat,
+        d_hat: out.d_hat,
+    };
+    outputs.write(vars);
+    md::Locals { w: out.w, e: out.e }.write(vars);
 }
 
 impl Model for CraneController {
@@ -206,7 +211,7 @@ impl Model for CraneController {
     ) -> Result<(), Reject> {
         let sampling = Sampling {
             start: t,
-            period: vars.real(vr::sample_period),
+            period: md::Parameters::read(vars).sample_period,
             next_sample: 0,
         };
         if let Err(why) = sampling.check() {

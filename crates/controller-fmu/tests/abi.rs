@@ -189,7 +189,7 @@ fn invalid_parameters_are_refused_with_their_name() {
         let st = c.initialize(|c| assert_eq!(c.set_integers(&[r], &[v]), Fmi2Status::Ok));
         assert_eq!(st, Fmi2Status::Error);
         assert!(
-            c.log.any(&format!("{name} = {v} is not valid")),
+            c.log.any(&format!("parameter {name} = {v} violates ")),
             "{:?}",
             c.log.take()
         );

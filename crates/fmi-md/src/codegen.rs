@@ -5,7 +5,7 @@
 
 use std::fmt::Write;
 
-use crate::{CheckedDescription, Value, VarType, Variable};
+use crate::{Causality, CheckedDescription, Value, VarType, Variable};
 
 /// Rust source: `pub static MODEL_INFO: ::fmi_export::ModelInfo` and a `pub mod vr` with one
 /// typed constant per variable, named exactly like the variable.
@@ -92,6 +92,7 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
         );
     }
     let _ = writeln!(s, "}}");
+    s.push_str(&typed_access(md));
     s
 }
 
@@ -111,11 +112,201 @@ fn variable_info(v: &Variable) -> String {
 }
 
 fn literal(v: Option<Value>) -> String {
+    v.map_or("None".to_string(), |v| format!("Some({})", bare_literal(v)))
+}
+
+// ---- Typed access: one struct per causality, with a field per variable named like it. ----
+
+/// The struct generated for each causality that has variables, in this order.
+const GROUPS: [(&str, Causality, &str); 4] = [
+    (
+        "Parameters",
+        Causality::Parameter,
+        "The parameters, one field per variable, named like it.",
+    ),
+    (
+        "Inputs",
+        Causality::Input,
+        "The inputs, one field per variable, named like it.",
+    ),
+    (
+        "Outputs",
+        Causality::Output,
+        "The outputs, one field per variable, named like it.",
+    ),
+    (
+        "Locals",
+        Causality::Local,
+        "The local variables, one field per variable, named like it.",
+    ),
+];
+
+/// Rust source: `OutOfRange`, and for each causality with variables a plain `Copy` struct
+/// (`f64`/`i32`/`bool` fields, so reading and writing allocate nothing) with `read` and
+/// `write`; where every variable has a start value, `START`; for parameters, `check`, which
+/// enforces every declared `[min, max]`.
+fn typed_access(md: &CheckedDescription) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{OUT_OF_RANGE}");
+    for (name, causality, doc) in GROUPS {
+        let vars: Vec<&Variable> = md
+            .variables
+            .iter()
+            .filter(|v| v.causality == causality)
+            .collect();
+        if !vars.is_empty() {
+            typed_struct(&mut s, name, doc, &vars);
+        }
+    }
+    s
+}
+
+const OUT_OF_RANGE: &str = r#"/// A parameter outside the closed range `[min, max]` its model description declares.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutOfRange {
+    pub name: &'static str,
+    /// The value (an Integer's converts exactly).
+    pub value: f64,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+}
+
+impl ::core::fmt::Display for OutOfRange {
+    fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
+        write!(f, "parameter {} = {} violates ", self.name, Number(self.value))?;
+        match (self.min, self.max) {
+            (Some(lo), Some(hi)) => write!(f, "{} <= {} <= {}", Number(lo), self.name, Number(hi))?,
+            (Some(lo), None) => write!(f, "{} >= {}", self.name, Number(lo))?,
+            (None, Some(hi)) => write!(f, "{} <= {}", self.name, Number(hi))?,
+            (None, None) => {}
+        }
+        f.write_str(" (its range in the model description)")
+    }
+}
+
+/// A number as a user writes it: whole ones without a fraction (`-1`, `3`), others in the
+/// shortest form that reads back (`1e-6`, `5e-324`, `0.999999`), never hundreds of digits.
+struct Number(f64);
+
+impl ::core::fmt::Display for Number {
+    fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
+        if self.0.fract() == 0.0 && self.0.abs() < 1e15 {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:?}", self.0)
+        }
+    }
+}
+
+/// `Err` unless `min <= value <= max` (NaN is outside any range).
+fn in_range(name: &'static str, value: f64, min: Option<f64>, max: Option<f64>) -> Result<(), OutOfRange> {
+    let inside = min.is_none_or(|lo| value >= lo) && max.is_none_or(|hi| value <= hi);
+    if inside { Ok(()) } else { Err(OutOfRange { name, value, min, max }) }
+}
+"#;
+
+fn typed_struct(s: &mut String, name: &str, doc: &str, vars: &[&Variable]) {
+    let rust_type = |v: &Variable| match v.var_type {
+        VarType::Real => "f64",
+        VarType::Integer => "i32",
+        VarType::Boolean => "bool",
+    };
+    let accessor = |v: &Variable| match v.var_type {
+        VarType::Real => "real",
+        VarType::Integer => "integer",
+        VarType::Boolean => "boolean",
+    };
+    let _ = writeln!(s, "/// {doc}");
+    let _ = writeln!(s, "#[allow(non_snake_case)]");
+    let _ = writeln!(s, "#[derive(Debug, Clone, Copy, PartialEq)]");
+    let _ = writeln!(s, "pub struct {name} {{");
+    for v in vars {
+        let _ = writeln!(s, "    /// {}", v.description.replace('\n', " "));
+        let _ = writeln!(s, "    pub {}: {},", v.name, rust_type(v));
+    }
+    let _ = writeln!(s, "}}\n");
+    // Literals are the XML's numbers, printed to round-trip.
+    let _ = writeln!(
+        s,
+        "#[allow(clippy::approx_constant, clippy::excessive_precision)]"
+    );
+    let _ = writeln!(s, "impl {name} {{");
+    if let Some(starts) = vars.iter().map(|v| v.start).collect::<Option<Vec<Value>>>() {
+        let _ = writeln!(s, "    /// The start values of the model description.");
+        let _ = writeln!(s, "    pub const START: {name} = {name} {{");
+        for (v, start) in vars.iter().zip(starts) {
+            let _ = writeln!(s, "        {}: {},", v.name, bare_literal(start));
+        }
+        let _ = writeln!(s, "    }};\n");
+    }
+    let _ = writeln!(s, "    /// The current values.");
+    let _ = writeln!(
+        s,
+        "    pub fn read(vars: &::fmi_export::Variables) -> Self {{"
+    );
+    let _ = writeln!(s, "        {name} {{");
+    for v in vars {
+        let _ = writeln!(
+            s,
+            "            {0}: vars.{1}(vr::{0}),",
+            v.name,
+            accessor(v)
+        );
+    }
+    let _ = writeln!(s, "        }}\n    }}\n");
+    let _ = writeln!(s, "    /// Stores every field in its variable.");
+    let _ = writeln!(
+        s,
+        "    pub fn write(&self, vars: &mut ::fmi_export::Variables) {{"
+    );
+    for v in vars {
+        let _ = writeln!(
+            s,
+            "        vars.set_{1}(vr::{0}, self.{0});",
+            v.name,
+            accessor(v)
+        );
+    }
+    let _ = writeln!(s, "    }}");
+    if name == "Parameters" {
+        let _ = writeln!(
+            s,
+            "\n    /// The first parameter outside its declared `[min, max]`, in XML order."
+        );
+        let _ = writeln!(s, "    pub fn check(&self) -> Result<(), OutOfRange> {{");
+        for v in vars.iter().filter(|v| v.min.is_some() || v.max.is_some()) {
+            let value = match v.var_type {
+                VarType::Real => format!("self.{}", v.name),
+                _ => format!("f64::from(self.{})", v.name),
+            };
+            let _ = writeln!(
+                s,
+                "        in_range({:?}, {value}, {}, {})?;",
+                v.name,
+                bound(v.min),
+                bound(v.max)
+            );
+        }
+        let _ = writeln!(s, "        Ok(())\n    }}");
+    }
+    let _ = writeln!(s, "}}\n");
+}
+
+/// A value as a typed Rust literal. `{:?}` prints the shortest string that parses back to the
+/// same f64, with a `.0`.
+fn bare_literal(v: Value) -> String {
     match v {
-        None => "None".to_string(),
-        // `{:?}` prints the shortest string that parses back to the same f64, with a `.0`.
+        Value::Real(x) => format!("{x:?}_f64"),
+        Value::Integer(i) => format!("{i}_i32"),
+        Value::Boolean(b) => format!("{b}"),
+    }
+}
+
+/// A bound as an `Option<f64>` literal (Integer bounds convert exactly).
+fn bound(v: Option<Value>) -> String {
+    match v {
         Some(Value::Real(x)) => format!("Some({x:?}_f64)"),
-        Some(Value::Integer(i)) => format!("Some({i}_i32)"),
-        Some(Value::Boolean(b)) => format!("Some({b})"),
+        Some(Value::Integer(i)) => format!("Some({:?}_f64)", f64::from(i)),
+        _ => "None".to_string(),
     }
 }

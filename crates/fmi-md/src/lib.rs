@@ -35,6 +35,24 @@ impl VarType {
             VarType::Boolean => "Boolean",
         }
     }
+
+    /// Parses XML text as a value of this type (a Real must be finite); `None` if it is not one.
+    pub fn parse(self, text: &str) -> Option<Value> {
+        let t = text.trim();
+        match self {
+            VarType::Real => t
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .map(Value::Real),
+            VarType::Integer => t.parse::<i32>().ok().map(Value::Integer),
+            VarType::Boolean => match t {
+                "true" | "1" => Some(Value::Boolean(true)),
+                "false" | "0" => Some(Value::Boolean(false)),
+                _ => None,
+            },
+        }
+    }
 }
 
 // The enums are the export layer's, so the generated table and the checks cannot disagree.
@@ -46,6 +64,32 @@ pub enum Value {
     Real(f64),
     Integer(i32),
     Boolean(bool),
+}
+
+/// Why `value` is outside the closed range `[min, max]` (either bound optional), as "V is
+/// below min LO" or "V is above max HI"; `None` if it is inside. Values of another type than the
+/// bounds are not compared.
+pub fn out_of_range(value: Value, min: Option<Value>, max: Option<Value>) -> Option<String> {
+    let below = match (value, min) {
+        (Value::Real(x), Some(Value::Real(lo))) => x < lo,
+        (Value::Integer(x), Some(Value::Integer(lo))) => x < lo,
+        _ => false,
+    };
+    let above = match (value, max) {
+        (Value::Real(x), Some(Value::Real(hi))) => x > hi,
+        (Value::Integer(x), Some(Value::Integer(hi))) => x > hi,
+        _ => false,
+    };
+    let shown = |v: Value| match v {
+        Value::Real(x) => format!("{x:?}"),
+        Value::Integer(i) => i.to_string(),
+        Value::Boolean(b) => b.to_string(),
+    };
+    match (below, above, min, max) {
+        (true, _, Some(lo), _) => Some(format!("{} is below min {}", shown(value), shown(lo))),
+        (_, true, _, Some(hi)) => Some(format!("{} is above max {}", shown(value), shown(hi))),
+        _ => None,
+    }
 }
 
 /// One variable after checking, with the effective `initial` filled in.
@@ -374,21 +418,7 @@ fn check_variable(index: usize, sv: &model::ScalarVariable) -> Result<Variable, 
 
     let parse = |what: &str, text: &Option<String>| -> Result<Option<Value>, Error> {
         let Some(text) = text else { return Ok(None) };
-        let t = text.trim();
-        let value = match var_type {
-            VarType::Real => t
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .map(Value::Real),
-            VarType::Integer => t.parse::<i32>().ok().map(Value::Integer),
-            VarType::Boolean => match t {
-                "true" | "1" => Some(Value::Boolean(true)),
-                "false" | "0" => Some(Value::Boolean(false)),
-                _ => None,
-            },
-        };
-        match value {
+        match var_type.parse(text) {
             Some(v) => Ok(Some(v)),
             None => bail!(
                 "variable {name:?}: {what} {text:?} is not a valid {}",
@@ -419,25 +449,20 @@ fn check_variable(index: usize, sv: &model::ScalarVariable) -> Result<Variable, 
             "variable {name:?}: a start value is not allowed (initial calculated or independent)"
         );
     }
-    if let (Some(Value::Real(lo)), Some(Value::Real(s))) = (min, start)
-        && s < lo
+    if let Some(s) = start
+        && let Some(why) = out_of_range(s, min, max)
     {
-        bail!("variable {name:?}: start {s} is below min {lo}");
+        bail!("variable {name:?}: start {why}");
     }
-    if let (Some(Value::Real(hi)), Some(Value::Real(s))) = (max, start)
-        && s > hi
-    {
-        bail!("variable {name:?}: start {s} is above max {hi}");
-    }
-    if let (Some(Value::Integer(lo)), Some(Value::Integer(s))) = (min, start)
-        && s < lo
-    {
-        bail!("variable {name:?}: start {s} is below min {lo}");
-    }
-    if let (Some(Value::Integer(hi)), Some(Value::Integer(s))) = (max, start)
-        && s > hi
-    {
-        bail!("variable {name:?}: start {s} is above max {hi}");
+    if min.is_some() || max.is_some() {
+        if causality != Causality::Parameter {
+            bail!(
+                "variable {name:?}: min/max are declared only on parameters, where the generated Parameters::check enforces them at initialization"
+            );
+        }
+        if var_type == VarType::Boolean {
+            bail!("variable {name:?}: a Boolean has no min/max");
+        }
     }
     if var_type != VarType::Real && (attrs.unit.is_some() || attrs.display_unit.is_some()) {
         bail!("variable {name:?}: only Real variables carry units");

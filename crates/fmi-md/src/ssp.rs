@@ -24,7 +24,7 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::{Causality, CheckedDescription, Error, Initial, Value, VarType, Variability, Variable};
+use crate::{Causality, CheckedDescription, Error, Initial, Value, Variability, Variable};
 
 const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
 const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
@@ -406,38 +406,14 @@ fn ssv_path(sys: &System<'_>, c: &Component<'_>) -> String {
 }
 
 fn parse_value(v: &Variable, text: &str) -> Result<Value, String> {
-    let t = text.trim();
-    let value = match v.var_type {
-        VarType::Real => t
-            .parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .map(Value::Real),
-        VarType::Integer => t.parse::<i32>().ok().map(Value::Integer),
-        VarType::Boolean => match t {
-            "true" | "1" => Some(Value::Boolean(true)),
-            "false" | "0" => Some(Value::Boolean(false)),
-            _ => None,
-        },
+    let value = v
+        .var_type
+        .parse(text)
+        .ok_or_else(|| format!("{text:?} is not a valid {}", v.var_type.xml_name()))?;
+    match crate::out_of_range(value, v.min, v.max) {
+        Some(why) => Err(why),
+        None => Ok(value),
     }
-    .ok_or_else(|| format!("{text:?} is not a valid {}", v.var_type.xml_name()))?;
-    let below = |lo: &Option<Value>| match (lo, value) {
-        (Some(Value::Real(lo)), Value::Real(x)) => x < *lo,
-        (Some(Value::Integer(lo)), Value::Integer(x)) => x < *lo,
-        _ => false,
-    };
-    let above = |hi: &Option<Value>| match (hi, value) {
-        (Some(Value::Real(hi)), Value::Real(x)) => x > *hi,
-        (Some(Value::Integer(hi)), Value::Integer(x)) => x > *hi,
-        _ => false,
-    };
-    if below(&v.min) {
-        return Err(format!("{text} is below min {:?}", v.min.unwrap()));
-    }
-    if above(&v.max) {
-        return Err(format!("{text} is above max {:?}", v.max.unwrap()));
-    }
-    Ok(value)
 }
 
 /// A Real as XML text: the shortest string that reads back to the same double.

@@ -25,10 +25,6 @@ use serde::{Deserialize, Serialize};
 pub mod md {
     include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
 }
-use md::vr;
-
-/// Largest accepted relative tolerance: looser would no longer be "exact" dynamics.
-const RTOL_MAX: f64 = 1e-3;
 
 /// Everything fixed at initialization.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
@@ -53,41 +49,24 @@ pub struct CranePlant {
 }
 
 fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5), Reject> {
+    let p = md::Parameters::read(vars);
+    let invalid = |log: &mut Logger, e: &dyn std::fmt::Display| {
+        log.error(format_args!("invalid parameter: {e}"))
+    };
+    // The declared ranges cover rtol, |theta0| < pi/2 and the two selectors.
+    p.check().map_err(|e| invalid(log, &e))?;
     let params = PlantParams {
-        trolley_mass: vars.real(vr::M),
-        payload_mass: vars.real(vr::m),
-        cable_length: vars.real(vr::l),
-        gravity: vars.real(vr::g),
-        viscous_friction: vars.real(vr::b_x),
-        coulomb_friction: vars.real(vr::F_c),
-        ..PlantParams::default()
+        trolley_mass: p.M,
+        payload_mass: p.m,
+        cable_length: p.l,
+        gravity: p.g,
+        viscous_friction: p.b_x,
+        coulomb_friction: p.F_c,
+        coulomb_velocity: p.v_eps,
     };
-    params
-        .validate()
-        .map_err(|e| log.error(format_args!("invalid parameter: {e}")))?;
-    let profile = Profile::try_from(vars.integer(vr::disturbance))
-        .map_err(|e| log.error(format_args!("invalid parameter: {e}")))?;
-    let hold = match vars.integer(vr::disturbance_hold) {
-        0 => false,
-        1 => true,
-        other => {
-            return Err(log.error(format_args!(
-                "invalid parameter: disturbance_hold = {other} is not valid (valid values: 0..=1)"
-            )));
-        }
-    };
-    let rtol = vars.real(vr::rtol);
-    if !(rtol > 0.0 && rtol <= RTOL_MAX) {
-        return Err(log.error(format_args!(
-            "invalid parameter: rtol = {rtol} violates 0 < rtol <= {RTOL_MAX}"
-        )));
-    }
-    let state = [
-        vars.real(vr::x0),
-        vars.real(vr::x_dot0),
-        vars.real(vr::theta0),
-        vars.real(vr::theta_dot0),
-    ];
+    params.validate().map_err(|e| invalid(log, &e))?;
+    let profile = Profile::try_from(p.disturbance).map_err(|e| invalid(log, &e))?;
+    let state = [p.x0, p.x_dot0, p.theta0, p.theta_dot0];
     for (name, v) in ["x0", "x_dot0", "theta0", "theta_dot0"].iter().zip(state) {
         if !v.is_finite() {
             return Err(log.error(format_args!(
@@ -95,77 +74,78 @@ fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5)
             )));
         }
     }
-    if state[2].abs() >= std::f64::consts::FRAC_PI_2 {
-        return Err(log.error(format_args!(
-            "invalid parameter: theta0 = {} violates |theta0| < pi/2 (the payload hangs below the trolley)",
-            state[2]
-        )));
-    }
     // Absolute tolerance equal to rtol: the states are of order 0.01..10 in SI units.
     Ok((
         Setup {
             params,
             profile,
-            hold,
+            hold: p.disturbance_hold == 1,
         },
         state,
-        Dopri5::new(rtol, rtol),
+        Dopri5::new(p.rtol, p.rtol),
     ))
 }
 
 /// The disturbance outputs at `t` for swing angle `theta`: d (profile + d_ext) and phi_d,
-/// refused if either is not finite. d_ext may be anything before a step, the profiles' formulas
-/// overflow for |t| beyond about 1e308 s, and phi_d divides by (M + m sin²θ) l, which a tiny
-/// positive l (5e-324 passes l > 0) makes 0.
+/// refused if either is not finite. The profile is taken on piece `segment` (Model Exchange,
+/// switched only at events) or wherever `t` falls. d_ext may be anything before a step, the
+/// profiles' formulas overflow for |t| beyond about 1e308 s, and phi_d divides by
+/// (M + m sin²θ) l, which a tiny l may make 0.
 fn disturbance(
     vars: &Variables,
     setup: &Setup,
     theta: f64,
     t: f64,
+    segment: Option<usize>,
     log: &mut Logger,
 ) -> Result<(f64, f64), Reject> {
-    let d = setup.profile.value(t) + vars.real(vr::d_ext);
+    let d_ext = md::Inputs::read(vars).d_ext;
+    let profile = match segment {
+        Some(k) => setup.profile.value_on_segment(t, k),
+        None => setup.profile.value(t),
+    };
+    let d = profile + d_ext;
     let phi = phi_d(&setup.params, theta, d);
     if d.is_finite() && phi.is_finite() {
         Ok((d, phi))
     } else {
         Err(log.error(format_args!(
-            "the disturbance at t = {t} s is d = {d} N, phi_d = {phi} 1/s2 (profile {:?}, d_ext {} N, l {} m); nothing was changed",
-            setup.profile,
-            vars.real(vr::d_ext),
-            setup.params.cable_length
+            "the disturbance at t = {t} s is d = {d} N, phi_d = {phi} 1/s2 (profile {:?}, d_ext {d_ext} N, l {} m); nothing was changed",
+            setup.profile, setup.params.cable_length
         )))
     }
 }
 
-/// The state variables (Model Exchange's continuous states).
-fn me_state(vars: &Variables) -> [f64; 4] {
-    [
-        vars.real(vr::x),
-        vars.real(vr::x_dot),
-        vars.real(vr::theta),
-        vars.real(vr::theta_dot),
-    ]
+/// The inputs F and d_ext, refused (naming `call`) unless both are finite.
+fn finite_inputs(
+    vars: &Variables,
+    call: &str,
+    t: f64,
+    log: &mut Logger,
+) -> Result<md::Inputs, Reject> {
+    let u = md::Inputs::read(vars);
+    if u.F.is_finite() && u.d_ext.is_finite() {
+        Ok(u)
+    } else {
+        Err(log.error(format_args!(
+            "{call} at t = {t} s: input F = {} or d_ext = {} is not finite; nothing was changed",
+            u.F, u.d_ext
+        )))
+    }
 }
 
-/// Model Exchange: the derivatives at `state` for the profile piece `segment` at `t`; discarded
-/// for a state the model cannot evaluate, refused for non-finite inputs.
+/// Model Exchange: the derivatives at the state variables for the profile piece `segment` at
+/// `t`; discarded for a state the model cannot evaluate, refused for non-finite inputs.
 fn me_derivatives(
     vars: &Variables,
     setup: &Setup,
     segment: usize,
-    state: &[f64; 4],
     t: f64,
     log: &mut Logger,
 ) -> Result<[f64; 4], EvalError> {
-    let (force, d_ext) = (vars.real(vr::F), vars.real(vr::d_ext));
-    if !force.is_finite() || !d_ext.is_finite() {
-        return Err(log
-            .error(format_args!(
-                "fmi2GetDerivatives at t = {t} s: input F = {force} or d_ext = {d_ext} is not finite"
-            ))
-            .into());
-    }
+    let u = finite_inputs(vars, "fmi2GetDerivatives", t, log)?;
+    let y = md::Outputs::read(vars);
+    let state = [y.x, y.x_dot, y.theta, y.theta_dot];
     if state[2].abs() >= std::f64::consts::FRAC_PI_2 {
         return Err(log
             .discard(format_args!(
@@ -174,8 +154,8 @@ fn me_derivatives(
             ))
             .into());
     }
-    let d = setup.profile.value_on_segment(t, segment) + d_ext;
-    let der = derivatives(&setup.params, state, force, d);
+    let d = setup.profile.value_on_segment(t, segment) + u.d_ext;
+    let der = derivatives(&setup.params, &state, u.F, d);
     if der.iter().all(|v| v.is_finite()) {
         Ok(der)
     } else {
@@ -188,30 +168,47 @@ fn me_derivatives(
 }
 
 fn write_derivatives(vars: &mut Variables, der: &[f64; 4]) {
-    vars.set_real(vr::der_x, der[0]);
-    vars.set_real(vr::der_x_dot, der[1]);
-    vars.set_real(vr::der_theta, der[2]);
-    vars.set_real(vr::der_theta_dot, der[3]);
+    let [der_x, der_x_dot, der_theta, der_theta_dot] = *der;
+    md::Locals {
+        der_x,
+        der_x_dot,
+        der_theta,
+        der_theta_dot,
+    }
+    .write(vars);
 }
 
-/// The derivative variables at the start (they are initial unknowns), from the start state and
-/// inputs; left at 0 if the inputs are not finite (initialization does not use them).
-fn initial_derivatives(vars: &mut Variables, setup: &Setup, state: &[f64; 4], t: f64) {
-    let (force, d_ext) = (vars.real(vr::F), vars.real(vr::d_ext));
-    let d = setup.profile.value_on_segment(t, setup.profile.segment(t)) + d_ext;
-    let der = derivatives(&setup.params, state, force, d);
+/// Everything initialization computes from the parameters and inputs at the start time `t`:
+/// the setup, the outputs, and the derivative variables (initial unknowns, left at 0 if the
+/// inputs are not finite: initialization does not use them).
+fn initialize(
+    vars: &mut Variables,
+    t: f64,
+    log: &mut Logger,
+) -> Result<(Setup, [f64; 4], Dopri5), Reject> {
+    let (setup, state, integrator) = setup(vars, log)?;
+    let d = disturbance(vars, &setup, state[2], t, None, log)?;
+    write_outputs(vars, &state, d);
+    let u = md::Inputs::read(vars);
+    let d = setup.profile.value_on_segment(t, setup.profile.segment(t)) + u.d_ext;
+    let der = derivatives(&setup.params, &state, u.F, d);
     if der.iter().all(|v| v.is_finite()) {
         write_derivatives(vars, &der);
     }
+    Ok((setup, state, integrator))
 }
 
-fn write_outputs(vars: &mut Variables, state: &[f64; 4], (d, phi): (f64, f64)) {
-    vars.set_real(vr::x, state[0]);
-    vars.set_real(vr::x_dot, state[1]);
-    vars.set_real(vr::theta, state[2]);
-    vars.set_real(vr::theta_dot, state[3]);
-    vars.set_real(vr::d, d);
-    vars.set_real(vr::phi_d, phi);
+fn write_outputs(vars: &mut Variables, state: &[f64; 4], (d, phi_d): (f64, f64)) {
+    let [x, x_dot, theta, theta_dot] = *state;
+    md::Outputs {
+        x,
+        x_dot,
+        theta,
+        theta_dot,
+        d,
+        phi_d,
+    }
+    .write(vars);
 }
 
 impl Model for CranePlant {
@@ -237,11 +234,7 @@ impl Model for CranePlant {
         t: f64,
         log: &mut Logger,
     ) -> Result<(), Reject> {
-        let (setup, state, _) = setup(vars, log)?;
-        let d = disturbance(vars, &setup, state[2], t, log)?;
-        write_outputs(vars, &state, d);
-        initial_derivatives(vars, &setup, &state, t);
-        Ok(())
+        initialize(vars, t, log).map(|_| ())
     }
 
     fn exit_initialization(
@@ -250,8 +243,7 @@ impl Model for CranePlant {
         t: f64,
         log: &mut Logger,
     ) -> Result<(), Reject> {
-        let (setup, state, integrator) = setup(vars, log)?;
-        let d = disturbance(vars, &setup, state[2], t, log)?;
+        let (setup, state, integrator) = initialize(vars, t, log)?;
         log.event(format_args!(
             "crane M {} kg, m {} kg, l {} m, g {} m/s2, disturbance {:?}, friction b_x {} N.s/m F_c {} N, rtol {}",
             setup.params.trolley_mass,
@@ -263,8 +255,6 @@ impl Model for CranePlant {
             setup.params.coulomb_friction,
             integrator.rtol
         ));
-        write_outputs(vars, &state, d);
-        initial_derivatives(vars, &setup, &state, t);
         self.setup = Some(setup);
         self.state = state;
         self.integrator = integrator;
@@ -278,10 +268,10 @@ impl Model for CranePlant {
         t: f64,
         log: &mut Logger,
     ) -> Result<(), Reject> {
-        if vars.integer(vr::disturbance_hold) != 0 {
+        let hold = md::Parameters::read(vars).disturbance_hold;
+        if hold != 0 {
             return Err(log.error(format_args!(
-                "invalid parameter: disturbance_hold = {} holds d over a communication step, which only Co-Simulation has; in Model Exchange d(t) follows the profile in time, with time events at its breakpoints: use disturbance_hold = 0",
-                vars.integer(vr::disturbance_hold)
+                "invalid parameter: disturbance_hold = {hold} holds d over a communication step, which only Co-Simulation has; in Model Exchange d(t) follows the profile in time, with time events at its breakpoints: use disturbance_hold = 0"
             )));
         }
         self.exit_initialization(vars, t, log)
@@ -296,17 +286,9 @@ impl Model for CranePlant {
         let Some(setup) = self.setup else {
             return Err(log.error(format_args!("the plant was not initialized")));
         };
-        let theta = vars.real(vr::theta);
-        let d = setup.profile.value_on_segment(t, self.segment) + vars.real(vr::d_ext);
-        let phi = phi_d(&setup.params, theta, d);
-        if !(d.is_finite() && phi.is_finite()) {
-            return Err(log.error(format_args!(
-                "the disturbance at t = {t} s is d = {d} N, phi_d = {phi} 1/s2 (d_ext {} N)",
-                vars.real(vr::d_ext)
-            )));
-        }
-        vars.set_real(vr::d, d);
-        vars.set_real(vr::phi_d, phi);
+        let mut y = md::Outputs::read(vars);
+        (y.d, y.phi_d) = disturbance(vars, &setup, y.theta, t, Some(self.segment), log)?;
+        y.write(vars);
         Ok(())
     }
 
@@ -321,7 +303,7 @@ impl Model for CranePlant {
                 .error(format_args!("the plant was not initialized"))
                 .into());
         };
-        let der = me_derivatives(vars, &setup, self.segment, &me_state(vars), t, log)?;
+        let der = me_derivatives(vars, &setup, self.segment, t, log)?;
         write_derivatives(vars, &der);
         Ok(())
     }
@@ -357,11 +339,14 @@ impl Model for CranePlant {
                 self.state
             ));
         }
-        let (rtol, atol) = (self.integrator.rtol, self.integrator.atol);
-        if !(rtol > 0.0 && rtol <= RTOL_MAX && atol > 0.0 && atol <= RTOL_MAX) {
-            return Err(format!(
-                "integrator tolerances rtol {rtol:?}, atol {atol:?} are out of (0, {RTOL_MAX}]"
-            ));
+        // Both tolerances were rtol at initialization: the same declared range applies.
+        for tolerance in [self.integrator.rtol, self.integrator.atol] {
+            let rtol = md::Parameters {
+                rtol: tolerance,
+                ..md::Parameters::START
+            };
+            rtol.check()
+                .map_err(|e| format!("integrator tolerance: {e}"))?;
         }
         match &self.setup {
             Some(setup) if self.segment > setup.profile.breakpoints().len() => Err(format!(
@@ -383,12 +368,7 @@ impl Model for CranePlant {
         let Some(setup) = self.setup else {
             return Err(log.error(format_args!("fmi2DoStep: the plant was not initialized")));
         };
-        let (force, d_ext) = (vars.real(vr::F), vars.real(vr::d_ext));
-        if !force.is_finite() || !d_ext.is_finite() {
-            return Err(log.error(format_args!(
-                "fmi2DoStep at t = {t} s: input F = {force} or d_ext = {d_ext} is not finite; nothing was changed"
-            )));
-        }
+        let md::Inputs { F: force, d_ext } = finite_inputs(vars, "fmi2DoStep", t, log)?;
         let mut integrator = self.integrator;
         // Held: the profile's value at t acts as a constant extra force over the step.
         let (profile, extra) = if setup.hold {
@@ -417,7 +397,7 @@ impl Model for CranePlant {
                 next[2]
             )));
         }
-        let d = disturbance(vars, &setup, next[2], t + h, log)?;
+        let d = disturbance(vars, &setup, next[2], t + h, None, log)?;
         self.state = next;
         self.integrator = integrator;
         write_outputs(vars, &next, d);

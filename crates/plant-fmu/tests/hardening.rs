@@ -188,8 +188,9 @@ fn a_start_time_where_the_profile_is_not_finite_is_refused() {
     assert_eq!(p.step(0.0, H), Fmi2Status::Ok);
 }
 
-/// Found by the fuzzer: l = 5e-324 passes l > 0, and with the payload at rest nothing refused
-/// it, while phi_d = -d cos(theta) / ((M + m sin^2 theta) l) was 0/0 = NaN.
+/// Found by the fuzzer: l = 5e-324 passed l > 0, and with the payload at rest nothing refused
+/// it, while phi_d = -d cos(theta) / ((M + m sin^2 theta) l) was 0/0 = NaN. The declared
+/// range of l (from 1e-6 m) refuses it now, before phi_d is computed.
 #[test]
 fn a_cable_length_that_makes_phi_d_nan_is_refused() {
     let p = Plant::new();
@@ -200,5 +201,9 @@ fn a_cable_length_that_makes_phi_d_nan_is_refused() {
         );
     });
     assert_eq!(st, Fmi2Status::Error);
-    assert!(p.log.any("phi_d = NaN"), "{:?}", p.log.take());
+    assert!(
+        p.log.any("parameter l = 5e-324 violates l >= 1e-6"),
+        "{:?}",
+        p.log.take()
+    );
 }
