@@ -8,6 +8,8 @@
 pub mod build_script;
 pub mod codegen;
 pub mod docs;
+#[cfg(feature = "fmu-checks")]
+pub mod fmu_checks;
 pub mod model;
 pub mod pack;
 pub mod ssp;

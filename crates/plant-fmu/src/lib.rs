@@ -212,8 +212,9 @@ fn write_outputs(vars: &mut Variables, state: &[f64; 4], (d, phi_d): (f64, f64))
 }
 
 impl Model for CranePlant {
-    /// 2: the profile piece of Model Exchange was added.
-    const STATE_VERSION: u32 = 2;
+    /// 2: the profile piece of Model Exchange was added. 3: the parameter v_eps joined the
+    /// variables.
+    const STATE_VERSION: u32 = 3;
 
     fn info() -> &'static ModelInfo {
         &md::MODEL_INFO

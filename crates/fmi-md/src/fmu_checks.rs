@@ -1,0 +1,193 @@
+//! Checks of a built FMU against its model description and its own past, for the FMU crates'
+//! tests (feature `fmu-checks`): the declared `[min, max]` ranges hold at the FMU's interface,
+//! and the serialized state keeps its layout until `STATE_VERSION` says otherwise.
+
+use std::path::Path;
+
+use fmi_export::Model;
+use fmi_export::testing::Driver;
+use fmi_export::types::Fmi2Status;
+
+use crate::{Value, Variable};
+
+/// Drives `M` through `fmi2ExitInitializationMode` (Co-Simulation) once per bound of every
+/// variable of the model description at `xml` that declares `min` or `max`: the bound itself
+/// must be accepted, the nearest value outside it (the next double, or the next integer)
+/// refused with a logged message naming the variable. Panics at the first failure; returns the
+/// number of values tried.
+pub fn declared_ranges_hold<M: Model>(xml: &Path) -> usize {
+    let md = crate::load(xml).unwrap_or_else(|e| panic!("{e}"));
+    let mut tried = 0;
+    for v in md
+        .variables
+        .iter()
+        .filter(|v| v.min.is_some() || v.max.is_some())
+    {
+        let edges = [
+            v.min.map(|lo| (lo, outside(lo, -1))),
+            v.max.map(|hi| (hi, outside(hi, 1))),
+        ];
+        for (bound, beyond) in edges.into_iter().flatten() {
+            let (st, log) = exit_with::<M>(v, bound);
+            assert_eq!(
+                st,
+                Fmi2Status::Ok,
+                "{} = {bound:?} (a bound) was refused: {log}",
+                v.name
+            );
+            let (st, log) = exit_with::<M>(v, beyond);
+            assert_eq!(
+                st,
+                Fmi2Status::Error,
+                "{} = {beyond:?} (outside) was accepted",
+                v.name
+            );
+            let named = format!("parameter {} = ", v.name);
+            assert!(
+                log.contains(&named) && log.contains("(its range in the model description)"),
+                "{} = {beyond:?} was refused without naming the variable and its range: {log}",
+                v.name
+            );
+            tried += 2;
+        }
+    }
+    tried
+}
+
+/// The nearest value beyond `bound` in `direction` (-1: below, 1: above).
+fn outside(bound: Value, direction: i32) -> Value {
+    match bound {
+        Value::Real(x) if direction < 0 => Value::Real(x.next_down()),
+        Value::Real(x) => Value::Real(x.next_up()),
+        Value::Integer(i) => Value::Integer(i + direction),
+        Value::Boolean(b) => Value::Boolean(!b),
+    }
+}
+
+/// A fresh instance initialized with `v` set to `value`: the exit status and the log text.
+fn exit_with<M: Model>(v: &Variable, value: Value) -> (Fmi2Status, String) {
+    let d = Driver::<M>::new();
+    let vr = [v.value_reference];
+    let st = d.initialize(|d| {
+        let set = match value {
+            Value::Real(x) => d.set_reals(&vr, &[x]),
+            Value::Integer(i) => d.set_integers(&vr, &[i]),
+            Value::Boolean(_) => panic!("{}: a Boolean has no range", v.name),
+        };
+        assert_eq!(
+            set,
+            Fmi2Status::Ok,
+            "{} = {value:?} was refused by the set call",
+            v.name
+        );
+    });
+    let log: Vec<String> = d.log.take().into_iter().map(|m| m.text).collect();
+    (st, log.join("\n"))
+}
+
+/// The environment variable that lets [`golden_state`] rewrite a golden file.
+pub const UPDATE_GOLDEN: &str = "UPDATE_GOLDEN";
+
+/// The state guard of one FMU. `made` is an instance brought into a state by a fixed call
+/// sequence; its serialized state must equal the golden file at `path` ([`golden_blob`]), and
+/// the golden state, restored into a fresh instance, must continue exactly like `made`: `next`
+/// (a few steps, returning outputs) gives the same bits on both.
+pub fn golden_state<M: Model>(
+    path: &Path,
+    made: &Driver<M>,
+    next: impl Fn(&Driver<M>) -> Vec<f64>,
+) {
+    let state = made.snapshot();
+    let blob = made.serialize(&state);
+    made.free_state(state);
+    golden_blob(path, M::STATE_VERSION, &blob);
+    let fresh = Driver::<M>::new();
+    let (st, restored) = fresh.deserialize(&blob);
+    assert_eq!(
+        st,
+        Fmi2Status::Ok,
+        "the golden state is refused: {:?}",
+        fresh.log.take()
+    );
+    let restored = restored.expect("a state");
+    assert_eq!(
+        fresh.restore(&restored),
+        Fmi2Status::Ok,
+        "{:?}",
+        fresh.log.take()
+    );
+    fresh.free_state(restored);
+    let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+    assert_eq!(
+        bits(next(&fresh)),
+        bits(next(made)),
+        "the restored golden state continues differently"
+    );
+}
+
+/// Compares `blob`, a state serialized by `fmi2SerializeFMUstate` after a fixed call sequence,
+/// with the golden file at `path` (hex text, its first line naming the `STATE_VERSION` it was
+/// made with). A different blob under the same `version` fails: the layout changed without a
+/// bump, and old states would be misread. After a bump the test fails until the file is
+/// regenerated with `UPDATE_GOLDEN=1`, which refuses to overwrite a file of the same version.
+pub fn golden_blob(path: &Path, version: u32, blob: &[u8]) {
+    let update = std::env::var_os(UPDATE_GOLDEN).is_some_and(|v| v == "1");
+    let golden = std::fs::read_to_string(path)
+        .ok()
+        .map(|text| parse_golden(path, &text));
+    let how = format!(
+        "regenerate it with `{UPDATE_GOLDEN}=1 cargo test --release --test golden_state` in this FMU's crate"
+    );
+    match golden {
+        Some((v, bytes)) if v == version && bytes == blob => {}
+        Some((v, _)) if v == version => panic!(
+            "{}: the serialized state changed but STATE_VERSION is still {version}, so a state \
+             saved by the previous build would be misread: bump STATE_VERSION in the model's \
+             `impl Model` (or, for a change of the layer's blob header, its BLOB_FORMAT), then {how}",
+            path.display()
+        ),
+        _ if update => {
+            std::fs::write(path, golden_text(version, blob))
+                .unwrap_or_else(|e| panic!("{}: cannot write: {e}", path.display()));
+        }
+        Some((v, _)) => panic!(
+            "{}: made with STATE_VERSION {v}, the model is at {version}: {how}",
+            path.display()
+        ),
+        None => panic!("{}: no golden state yet: {how}", path.display()),
+    }
+}
+
+fn golden_text(version: u32, blob: &[u8]) -> String {
+    let mut s = format!(
+        "# STATE_VERSION {version}: golden serialized FMU state, made by tests/golden_state.rs; \
+         {UPDATE_GOLDEN}=1 regenerates it after a STATE_VERSION bump\n"
+    );
+    for line in blob.chunks(32) {
+        for b in line {
+            s.push_str(&format!("{b:02x}"));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn parse_golden(path: &Path, text: &str) -> (u32, Vec<u8>) {
+    let bad = |why: &str| -> ! { panic!("{}: not a golden state file: {why}", path.display()) };
+    let mut lines = text.lines();
+    let version = lines
+        .next()
+        .and_then(|l| l.strip_prefix("# STATE_VERSION "))
+        .and_then(|l| l.split(':').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| bad("the first line does not name a STATE_VERSION"));
+    let hex: String = lines.collect();
+    if !hex.len().is_multiple_of(2) {
+        bad("odd number of hex digits");
+    }
+    let bytes = (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap_or_else(|_| bad("not hex")))
+        .collect();
+    (version, bytes)
+}
