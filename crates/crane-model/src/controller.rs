@@ -3,112 +3,46 @@
 //! EDC and PSCDC (§6).
 
 pub use crate::error::ParamError;
-use crate::error::{SelectorError, require, require_all_finite};
+use crate::error::{require, require_all_finite, selector};
 use core::f64::consts::FRAC_PI_2;
 use core::fmt;
 use serde::{Deserialize, Serialize};
 
-/// Which control law computes F; the discriminants are the controller FMU's `law` values.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Law {
-    /// The paper's disturbance-observer-based controller, (39)-(46).
-    #[default]
-    Dobc = 1,
-    /// Enhanced damping-based control, (55) as reconstructed in §6.
-    Edc = 2,
-    /// Partially saturated coupled-dissipation control, (57) as reconstructed in §6.
-    Pscdc = 3,
-}
-
-impl TryFrom<i32> for Law {
-    type Error = SelectorError;
-
-    fn try_from(value: i32) -> Result<Self, Self::Error> {
-        match value {
-            1 => Ok(Self::Dobc),
-            2 => Ok(Self::Edc),
-            3 => Ok(Self::Pscdc),
-            _ => Err(SelectorError {
-                selector: "law",
-                value,
-                min: 1,
-                max: 3,
-            }),
-        }
+selector! {
+    /// Which control law computes F; the discriminants are the controller FMU's `law` values.
+    pub enum Law as "law" {
+        /// The paper's disturbance-observer-based controller, (39)-(46).
+        #[default]
+        Dobc = 1,
+        /// Enhanced damping-based control, (55) as reconstructed in §6.
+        Edc = 2,
+        /// Partially saturated coupled-dissipation control, (57) as reconstructed in §6.
+        Pscdc = 3,
     }
 }
 
-impl From<Law> for i32 {
-    fn from(l: Law) -> Self {
-        l as i32
+selector! {
+    /// How the ξ1..ξ4 exponents follow from α (§4): the paper's tables were made with
+    /// `Published`.
+    pub enum ExponentRule as "exponent_rule" {
+        /// Eq. (42), which the finite-time proof needs.
+        #[default]
+        Theory = 1,
+        /// ξ1 exponent = a3, which reproduces Table 1.
+        Published = 2,
     }
 }
 
-/// How the ξ1..ξ4 exponents follow from α (§4): the paper's tables were made with `Published`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum ExponentRule {
-    /// Eq. (42), which the finite-time proof needs.
-    #[default]
-    Theory = 1,
-    /// ξ1 exponent = a3, which reproduces Table 1.
-    Published = 2,
-}
-
-impl TryFrom<i32> for ExponentRule {
-    type Error = SelectorError;
-
-    fn try_from(value: i32) -> Result<Self, Self::Error> {
-        match value {
-            1 => Ok(Self::Theory),
-            2 => Ok(Self::Published),
-            _ => Err(SelectorError {
-                selector: "exponent_rule",
-                value,
-                min: 1,
-                max: 2,
-            }),
-        }
-    }
-}
-
-impl From<ExponentRule> for i32 {
-    fn from(r: ExponentRule) -> Self {
-        r as i32
-    }
-}
-
-/// How one sample advances the observer; the discriminants are the FMU's `discretization`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Discretization {
-    /// Explicit Euler, the spec's §5 reference algorithm: unstable for large h·|e|^(a1d−1) and
-    /// chattering by (ρd + kd)·h.
-    Explicit = 1,
-    /// Implicit Euler of the stiff observer term and of the set-valued sign, driven by a
-    /// consistent disturbance error: finite for every h > 0, no chatter.
-    #[default]
-    Implicit = 2,
-}
-
-impl TryFrom<i32> for Discretization {
-    type Error = SelectorError;
-
-    fn try_from(value: i32) -> Result<Self, Self::Error> {
-        match value {
-            1 => Ok(Self::Explicit),
-            2 => Ok(Self::Implicit),
-            _ => Err(SelectorError {
-                selector: "discretization",
-                value,
-                min: 1,
-                max: 2,
-            }),
-        }
-    }
-}
-
-impl From<Discretization> for i32 {
-    fn from(d: Discretization) -> Self {
-        d as i32
+selector! {
+    /// How one sample advances the observer; the discriminants are the FMU's `discretization`.
+    pub enum Discretization as "discretization" {
+        /// Explicit Euler, the spec's §5 reference algorithm: unstable for large h·|e|^(a1d−1)
+        /// and chattering by (ρd + kd)·h.
+        Explicit = 1,
+        /// Implicit Euler of the stiff observer term and of the set-valued sign, driven by a
+        /// consistent disturbance error: finite for every h > 0, no chatter.
+        #[default]
+        Implicit = 2,
     }
 }
 
@@ -174,38 +108,52 @@ pub struct ControllerParams {
     pub theta_limit: f64,
 }
 
+/// The controller FMU's start values, generated from `modelDescription/CraneController.xml` by
+/// the build script: the one place the default gains are written.
+#[allow(non_upper_case_globals)]
+pub mod start_values {
+    include!(concat!(env!("OUT_DIR"), "/CraneController_start.rs"));
+}
+
 impl Default for ControllerParams {
-    /// The paper's simulation gains (Section 4) and the FMU interface defaults.
+    /// The FMU's start values: the paper's simulation gains (Section 4) and interface defaults.
     fn default() -> Self {
+        use start_values as xml;
+        // Evaluated at compile time: a selector start value without a variant fails the build.
+        const LAW: Law = Law::from_value(xml::law).expect("law start value");
+        const RULE: ExponentRule =
+            ExponentRule::from_value(xml::exponent_rule).expect("exponent_rule start value");
+        const DISCRETIZATION: Discretization =
+            Discretization::from_value(xml::discretization).expect("discretization start value");
         Self {
-            law: Law::Dobc,
-            exponent_rule: ExponentRule::Theory,
-            discretization: Discretization::Implicit,
-            force_limit: 0.0,
-            soft_start_time: 0.0,
-            trolley_mass: 24.0,
-            payload_mass: 12.0,
-            cable_length: 2.0,
-            gravity: 9.8,
-            kappa: 3.0,
-            k1: 1.0,
-            k2: 3.0,
-            k3: 3.4,
-            k4: 1.7,
-            alpha: 0.9,
-            rho_d: 0.01,
-            k_d: 1.0,
-            c1d: 2.0,
-            c2d: 2.0,
-            a1d: 30.0,
-            a2d: 0.5,
-            edc_kp: 0.3,
-            edc_kd: 3.2,
-            edc_ke: 1.4,
-            edc_lambda: 1.8,
-            pscdc_kp: 1.8,
-            pscdc_kd: 1000.0,
-            theta_limit: 80f64.to_radians(),
+            law: LAW,
+            exponent_rule: RULE,
+            discretization: DISCRETIZATION,
+            force_limit: xml::force_limit,
+            soft_start_time: xml::soft_start_time,
+            trolley_mass: xml::M,
+            payload_mass: xml::m,
+            cable_length: xml::l,
+            gravity: xml::g,
+            kappa: xml::kappa,
+            k1: xml::k1,
+            k2: xml::k2,
+            k3: xml::k3,
+            k4: xml::k4,
+            alpha: xml::alpha,
+            rho_d: xml::rho_d,
+            k_d: xml::k_d,
+            c1d: xml::c1d,
+            c2d: xml::c2d,
+            a1d: xml::a1d,
+            a2d: xml::a2d,
+            edc_kp: xml::edc_kp,
+            edc_kd: xml::edc_kd,
+            edc_ke: xml::edc_kE,
+            edc_lambda: xml::edc_lambda,
+            pscdc_kp: xml::pscdc_kp,
+            pscdc_kd: xml::pscdc_kd,
+            theta_limit: xml::theta_limit,
         }
     }
 }
@@ -275,10 +223,9 @@ pub fn hurwitz_margin(k1: f64, k2: f64, k3: f64, k4: f64) -> f64 {
 }
 
 impl ControllerParams {
-    /// Rejects parameters outside the conditions of Theorem 1 and §4, or for which the law is
-    /// undefined; names are the controller FMU's variables.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        require_all_finite(&[
+    /// Every Real parameter with the name of the controller FMU variable it is read from.
+    pub fn named_values(&self) -> [(&'static str, f64); 25] {
+        [
             ("M", self.trolley_mass),
             ("m", self.payload_mass),
             ("l", self.cable_length),
@@ -304,7 +251,13 @@ impl ControllerParams {
             ("theta_limit", self.theta_limit),
             ("force_limit", self.force_limit),
             ("soft_start_time", self.soft_start_time),
-        ])?;
+        ]
+    }
+
+    /// Rejects parameters outside the conditions of Theorem 1 and §4, or for which the law is
+    /// undefined; names are the controller FMU's variables.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        require_all_finite(&self.named_values())?;
         require(self.trolley_mass > 0.0, "M", "M > 0", self.trolley_mass)?;
         require(self.payload_mass >= 0.0, "m", "m >= 0", self.payload_mass)?;
         require(self.cable_length > 0.0, "l", "l > 0", self.cable_length)?;

@@ -1,47 +1,23 @@
 //! The paper's disturbance profiles d(t) (§7), split into smooth pieces so an integrator never
 //! steps across a jump or a kink.
 
-use crate::error::SelectorError;
+use crate::error::selector;
 use core::f64::consts::PI;
 use serde::{Deserialize, Serialize};
 
-/// Which disturbance acts on the trolley; the discriminants are the plant FMU's `disturbance`
-/// selector values.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Profile {
-    /// d = 0.
-    #[default]
-    None = 0,
-    /// Group 1, eq. (60): `5 sin(0.4πt)` for 0 ≤ t ≤ 20 s.
-    G1 = 1,
-    /// Group 2.1, eq. (61): `10 sin(t) / (1 + 0.5 t²)` for 0 ≤ t ≤ 20 s.
-    G2_1 = 2,
-    /// Group 2.2, eq. (62): steps, ramp and sine pieces, see [`Profile::breakpoints`].
-    G2_2 = 3,
-}
-
-impl TryFrom<i32> for Profile {
-    type Error = SelectorError;
-
-    fn try_from(value: i32) -> Result<Self, Self::Error> {
-        match value {
-            0 => Ok(Self::None),
-            1 => Ok(Self::G1),
-            2 => Ok(Self::G2_1),
-            3 => Ok(Self::G2_2),
-            _ => Err(SelectorError {
-                selector: "disturbance",
-                value,
-                min: 0,
-                max: 3,
-            }),
-        }
-    }
-}
-
-impl From<Profile> for i32 {
-    fn from(p: Profile) -> Self {
-        p as i32
+selector! {
+    /// Which disturbance acts on the trolley; the discriminants are the plant FMU's
+    /// `disturbance` selector values.
+    pub enum Profile as "disturbance" {
+        /// d = 0.
+        #[default]
+        None = 0,
+        /// Group 1, eq. (60): `5 sin(0.4πt)` for 0 ≤ t ≤ 20 s.
+        G1 = 1,
+        /// Group 2.1, eq. (61): `10 sin(t) / (1 + 0.5 t²)` for 0 ≤ t ≤ 20 s.
+        G2_1 = 2,
+        /// Group 2.2, eq. (62): steps, ramp and sine pieces, see [`Profile::breakpoints`].
+        G2_2 = 3,
     }
 }
 

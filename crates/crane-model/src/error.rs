@@ -55,6 +55,53 @@ impl fmt::Display for SelectorError {
 
 impl std::error::Error for SelectorError {}
 
+/// An FMU `Integer` selector as an enum: the variants with their values, `const fn
+/// from_value` (what the defaults use, so an invalid XML start value fails to compile),
+/// `TryFrom<i32>` refusing other values with a [`SelectorError`] naming the selector, and
+/// `From<Self> for i32`. Values are listed ascending.
+macro_rules! selector {
+    ($(#[$meta:meta])* pub enum $name:ident as $selector:literal {
+        $($(#[$vmeta:meta])* $variant:ident = $value:literal,)+
+    }) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        pub enum $name {
+            $($(#[$vmeta])* $variant = $value,)+
+        }
+
+        impl $name {
+            /// The variant whose selector value is `value`, if any.
+            pub const fn from_value(value: i32) -> Option<Self> {
+                $(if value == $value {
+                    return Some(Self::$variant);
+                })+
+                None
+            }
+        }
+
+        impl TryFrom<i32> for $name {
+            type Error = $crate::error::SelectorError;
+
+            fn try_from(value: i32) -> Result<Self, Self::Error> {
+                const VALUES: &[i32] = &[$($value),+];
+                Self::from_value(value).ok_or($crate::error::SelectorError {
+                    selector: $selector,
+                    value,
+                    min: VALUES[0],
+                    max: VALUES[VALUES.len() - 1],
+                })
+            }
+        }
+
+        impl From<$name> for i32 {
+            fn from(v: $name) -> Self {
+                v as i32
+            }
+        }
+    };
+}
+pub(crate) use selector;
+
 /// Fails with `rule` unless `ok`; keeps the validators one line per rule.
 pub(crate) fn require(
     ok: bool,

@@ -24,28 +24,33 @@ pub struct PlantParams {
     pub coulomb_velocity: f64,
 }
 
+/// The plant FMU's start values, generated from `modelDescription/CranePlant.xml` by the build
+/// script: the one place the default crane is written.
+#[allow(non_upper_case_globals)]
+pub mod start_values {
+    include!(concat!(env!("OUT_DIR"), "/CranePlant_start.rs"));
+}
+
 impl Default for PlantParams {
-    /// The paper's simulation crane (Section 4), frictionless.
+    /// The FMU's start values: the paper's simulation crane (Section 4), frictionless.
     fn default() -> Self {
+        use start_values as xml;
         Self {
-            trolley_mass: 24.0,
-            payload_mass: 12.0,
-            cable_length: 2.0,
-            gravity: 9.8,
-            viscous_friction: 0.0,
-            coulomb_friction: 0.0,
-            coulomb_velocity: 0.01,
+            trolley_mass: xml::M,
+            payload_mass: xml::m,
+            cable_length: xml::l,
+            gravity: xml::g,
+            viscous_friction: xml::b_x,
+            coulomb_friction: xml::F_c,
+            coulomb_velocity: xml::v_eps,
         }
     }
 }
 
 impl PlantParams {
-    /// Rejects parameters for which the dynamics are undefined or unphysical.
-    ///
-    /// Names in the error are the plant FMU's variables (`M`, `m`, `l`, `g`, `b_x`, `F_c`);
-    /// the smoothing velocity, which the FMU does not expose, is `v_eps`.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        require_all_finite(&[
+    /// Every parameter with the name of the plant FMU variable it is read from.
+    pub fn named_values(&self) -> [(&'static str, f64); 7] {
+        [
             ("M", self.trolley_mass),
             ("m", self.payload_mass),
             ("l", self.cable_length),
@@ -53,7 +58,15 @@ impl PlantParams {
             ("b_x", self.viscous_friction),
             ("F_c", self.coulomb_friction),
             ("v_eps", self.coulomb_velocity),
-        ])?;
+        ]
+    }
+
+    /// Rejects parameters for which the dynamics are undefined or unphysical.
+    ///
+    /// Names in the error are the plant FMU's variables (`M`, `m`, `l`, `g`, `b_x`, `F_c`,
+    /// `v_eps`).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        require_all_finite(&self.named_values())?;
         require(self.trolley_mass > 0.0, "M", "M > 0", self.trolley_mass)?;
         require(self.payload_mass >= 0.0, "m", "m >= 0", self.payload_mass)?;
         require(self.cable_length > 0.0, "l", "l > 0", self.cable_length)?;

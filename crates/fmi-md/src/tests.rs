@@ -247,3 +247,42 @@ fn model_exchange_structure_rules_are_enforced() {
         "unknown dependenciesKind",
     );
 }
+
+#[test]
+fn generated_start_values_follow_the_xml() {
+    let code = |start: &str| {
+        let vars = GOOD_VARS.replace(r#"start="2""#, &format!(r#"start="{start}""#));
+        codegen::generate_start_values(&parse(&minimal(&vars, GOOD_STRUCTURE)).unwrap())
+    };
+    assert!(
+        code("2").contains("pub const k: i32 = 2_i32;"),
+        "{}",
+        code("2")
+    );
+    assert!(code("3").contains("pub const k: i32 = 3_i32;"));
+    assert!(code("3").contains("pub const u: f64 = 1.0_f64;"));
+}
+
+#[test]
+fn typed_access_enforces_the_declared_range() {
+    let code = codegen::generate_rust(&parse(&minimal(GOOD_VARS, GOOD_STRUCTURE)).unwrap());
+    for needle in [
+        "pub struct Parameters {",
+        "pub k: i32,",
+        "in_range(\"k\", f64::from(self.k), Some(1.0_f64), Some(3.0_f64))?;",
+        "pub struct Inputs {",
+        "u: vars.real(vr::u),",
+        "pub struct Outputs {",
+        "vars.set_real(vr::y, self.y);",
+    ] {
+        assert!(code.contains(needle), "{needle:?} missing from\n{code}");
+    }
+    refused(
+        &GOOD_VARS.replace(
+            r#"<Real unit="m" start="1"/>"#,
+            r#"<Real unit="m" start="1" min="0"/>"#,
+        ),
+        GOOD_STRUCTURE,
+        "min/max are declared only on parameters",
+    );
+}
