@@ -126,6 +126,17 @@ fn validated(vars: &Variables, log: &mut Logger) -> Result<Controller, Reject> {
     .map_err(|e| invalid(log, &e))
 }
 
+/// The validated law, with the outputs at the start state written to `vars`; a failure is
+/// logged under `call`.
+fn initialized(vars: &mut Variables, log: &mut Logger, call: &str) -> Result<Controller, Reject> {
+    let controller = validated(vars, log)?;
+    let out = controller
+        .output(&ControllerState::default(), &measurement(vars))
+        .map_err(|e| log.error(format_args!("{call}: {e}")))?;
+    write_outputs(vars, &out);
+    Ok(controller)
+}
+
 fn measurement(vars: &Variables) -> Measurement {
     let u = md::Inputs::read(vars);
     Measurement {
@@ -170,12 +181,7 @@ impl Model for CraneController {
         _t: f64,
         log: &mut Logger,
     ) -> Result<(), Reject> {
-        let controller = validated(vars, log)?;
-        let out = controller
-            .output(&ControllerState::default(), &measurement(vars))
-            .map_err(|e| log.error(format_args!("initial output: {e}")))?;
-        write_outputs(vars, &out);
-        Ok(())
+        initialized(vars, log, "initial output").map(|_| ())
     }
 
     fn exit_initialization(
@@ -184,12 +190,7 @@ impl Model for CraneController {
         _t: f64,
         log: &mut Logger,
     ) -> Result<(), Reject> {
-        let controller = validated(vars, log)?;
-        let state = ControllerState::default();
-        let out = controller
-            .output(&state, &measurement(vars))
-            .map_err(|e| log.error(format_args!("fmi2ExitInitializationMode: {e}")))?;
-        write_outputs(vars, &out);
+        let controller = initialized(vars, log, "fmi2ExitInitializationMode")?;
         let p = controller.params();
         let a = controller.exponents();
         log.event(format_args!(
@@ -199,7 +200,7 @@ impl Model for CraneController {
             p.force_limit, p.soft_start_time, p.trolley_mass, p.payload_mass, p.cable_length, p.gravity
         ));
         self.controller = Some(controller);
-        self.state = state;
+        self.state = ControllerState::default();
         Ok(())
     }
 

@@ -258,10 +258,12 @@ impl ControllerParams {
     /// undefined; names are the controller FMU's variables.
     pub fn validate(&self) -> Result<(), ParamError> {
         require_all_finite(&self.named_values())?;
-        require(self.trolley_mass > 0.0, "M", "M > 0", self.trolley_mass)?;
-        require(self.payload_mass >= 0.0, "m", "m >= 0", self.payload_mass)?;
-        require(self.cable_length > 0.0, "l", "l > 0", self.cable_length)?;
-        require(self.gravity > 0.0, "g", "g > 0", self.gravity)?;
+        crate::plant::crane_rules(
+            self.trolley_mass,
+            self.payload_mass,
+            self.cable_length,
+            self.gravity,
+        )?;
         if let Some((parameter, rule, value)) = routh_violation(self.k1, self.k2, self.k3, self.k4)
         {
             return Err(ParamError {

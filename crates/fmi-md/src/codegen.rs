@@ -206,31 +206,28 @@ fn in_range(name: &'static str, value: f64, min: Option<f64>, max: Option<f64>) 
 "#;
 
 fn typed_struct(s: &mut String, name: &str, doc: &str, vars: &[&Variable]) {
-    let rust_type = |v: &Variable| match v.var_type {
-        VarType::Real => "f64",
-        VarType::Integer => "i32",
-        VarType::Boolean => "bool",
-    };
-    let accessor = |v: &Variable| match v.var_type {
-        VarType::Real => "real",
-        VarType::Integer => "integer",
-        VarType::Boolean => "boolean",
-    };
-    let _ = writeln!(s, "/// {doc}");
-    let _ = writeln!(s, "#[allow(non_snake_case)]");
-    let _ = writeln!(s, "#[derive(Debug, Clone, Copy, PartialEq)]");
-    let _ = writeln!(s, "pub struct {name} {{");
+    let (mut fields, mut read, mut write) = (String::new(), String::new(), String::new());
     for v in vars {
-        let _ = writeln!(s, "    /// {}", v.description.replace('\n', " "));
-        let _ = writeln!(s, "    pub {}: {},", v.name, rust_type(v));
+        let (rust_type, accessor) = match v.var_type {
+            VarType::Real => ("f64", "real"),
+            VarType::Integer => ("i32", "integer"),
+            VarType::Boolean => ("bool", "boolean"),
+        };
+        let n = &v.name;
+        let _ = writeln!(fields, "    /// {}", v.description.replace('\n', " "));
+        let _ = writeln!(fields, "    pub {n}: {rust_type},");
+        let _ = writeln!(read, "            {n}: vars.{accessor}(vr::{n}),");
+        let _ = writeln!(write, "        vars.set_{accessor}(vr::{n}, self.{n});");
     }
-    let _ = writeln!(s, "}}\n");
+    let _ = write!(
+        s,
+        "/// {doc}\n#[allow(non_snake_case)]\n#[derive(Debug, Clone, Copy, PartialEq)]\npub struct {name} {{\n{fields}}}\n\n"
+    );
     // Literals are the XML's numbers, printed to round-trip.
     let _ = writeln!(
         s,
-        "#[allow(clippy::approx_constant, clippy::excessive_precision)]"
+        "#[allow(clippy::approx_constant, clippy::excessive_precision)]\nimpl {name} {{"
     );
-    let _ = writeln!(s, "impl {name} {{");
     if let Some(starts) = vars.iter().map(|v| v.start).collect::<Option<Vec<Value>>>() {
         let _ = writeln!(s, "    /// The start values of the model description.");
         let _ = writeln!(s, "    pub const START: {name} = {name} {{");
@@ -239,35 +236,23 @@ fn typed_struct(s: &mut String, name: &str, doc: &str, vars: &[&Variable]) {
         }
         let _ = writeln!(s, "    }};\n");
     }
-    let _ = writeln!(s, "    /// The current values.");
-    let _ = writeln!(
-        s,
-        "    pub fn read(vars: &::fmi_export::Variables) -> Self {{"
-    );
-    let _ = writeln!(s, "        {name} {{");
-    for v in vars {
+    if vars.iter().all(|v| v.var_type == VarType::Real) {
+        let refs: Vec<String> = vars.iter().map(|v| v.value_reference.to_string()).collect();
         let _ = writeln!(
             s,
-            "            {0}: vars.{1}(vr::{0}),",
-            v.name,
-            accessor(v)
+            "    /// The value references of the fields, in order (all Real).\n    pub const VALUE_REFERENCES: [u32; {}] = [{}];\n",
+            refs.len(),
+            refs.join(", ")
         );
     }
-    let _ = writeln!(s, "        }}\n    }}\n");
-    let _ = writeln!(s, "    /// Stores every field in its variable.");
-    let _ = writeln!(
+    let _ = write!(
         s,
-        "    pub fn write(&self, vars: &mut ::fmi_export::Variables) {{"
+        "    /// The current values.\n    pub fn read(vars: &::fmi_export::Variables) -> Self {{\n        {name} {{\n{read}        }}\n    }}\n\n"
     );
-    for v in vars {
-        let _ = writeln!(
-            s,
-            "        vars.set_{1}(vr::{0}, self.{0});",
-            v.name,
-            accessor(v)
-        );
-    }
-    let _ = writeln!(s, "    }}");
+    let _ = write!(
+        s,
+        "    /// Stores every field in its variable.\n    pub fn write(&self, vars: &mut ::fmi_export::Variables) {{\n{write}    }}\n"
+    );
     if name == "Parameters" {
         let _ = writeln!(
             s,

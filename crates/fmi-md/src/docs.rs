@@ -4,7 +4,7 @@
 
 use std::fmt::Write;
 
-use crate::{Causality, CheckedDescription, Value, Variability};
+use crate::{CheckedDescription, Value};
 
 /// Placeholder in the template replaced by the variable table.
 pub const VARIABLES_PLACEHOLDER: &str = "<!-- @VARIABLES@ -->";
@@ -29,21 +29,10 @@ pub fn variables_table(md: &CheckedDescription) -> String {
     let mut s = String::new();
     s.push_str("<table class=\"variables\">\n<thead><tr><th>name</th><th>causality</th><th>variability</th><th>type</th><th>unit</th><th>start</th><th>range</th><th>value reference</th><th>meaning</th></tr></thead>\n<tbody>\n");
     for v in &md.variables {
-        let causality = match v.causality {
-            Causality::Parameter => "parameter",
-            Causality::CalculatedParameter => "calculatedParameter",
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Local => "local",
-            Causality::Independent => "independent",
-        };
-        let variability = match v.variability {
-            Variability::Constant => "constant",
-            Variability::Fixed => "fixed",
-            Variability::Tunable => "tunable",
-            Variability::Discrete => "discrete",
-            Variability::Continuous => "continuous",
-        };
+        // As written in the XML, with FMI's defaults where it says nothing.
+        let raw = &md.raw.model_variables.variables[v.index - 1];
+        let causality = raw.causality.as_deref().unwrap_or("local");
+        let variability = raw.variability.as_deref().unwrap_or("continuous");
         let unit = match (&v.unit, &v.display_unit) {
             (Some(u), Some(d)) => format!("{u} (shown in {d})"),
             (Some(u), None) => u.clone(),

@@ -88,15 +88,25 @@ fn exit_with<M: Model>(v: &Variable, value: Value) -> (Fmi2Status, String) {
 /// The environment variable that lets [`golden_state`] rewrite a golden file.
 pub const UPDATE_GOLDEN: &str = "UPDATE_GOLDEN";
 
-/// The state guard of one FMU. `made` is an instance brought into a state by a fixed call
-/// sequence; its serialized state must equal the golden file at `path` ([`golden_blob`]), and
-/// the golden state, restored into a fresh instance, must continue exactly like `made`: `next`
-/// (a few steps, returning outputs) gives the same bits on both.
+/// Steps of the fixed run before the state is taken, and after it for the comparison.
+const GOLDEN_STEPS: usize = 50;
+const CONTINUED_STEPS: usize = 3;
+
+/// The state guard of one FMU: an instance initialized with `configure` (in Initialization
+/// Mode) and advanced by `step(d, k)` for k = 0..50 (one `fmi2DoStep` each, returning outputs)
+/// must serialize to the golden file at `path` ([`golden_blob`]); and that state, restored
+/// into a fresh instance, must continue exactly like the original over the next 3 steps.
 pub fn golden_state<M: Model>(
     path: &Path,
-    made: &Driver<M>,
-    next: impl Fn(&Driver<M>) -> Vec<f64>,
+    configure: impl FnOnce(&Driver<M>),
+    step: impl Fn(&Driver<M>, usize) -> Vec<f64>,
 ) {
+    let made = Driver::<M>::new();
+    let st = made.initialize(configure);
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", made.log.take());
+    for k in 0..GOLDEN_STEPS {
+        step(&made, k);
+    }
     let state = made.snapshot();
     let blob = made.serialize(&state);
     made.free_state(state);
@@ -117,10 +127,16 @@ pub fn golden_state<M: Model>(
         fresh.log.take()
     );
     fresh.free_state(restored);
-    let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+    let next = GOLDEN_STEPS..GOLDEN_STEPS + CONTINUED_STEPS;
+    let run = |d: &Driver<M>| -> Vec<u64> {
+        next.clone()
+            .flat_map(|k| step(d, k))
+            .map(f64::to_bits)
+            .collect()
+    };
     assert_eq!(
-        bits(next(&fresh)),
-        bits(next(made)),
+        run(&fresh),
+        run(&made),
         "the restored golden state continues differently"
     );
 }

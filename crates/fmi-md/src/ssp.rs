@@ -574,31 +574,19 @@ mod tests {
             from: a,
             to: b,
         };
-        refused(
-            &[c(("plant", "xx"), ("controller", "x"))],
-            &[],
-            "has no variable \"xx\"",
-        );
-        refused(
-            &[c(("nobody", "x"), ("controller", "x"))],
-            &[],
-            "unknown component",
-        );
-        refused(
-            &[c(("controller", "x"), ("plant", "F"))],
-            &[],
-            "is not an output",
-        );
-        refused(
-            &[c(("plant", "x"), ("plant", "d_ext"))],
-            &[],
-            "connected to itself",
-        );
-        refused(
-            &[c(("plant", "x"), ("controller", "F"))],
-            &[],
-            "is not an input",
-        );
+        for (from, to, needle) in [
+            (
+                ("plant", "xx"),
+                ("controller", "x"),
+                "has no variable \"xx\"",
+            ),
+            (("nobody", "x"), ("controller", "x"), "unknown component"),
+            (("controller", "x"), ("plant", "F"), "is not an output"),
+            (("plant", "x"), ("plant", "d_ext"), "connected to itself"),
+            (("plant", "x"), ("controller", "F"), "is not an input"),
+        ] {
+            refused(&[c(from, to)], &[], needle);
+        }
         refused(
             &[
                 c(("plant", "x"), ("controller", "x")),

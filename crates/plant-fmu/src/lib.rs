@@ -211,6 +211,14 @@ fn write_outputs(vars: &mut Variables, state: &[f64; 4], (d, phi_d): (f64, f64))
     .write(vars);
 }
 
+impl CranePlant {
+    /// The setup of an initialized plant; refused (and logged) before initialization.
+    fn initialized(&self, log: &mut Logger) -> Result<Setup, Reject> {
+        self.setup
+            .ok_or_else(|| log.error(format_args!("the plant was not initialized")))
+    }
+}
+
 impl Model for CranePlant {
     /// 2: the profile piece of Model Exchange was added. 3: the parameter v_eps joined the
     /// variables.
@@ -284,9 +292,7 @@ impl Model for CranePlant {
         t: f64,
         log: &mut Logger,
     ) -> Result<(), Reject> {
-        let Some(setup) = self.setup else {
-            return Err(log.error(format_args!("the plant was not initialized")));
-        };
+        let setup = self.initialized(log)?;
         let mut y = md::Outputs::read(vars);
         (y.d, y.phi_d) = disturbance(vars, &setup, y.theta, t, Some(self.segment), log)?;
         y.write(vars);
@@ -299,11 +305,7 @@ impl Model for CranePlant {
         t: f64,
         log: &mut Logger,
     ) -> Result<(), EvalError> {
-        let Some(setup) = self.setup else {
-            return Err(log
-                .error(format_args!("the plant was not initialized"))
-                .into());
-        };
+        let setup = self.initialized(log)?;
         let der = me_derivatives(vars, &setup, self.segment, t, log)?;
         write_derivatives(vars, &der);
         Ok(())
@@ -315,9 +317,7 @@ impl Model for CranePlant {
         t: f64,
         log: &mut Logger,
     ) -> Result<EventUpdate, Reject> {
-        let Some(setup) = self.setup else {
-            return Err(log.error(format_args!("the plant was not initialized")));
-        };
+        let setup = self.initialized(log)?;
         let segment = setup.profile.segment(t);
         if segment != self.segment {
             log.event(format_args!(
@@ -366,9 +366,7 @@ impl Model for CranePlant {
         h: f64,
         log: &mut Logger,
     ) -> Result<(), Reject> {
-        let Some(setup) = self.setup else {
-            return Err(log.error(format_args!("fmi2DoStep: the plant was not initialized")));
-        };
+        let setup = self.initialized(log)?;
         let md::Inputs { F: force, d_ext } = finite_inputs(vars, "fmi2DoStep", t, log)?;
         let mut integrator = self.integrator;
         // Held: the profile's value at t acts as a constant extra force over the step.
