@@ -35,10 +35,12 @@ fn serialized_state_matches_the_golden_file() {
         env!("CARGO_MANIFEST_DIR"),
         "/tests/golden/CraneController.state.hex"
     );
-    let non_default = |c: &Driver<CraneController>| {
-        let reals = [vr::force_limit.0, vr::soft_start_time.0, vr::k_d.0];
-        assert_eq!(c.set_reals(&reals, &[40.0, 1.5, 1.2]), Fmi2Status::Ok);
-        assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
-    };
-    fmi_md::fmu_checks::golden_state(golden.as_ref(), non_default, step);
+    // The force limit and the soft start make their memories part of the state.
+    let reals = [
+        (vr::force_limit.0, 40.0),
+        (vr::soft_start_time.0, 1.5),
+        (vr::k_d.0, 1.2),
+    ];
+    let integers = [(vr::exponent_rule.0, 2)];
+    fmi_md::fmu_checks::golden_state(golden.as_ref(), &reals, &integers, step);
 }

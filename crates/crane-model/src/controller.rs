@@ -108,17 +108,10 @@ pub struct ControllerParams {
     pub theta_limit: f64,
 }
 
-/// The controller FMU's start values, generated from `modelDescription/CraneController.xml` by
-/// the build script: the one place the default gains are written.
-#[allow(non_upper_case_globals)]
-pub mod start_values {
-    include!(concat!(env!("OUT_DIR"), "/CraneController_start.rs"));
-}
-
 impl Default for ControllerParams {
     /// The FMU's start values: the paper's simulation gains (Section 4) and interface defaults.
     fn default() -> Self {
-        use start_values as xml;
+        use crate::start_values::controller as xml;
         // Evaluated at compile time: a selector start value without a variant fails the build.
         const LAW: Law = Law::from_value(xml::law).expect("law start value");
         const RULE: ExponentRule =
@@ -1124,6 +1117,22 @@ mod tests {
         assert_eq!(transform(&p, &m).xi[0], 0.0);
     }
 
+    /// A random measurement around a transfer to p_d = 15 m, with a large swing.
+    fn random_measurement(rng: &mut Rng) -> Measurement {
+        Measurement {
+            x: rng.uniform(-2.0, 16.0),
+            x_dot: rng.uniform(-1.0, 1.0),
+            theta: rng.uniform(-0.8, 0.8),
+            theta_dot: rng.uniform(-1.0, 1.0),
+            p_d: 15.0,
+        }
+    }
+
+    /// The law for `p` and the plant that is exactly its model of the crane.
+    fn law_and_plant(p: ControllerParams) -> (Controller, PlantParams) {
+        (Controller::new(p).unwrap(), plant_for(&p))
+    }
+
     fn plant_for(p: &ControllerParams) -> PlantParams {
         PlantParams {
             trolley_mass: p.trolley_mass,
@@ -1152,16 +1161,9 @@ mod tests {
                 exponent_rule: rule,
                 ..ControllerParams::default()
             };
-            let plant = plant_for(&p);
-            let c = Controller::new(p).unwrap();
+            let (c, plant) = law_and_plant(p);
             for _ in 0..200 {
-                let m = Measurement {
-                    x: rng.uniform(-2.0, 16.0),
-                    x_dot: rng.uniform(-1.0, 1.0),
-                    theta: rng.uniform(-0.8, 0.8),
-                    theta_dot: rng.uniform(-1.0, 1.0),
-                    p_d: 15.0,
-                };
+                let m = random_measurement(&mut rng);
                 let state = ControllerState {
                     started: true,
                     zeta: rng.uniform(-1.0, 1.0),
@@ -1359,16 +1361,9 @@ mod tests {
                 law,
                 ..ControllerParams::default()
             };
-            let plant = plant_for(&p);
-            let c = Controller::new(p).unwrap();
+            let (c, plant) = law_and_plant(p);
             for _ in 0..100 {
-                let m = Measurement {
-                    x: rng.uniform(-2.0, 16.0),
-                    x_dot: rng.uniform(-1.0, 1.0),
-                    theta: rng.uniform(-0.8, 0.8),
-                    theta_dot: rng.uniform(-1.0, 1.0),
-                    p_d: 15.0,
-                };
+                let m = random_measurement(&mut rng);
                 let integral = rng.uniform(-1.0, 1.0);
                 let state = ControllerState {
                     started: true,

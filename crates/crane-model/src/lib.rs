@@ -15,4 +15,18 @@ pub mod metrics;
 pub mod plant;
 pub mod scenario;
 
+/// The FMUs' start values, generated from `modelDescription/*.xml` by the build script: the
+/// defaults of [`controller::ControllerParams`] and [`plant::PlantParams`] are written there only.
+#[allow(non_upper_case_globals)]
+pub mod start_values {
+    /// Of CraneController's parameters and inputs.
+    pub mod controller {
+        include!(concat!(env!("OUT_DIR"), "/CraneController_start.rs"));
+    }
+    /// Of CranePlant's parameters and inputs.
+    pub mod plant {
+        include!(concat!(env!("OUT_DIR"), "/CranePlant_start.rs"));
+    }
+}
+
 pub use error::{ParamError, SelectorError};

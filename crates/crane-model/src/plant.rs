@@ -24,25 +24,18 @@ pub struct PlantParams {
     pub coulomb_velocity: f64,
 }
 
-/// The plant FMU's start values, generated from `modelDescription/CranePlant.xml` by the build
-/// script: the one place the default crane is written.
-#[allow(non_upper_case_globals)]
-pub mod start_values {
-    include!(concat!(env!("OUT_DIR"), "/CranePlant_start.rs"));
-}
-
 impl Default for PlantParams {
     /// The FMU's start values: the paper's simulation crane (Section 4), frictionless.
     fn default() -> Self {
-        use start_values as xml;
+        use crate::start_values::plant::{F_c, M, b_x, g, l, m, v_eps};
         Self {
-            trolley_mass: xml::M,
-            payload_mass: xml::m,
-            cable_length: xml::l,
-            gravity: xml::g,
-            viscous_friction: xml::b_x,
-            coulomb_friction: xml::F_c,
-            coulomb_velocity: xml::v_eps,
+            trolley_mass: M,
+            payload_mass: m,
+            cable_length: l,
+            gravity: g,
+            viscous_friction: b_x,
+            coulomb_friction: F_c,
+            coulomb_velocity: v_eps,
         }
     }
 }

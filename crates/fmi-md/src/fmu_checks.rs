@@ -92,17 +92,34 @@ pub const UPDATE_GOLDEN: &str = "UPDATE_GOLDEN";
 const GOLDEN_STEPS: usize = 50;
 const CONTINUED_STEPS: usize = 3;
 
-/// The state guard of one FMU: an instance initialized with `configure` (in Initialization
-/// Mode) and advanced by `step(d, k)` for k = 0..50 (one `fmi2DoStep` each, returning outputs)
-/// must serialize to the golden file at `path` ([`golden_blob`]); and that state, restored
-/// into a fresh instance, must continue exactly like the original over the next 3 steps.
+/// The state guard of one FMU: an instance initialized with the non-default parameter values
+/// `reals` and `integers` (value reference, value) and advanced by `step(d, k)` for k = 0..50
+/// (one `fmi2DoStep` each, returning outputs) must serialize to the golden file at `path`
+/// ([`golden_blob`]); and that state, restored into a fresh instance, must continue exactly
+/// like the original over the next 3 steps.
 pub fn golden_state<M: Model>(
     path: &Path,
-    configure: impl FnOnce(&Driver<M>),
+    reals: &[(u32, f64)],
+    integers: &[(u32, i32)],
     step: impl Fn(&Driver<M>, usize) -> Vec<f64>,
 ) {
     let made = Driver::<M>::new();
-    let st = made.initialize(configure);
+    let st = made.initialize(|d| {
+        for &(vr, x) in reals {
+            assert_eq!(
+                d.set_reals(&[vr], &[x]),
+                Fmi2Status::Ok,
+                "value reference {vr}"
+            );
+        }
+        for &(vr, i) in integers {
+            assert_eq!(
+                d.set_integers(&[vr], &[i]),
+                Fmi2Status::Ok,
+                "value reference {vr}"
+            );
+        }
+    });
     assert_eq!(st, Fmi2Status::Ok, "{:?}", made.log.take());
     for k in 0..GOLDEN_STEPS {
         step(&made, k);

@@ -25,10 +25,11 @@ fn serialized_state_matches_the_golden_file() {
         "/tests/golden/CranePlant.state.hex"
     );
     // Friction, a smoothing velocity, a start swing and the G1 profile: every setup field used.
-    let non_default = |p: &Driver<CranePlant>| {
-        let reals = [vr::b_x.0, vr::F_c.0, vr::v_eps.0, vr::theta0.0];
-        assert_eq!(p.set_reals(&reals, &[0.5, 1.0, 0.02, 0.05]), Fmi2Status::Ok);
-        assert_eq!(p.set_integers(&[vr::disturbance.0], &[1]), Fmi2Status::Ok);
-    };
-    fmi_md::fmu_checks::golden_state(golden.as_ref(), non_default, step);
+    let reals = [
+        (vr::b_x.0, 0.5),
+        (vr::F_c.0, 1.0),
+        (vr::v_eps.0, 0.02),
+        (vr::theta0.0, 0.05),
+    ];
+    fmi_md::fmu_checks::golden_state(golden.as_ref(), &reals, &[(vr::disturbance.0, 1)], step);
 }
