@@ -31,10 +31,6 @@ fn step(c: &Driver<CraneController>, k: usize) -> Vec<f64> {
 
 #[test]
 fn serialized_state_matches_the_golden_file() {
-    let golden = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/golden/CraneController.state.hex"
-    );
     // The force limit and the soft start make their memories part of the state.
     let reals = [
         (vr::force_limit.0, 40.0),
@@ -42,5 +38,10 @@ fn serialized_state_matches_the_golden_file() {
         (vr::k_d.0, 1.2),
     ];
     let integers = [(vr::exponent_rule.0, 2)];
-    fmi_md::fmu_checks::golden_state(golden.as_ref(), &reals, &integers, step);
+    fmi_md::fmu_checks::golden_state::<CraneController>(
+        env!("CARGO_MANIFEST_DIR"),
+        &reals,
+        &integers,
+        step,
+    );
 }

@@ -4,6 +4,7 @@
 
 pub use crate::error::ParamError;
 use crate::error::{require, require_all_finite, selector};
+use crate::plant::PlantParams;
 use core::f64::consts::FRAC_PI_2;
 use core::fmt;
 use serde::{Deserialize, Serialize};
@@ -216,13 +217,26 @@ pub fn hurwitz_margin(k1: f64, k2: f64, k3: f64, k4: f64) -> f64 {
 }
 
 impl ControllerParams {
+    /// The crane the law assumes, as the (frictionless) plant it models.
+    pub fn crane(&self) -> PlantParams {
+        PlantParams {
+            trolley_mass: self.trolley_mass,
+            payload_mass: self.payload_mass,
+            cable_length: self.cable_length,
+            gravity: self.gravity,
+            ..PlantParams::default()
+        }
+    }
+
     /// Every Real parameter with the name of the controller FMU variable it is read from.
     pub fn named_values(&self) -> [(&'static str, f64); 25] {
+        // M, m, l and g, named as the plant names them.
+        let [m_t, m_p, l, g, ..] = self.crane().named_values();
         [
-            ("M", self.trolley_mass),
-            ("m", self.payload_mass),
-            ("l", self.cable_length),
-            ("g", self.gravity),
+            m_t,
+            m_p,
+            l,
+            g,
             ("kappa", self.kappa),
             ("k1", self.k1),
             ("k2", self.k2),
@@ -251,12 +265,7 @@ impl ControllerParams {
     /// undefined; names are the controller FMU's variables.
     pub fn validate(&self) -> Result<(), ParamError> {
         require_all_finite(&self.named_values())?;
-        crate::plant::crane_rules(
-            self.trolley_mass,
-            self.payload_mass,
-            self.cable_length,
-            self.gravity,
-        )?;
+        self.crane().validate()?;
         if let Some((parameter, rule, value)) = routh_violation(self.k1, self.k2, self.k3, self.k4)
         {
             return Err(ParamError {
@@ -918,7 +927,7 @@ impl Controller {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::{PlantParams, derivatives, phi_d};
+    use crate::plant::{derivatives, phi_d};
 
     /// xorshift64*, enough for reproducible test inputs.
     struct Rng(u64);
@@ -1128,21 +1137,6 @@ mod tests {
         }
     }
 
-    /// The law for `p` and the plant that is exactly its model of the crane.
-    fn law_and_plant(p: ControllerParams) -> (Controller, PlantParams) {
-        (Controller::new(p).unwrap(), plant_for(&p))
-    }
-
-    fn plant_for(p: &ControllerParams) -> PlantParams {
-        PlantParams {
-            trolley_mass: p.trolley_mass,
-            payload_mass: p.payload_mass,
-            cable_length: p.cable_length,
-            gravity: p.gravity,
-            ..PlantParams::default()
-        }
-    }
-
     fn mu_of(p: &ControllerParams, xi: [f64; 4]) -> f64 {
         let a = exponents(p.alpha, p.exponent_rule);
         -p.k4 * sig(xi[3], a[3])
@@ -1161,7 +1155,7 @@ mod tests {
                 exponent_rule: rule,
                 ..ControllerParams::default()
             };
-            let (c, plant) = law_and_plant(p);
+            let (c, plant) = (Controller::new(p).unwrap(), p.crane());
             for _ in 0..200 {
                 let m = random_measurement(&mut rng);
                 let state = ControllerState {
@@ -1361,7 +1355,7 @@ mod tests {
                 law,
                 ..ControllerParams::default()
             };
-            let (c, plant) = law_and_plant(p);
+            let (c, plant) = (Controller::new(p).unwrap(), p.crane());
             for _ in 0..100 {
                 let m = random_measurement(&mut rng);
                 let integral = rng.uniform(-1.0, 1.0);

@@ -60,12 +60,10 @@ impl PlantParams {
     /// `v_eps`).
     pub fn validate(&self) -> Result<(), ParamError> {
         require_all_finite(&self.named_values())?;
-        crane_rules(
-            self.trolley_mass,
-            self.payload_mass,
-            self.cable_length,
-            self.gravity,
-        )?;
+        require(self.trolley_mass > 0.0, "M", "M > 0", self.trolley_mass)?;
+        require(self.payload_mass >= 0.0, "m", "m >= 0", self.payload_mass)?;
+        require(self.cable_length > 0.0, "l", "l > 0", self.cable_length)?;
+        require(self.gravity > 0.0, "g", "g > 0", self.gravity)?;
         require(
             self.viscous_friction >= 0.0,
             "b_x",
@@ -85,20 +83,6 @@ impl PlantParams {
             self.coulomb_velocity,
         )
     }
-}
-
-/// The rules for a crane's masses M and m, cable length l and gravity g, which the plant and the
-/// controller's model of the crane share.
-pub(crate) fn crane_rules(
-    trolley_mass: f64,
-    payload_mass: f64,
-    cable_length: f64,
-    gravity: f64,
-) -> Result<(), ParamError> {
-    require(trolley_mass > 0.0, "M", "M > 0", trolley_mass)?;
-    require(payload_mass >= 0.0, "m", "m >= 0", payload_mass)?;
-    require(cable_length > 0.0, "l", "l > 0", cable_length)?;
-    require(gravity > 0.0, "g", "g > 0", gravity)
 }
 
 /// Plant state; the integrator works on the `[x, x', θ, θ']` array form.

@@ -94,11 +94,12 @@ const CONTINUED_STEPS: usize = 3;
 
 /// The state guard of one FMU: an instance initialized with the non-default parameter values
 /// `reals` and `integers` (value reference, value) and advanced by `step(d, k)` for k = 0..50
-/// (one `fmi2DoStep` each, returning outputs) must serialize to the golden file at `path`
+/// (one `fmi2DoStep` each, returning outputs) must serialize to the golden file
+/// `tests/golden/<modelIdentifier>.state.hex` of the crate at `manifest_dir`
 /// ([`golden_blob`]); and that state, restored into a fresh instance, must continue exactly
 /// like the original over the next 3 steps.
 pub fn golden_state<M: Model>(
-    path: &Path,
+    manifest_dir: &str,
     reals: &[(u32, f64)],
     integers: &[(u32, i32)],
     step: impl Fn(&Driver<M>, usize) -> Vec<f64>,
@@ -127,7 +128,10 @@ pub fn golden_state<M: Model>(
     let state = made.snapshot();
     let blob = made.serialize(&state);
     made.free_state(state);
-    golden_blob(path, M::STATE_VERSION, &blob);
+    let path = Path::new(manifest_dir)
+        .join("tests/golden")
+        .join(format!("{}.state.hex", M::info().model_identifier));
+    golden_blob(&path, M::STATE_VERSION, &blob);
     let fresh = Driver::<M>::new();
     let (st, restored) = fresh.deserialize(&blob);
     assert_eq!(

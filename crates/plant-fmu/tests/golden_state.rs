@@ -20,10 +20,6 @@ fn step(p: &Driver<CranePlant>, k: usize) -> Vec<f64> {
 
 #[test]
 fn serialized_state_matches_the_golden_file() {
-    let golden = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/golden/CranePlant.state.hex"
-    );
     // Friction, a smoothing velocity, a start swing and the G1 profile: every setup field used.
     let reals = [
         (vr::b_x.0, 0.5),
@@ -31,5 +27,10 @@ fn serialized_state_matches_the_golden_file() {
         (vr::v_eps.0, 0.02),
         (vr::theta0.0, 0.05),
     ];
-    fmi_md::fmu_checks::golden_state(golden.as_ref(), &reals, &[(vr::disturbance.0, 1)], step);
+    fmi_md::fmu_checks::golden_state::<CranePlant>(
+        env!("CARGO_MANIFEST_DIR"),
+        &reals,
+        &[(vr::disturbance.0, 1)],
+        step,
+    );
 }
