@@ -243,18 +243,19 @@ fn build_cdylibs(root: &Path, build_dir: &Path) -> Result<(), String> {
 }
 
 fn pack(root: &Path, id: &str, lib: &Path, out: &Path) -> Result<(), String> {
+    let read = |path: &Path| std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()));
     let xml_path = root.join("modelDescription").join(format!("{id}.xml"));
     let md = fmi_md::load(&xml_path).map_err(|e| e.to_string())?;
-    let xml = std::fs::read(&xml_path).map_err(|e| format!("{}: {e}", xml_path.display()))?;
-    let template_path = root
-        .join("modelDescription")
-        .join("documentation")
-        .join(format!("{id}.html"));
-    let template = std::fs::read_to_string(&template_path)
+    let xml = read(&xml_path)?;
+    let docs = root.join("modelDescription").join("documentation");
+    let template_path = docs.join(format!("{id}.html"));
+    let template = String::from_utf8(read(&template_path)?)
         .map_err(|e| format!("{}: {e}", template_path.display()))?;
     let html = fmi_md::docs::render(&template, &md)
         .map_err(|e| format!("{}: {e}", template_path.display()))?;
-    let so = std::fs::read(lib).map_err(|e| format!("{}: {e}", lib.display()))?;
+    // Both pages link this one stylesheet, so it sits next to each index.html.
+    let style = read(&docs.join("style.css"))?;
+    let so = read(lib)?;
     let entries = [
         fmi_md::pack::Entry {
             path: "modelDescription.xml".into(),
@@ -269,6 +270,11 @@ fn pack(root: &Path, id: &str, lib: &Path, out: &Path) -> Result<(), String> {
         fmi_md::pack::Entry {
             path: "documentation/index.html".into(),
             contents: html.as_bytes(),
+            mode: 0o644,
+        },
+        fmi_md::pack::Entry {
+            path: "documentation/style.css".into(),
+            contents: &style,
             mode: 0o644,
         },
     ];

@@ -43,6 +43,8 @@ window.addEventListener('load', () => {
     scrollWidth: document.documentElement.scrollWidth, innerWidth: window.innerWidth,
     height: document.documentElement.scrollHeight, math: math.length, mathWidth,
     mathRendered: math.length ? math.every(m => m.getBoundingClientRect().height > 0) : true,
+    bodyMaxWidth: getComputedStyle(document.body).maxWidth,
+    annotationsHidden: [...document.querySelectorAll('annotation')].every(a => a.getBoundingClientRect().height === 0),
   });
   document.body.appendChild(out);
 });
@@ -65,11 +67,13 @@ def _run(args: list[str], profile: str) -> subprocess.CompletedProcess:
 
 
 def _page(fmu: Path, tmp: Path) -> Path:
+    """Extracts the archive's documentation folder (the page and its stylesheet) as a user's
+    tool would, and returns the page."""
     with zipfile.ZipFile(fmu) as z:
-        html = z.read("documentation/index.html").decode()
-    page = tmp / "index.html"
-    page.write_text(html)
-    return page
+        docs = [n for n in z.namelist() if n.startswith("documentation/")]
+        assert sorted(docs) == ["documentation/index.html", "documentation/style.css"], docs
+        z.extractall(tmp, members=docs)
+    return tmp / "documentation" / "index.html"
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -88,7 +92,7 @@ def test_documentation_page_renders_cleanly(which, request, tmp_path):
     assert "<math" in html
     for pre in re.findall(r"<pre>(.*?)</pre>", html, flags=re.S):
         assert not re.search("[θξφζμ]", pre), f"an equation left in a <pre> block: {pre[:80]}"
-    probe_page = tmp_path / "probe.html"
+    probe_page = page.with_name("probe.html")
     probe_page.write_text(html.replace("<head>", "<head>\n" + PROBE, 1))
     profile = tempfile.mkdtemp(prefix="chromium-profile-")
     try:
@@ -119,6 +123,10 @@ def test_documentation_page_renders_cleanly(which, request, tmp_path):
     assert probe["scrollWidth"] <= probe["innerWidth"], (
         f"content {probe['scrollWidth']} px wide in a {probe['innerWidth']} px viewport")
     assert probe["math"] >= 3 and probe["mathRendered"], probe
+    # The packed stylesheet is found and applied (style.css sets max-width: 60em), and the
+    # LaTeX source kept in each equation's annotation is not shown.
+    assert probe["bodyMaxWidth"] != "none", probe
+    assert probe["annotationsHidden"], probe
     assert shot.exists() and shot.stat().st_size > 10_000, "no screenshot"
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -130,7 +138,7 @@ def test_the_checks_catch_a_broken_page(plant_fmu, tmp_path):
     html = page.read_text().replace(
         "</body>", '<a href="#nowhere">x</a><div style="width:3000px">wide</div>'
                    "<script>undefined_function();</script></body>")
-    bad = tmp_path / "bad.html"
+    bad = page.with_name("bad.html")
     bad.write_text(html.replace("<head>", "<head>\n" + PROBE, 1))
     profile = tempfile.mkdtemp(prefix="chromium-profile-")
     try:
@@ -145,13 +153,36 @@ def test_the_checks_catch_a_broken_page(plant_fmu, tmp_path):
     assert any("undefined_function" in e for e in probe["errors"]), probe["errors"]
 
 
-def test_templates_are_rendered_from_their_sources():
-    """The committed templates are scripts/render-docs.py's output for
-    modelDescription/documentation/src/*.src.html, so an edit of a page's source (its
-    equations in LaTeX) cannot be forgotten in the MathML the FMUs carry."""
+def test_pages_are_rendered_from_their_latex(tmp_path):
+    """Each page carries every equation's LaTeX as its MathML annotation, and the committed
+    MathML is scripts/render-docs.py's rendering of that LaTeX: an edited annotation whose MathML
+    was not rendered again, or a `$...$` left unrendered, fails --check."""
     repo = Path(__file__).resolve().parent.parent
-    sources = sorted((repo / "modelDescription" / "documentation" / "src").glob("*.src.html"))
-    assert [s.name for s in sources] == ["CraneController.src.html", "CranePlant.src.html"]
-    r = subprocess.run([sys.executable, str(repo / "scripts" / "render-docs.py"), "--check"],
-                       capture_output=True, text=True)
+    docs = repo / "modelDescription" / "documentation"
+    script = repo / "scripts" / "render-docs.py"
+
+    def check(folder: Path) -> subprocess.CompletedProcess:
+        # The script renders the pages next to it; run a copy on a copy of the pages.
+        (folder / "scripts").mkdir(parents=True, exist_ok=True)
+        shutil.copy(script, folder / "scripts" / script.name)
+        return subprocess.run([sys.executable, str(folder / "scripts" / script.name), "--check"],
+                              capture_output=True, text=True)
+
+    r = subprocess.run([sys.executable, str(script), "--check"], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+    for name in ("CraneController.html", "CranePlant.html"):
+        page = (docs / name).read_text()
+        tex = re.findall(r'<annotation encoding="application/x-tex">(.*?)</annotation>', page, re.S)
+        assert len(tex) == page.count("<math"), f"{name}: an equation without its LaTeX"
+        # Negative controls on a copy: an edited annotation, and an unrendered equation.
+        for broken in (page.replace(f">{tex[0]}</annotation>", f">{tex[0]} + 1</annotation>", 1),
+                       page.replace("</body>", "<p>$x^2$</p></body>", 1)):
+            work = tmp_path / "copy"
+            shutil.rmtree(work, ignore_errors=True)
+            (work / "modelDescription" / "documentation").mkdir(parents=True)
+            for other in docs.iterdir():
+                if other.is_file():
+                    shutil.copy(other, work / "modelDescription" / "documentation" / other.name)
+            (work / "modelDescription" / "documentation" / name).write_text(broken)
+            r = check(work)
+            assert r.returncode == 1 and name in r.stdout, r.stdout + r.stderr
