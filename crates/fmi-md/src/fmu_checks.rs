@@ -131,7 +131,8 @@ pub fn golden_state<M: Model>(
     let path = Path::new(manifest_dir)
         .join("tests/golden")
         .join(format!("{}.state.hex", M::info().model_identifier));
-    golden_blob(&path, M::STATE_VERSION, &blob);
+    assert_eq!(versions(&blob).1, M::STATE_VERSION, "the blob header moved");
+    golden_blob(&path, &blob);
     let fresh = Driver::<M>::new();
     let (st, restored) = fresh.deserialize(&blob);
     assert_eq!(
@@ -162,43 +163,65 @@ pub fn golden_state<M: Model>(
     );
 }
 
+/// The versions a serialized state carries after its 8-byte magic: the export layer's
+/// `BLOB_FORMAT` and the model's `STATE_VERSION`.
+fn versions(blob: &[u8]) -> (u32, u32) {
+    let word = |at: usize| {
+        let bytes = blob
+            .get(at..at + 4)
+            .expect("a serialized state has a header");
+        u32::from_le_bytes(bytes.try_into().expect("four bytes"))
+    };
+    (word(8), word(12))
+}
+
 /// Compares `blob`, a state serialized by `fmi2SerializeFMUstate` after a fixed call sequence,
-/// with the golden file at `path` (hex text, its first line naming the `STATE_VERSION` it was
-/// made with). A different blob under the same `version` fails: the layout changed without a
-/// bump, and old states would be misread. After a bump the test fails until the file is
-/// regenerated with `UPDATE_GOLDEN=1`, which refuses to overwrite a file of the same version.
-pub fn golden_blob(path: &Path, version: u32, blob: &[u8]) {
+/// with the golden file at `path` (hex text, its first line naming the `BLOB_FORMAT` and
+/// `STATE_VERSION` it was made with). A different blob under the same versions fails: the
+/// layout changed without a bump, and old states would be misread. After a bump the test
+/// fails until the file is regenerated with `UPDATE_GOLDEN=1`, which refuses to overwrite a
+/// file of the same versions.
+pub fn golden_blob(path: &Path, blob: &[u8]) {
     let update = std::env::var_os(UPDATE_GOLDEN).is_some_and(|v| v == "1");
     let golden = std::fs::read_to_string(path)
         .ok()
         .map(|text| parse_golden(path, &text));
+    let now = versions(blob);
     let how = format!(
         "regenerate it with `{UPDATE_GOLDEN}=1 cargo test --release --test golden_state` in this FMU's crate"
     );
     match golden {
-        Some((v, bytes)) if v == version && bytes == blob => {}
-        Some((v, _)) if v == version => panic!(
-            "{}: the serialized state changed but STATE_VERSION is still {version}, so a state \
-             saved by the previous build would be misread: bump STATE_VERSION in the model's \
-             `impl Model` (or, for a change of the layer's blob header, its BLOB_FORMAT), then {how}",
-            path.display()
+        Some((v, bytes)) if v == now && bytes == blob => {}
+        Some((v, _)) if v == now => panic!(
+            "{}: the serialized state changed but its versions did not ({}), so a state saved by \
+             the previous build would be misread: bump STATE_VERSION in the model's `impl Model` \
+             (or BLOB_FORMAT in the export layer, if the layer's part changed), then {how}",
+            path.display(),
+            shown(now)
         ),
         _ if update => {
-            std::fs::write(path, golden_text(version, blob))
+            std::fs::write(path, golden_text(now, blob))
                 .unwrap_or_else(|e| panic!("{}: cannot write: {e}", path.display()));
         }
         Some((v, _)) => panic!(
-            "{}: made with STATE_VERSION {v}, the model is at {version}: {how}",
-            path.display()
+            "{}: made with {}, the FMU is at {}: {how}",
+            path.display(),
+            shown(v),
+            shown(now)
         ),
         None => panic!("{}: no golden state yet: {how}", path.display()),
     }
 }
 
-fn golden_text(version: u32, blob: &[u8]) -> String {
+fn shown((format, version): (u32, u32)) -> String {
+    format!("BLOB_FORMAT {format}, STATE_VERSION {version}")
+}
+
+fn golden_text(now: (u32, u32), blob: &[u8]) -> String {
     let mut s = format!(
-        "# STATE_VERSION {version}: golden serialized FMU state, made by tests/golden_state.rs; \
-         {UPDATE_GOLDEN}=1 regenerates it after a STATE_VERSION bump\n"
+        "# {}: golden serialized FMU state, made by tests/golden_state.rs; \
+         {UPDATE_GOLDEN}=1 regenerates it after a version bump\n",
+        shown(now)
     );
     for line in blob.chunks(32) {
         for b in line {
@@ -209,15 +232,16 @@ fn golden_text(version: u32, blob: &[u8]) -> String {
     s
 }
 
-fn parse_golden(path: &Path, text: &str) -> (u32, Vec<u8>) {
+fn parse_golden(path: &Path, text: &str) -> ((u32, u32), Vec<u8>) {
     let bad = |why: &str| -> ! { panic!("{}: not a golden state file: {why}", path.display()) };
     let mut lines = text.lines();
-    let version = lines
-        .next()
-        .and_then(|l| l.strip_prefix("# STATE_VERSION "))
+    let header = lines.next().and_then(|l| l.strip_prefix("# BLOB_FORMAT "));
+    let number = |t: &str| t.trim().parse::<u32>().ok();
+    let versions = header
         .and_then(|l| l.split(':').next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| bad("the first line does not name a STATE_VERSION"));
+        .and_then(|l| l.split_once(", STATE_VERSION "))
+        .and_then(|(f, v)| Some((number(f)?, number(v)?)))
+        .unwrap_or_else(|| bad("the first line does not name BLOB_FORMAT and STATE_VERSION"));
     let hex: String = lines.collect();
     if !hex.len().is_multiple_of(2) {
         bad("odd number of hex digits");
@@ -226,5 +250,5 @@ fn parse_golden(path: &Path, text: &str) -> (u32, Vec<u8>) {
         .step_by(2)
         .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap_or_else(|_| bad("not hex")))
         .collect();
-    (version, bytes)
+    (versions, bytes)
 }
