@@ -29,15 +29,19 @@ Written from ``shared/spec/controller.md`` only (no Rust code was read):
   reference controller and the reference plant, recording the same signals as
   ``cosim.run_closed_loop``.
 
-Everything here is plain Python floats + ``math`` in the hot paths.
+Everything here is plain Python floats + ``math`` in the hot paths. Only the default
+numbers (the parameters' start values) are not written here: they come from
+modelDescription/*.xml (model_defaults.py).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, asdict, replace
+from dataclasses import asdict, dataclass, field, make_dataclass, replace
 
 import numpy as np
+
+import model_defaults
 
 # ---------------------------------------------------------------------------
 # parameters
@@ -50,75 +54,46 @@ ANTIWINDUP = ("full", "integral", "none")
 DIST_NONE, DIST_G1, DIST_G21, DIST_G22 = 0, 1, 2, 3
 
 V_EPS = 0.01  # Coulomb-friction smoothing velocity (m/s)
+DEFAULT_P_D = model_defaults.start_values(model_defaults.CONTROLLER)["p_d"]  # the target input
 
 
-@dataclass
-class ControllerParams:
-    """Controller parameters; names and defaults as in interface.md."""
-
-    law: int = LAW_DOBC
-    exponent_rule: int = RULE_THEORY
-    M: float = 24.0
-    m: float = 12.0
-    l: float = 2.0
-    g: float = 9.8
-    kappa: float = 3.0
-    k1: float = 1.0
-    k2: float = 3.0
-    k3: float = 3.4
-    k4: float = 1.7
-    alpha: float = 0.9
-    rho_d: float = 0.01
-    k_d: float = 1.0
-    c1d: float = 2.0
-    c2d: float = 2.0
-    a1d: float = 30.0
-    a2d: float = 0.5
-    edc_kp: float = 0.3
-    edc_kd: float = 3.2
-    edc_kE: float = 1.4
-    edc_lambda: float = 1.8
-    pscdc_kp: float = 1.8
-    pscdc_kd: float = 1000.0
-    theta_limit: float = math.radians(80.0)  # interface.md: 1.3963 (80 deg)
-    # 1 = explicit (section 5), 2 = implicit consistent (the FMU's default)
-    discretization: int = DISC_IMPLICIT
-    force_limit: float = 0.0  # N; 0 = no limit
-    # soft cart start (Remark 4): time Ts (s) over which the target moves from the trolley
-    # position of the first step to p_d; 0 = off (the paper's step target)
-    soft_start_time: float = 0.0
-
-    def exponents(self):
-        """(a1, a2, a3, a4) of the control law (40)."""
-        a = self.alpha
-        a4 = a
-        a3 = a / (2.0 - a)
-        a2 = a / (3.0 - 2.0 * a)
-        if self.exponent_rule == RULE_PUBLISHED:
-            a1 = a3
-        else:
-            a1 = a / (4.0 - 3.0 * a)
-        return a1, a2, a3, a4
+def _exponents(self):
+    """(a1, a2, a3, a4) of the control law (40)."""
+    a = self.alpha
+    a4 = a
+    a3 = a / (2.0 - a)
+    a2 = a / (3.0 - 2.0 * a)
+    if self.exponent_rule == RULE_PUBLISHED:
+        a1 = a3
+    else:
+        a1 = a / (4.0 - 3.0 * a)
+    return a1, a2, a3, a4
 
 
-@dataclass
-class PlantParams:
-    """Plant parameters; names and defaults as in interface.md."""
+def _params_class(name: str, model: str, doc: str, **methods):
+    """A dataclass with one field per parameter of `model`'s XML (type and default from the
+    start value): the names and default numbers are the FMU's, written nowhere else."""
+    fields = [(n, type(v), field(default=v)) for n, v in model_defaults.parameters(model).items()]
+    return make_dataclass(name, fields, namespace={"__doc__": doc, "__module__": __name__,
+                                                   **methods})
 
-    M: float = 24.0
-    m: float = 12.0
-    l: float = 2.0
-    g: float = 9.8
-    x0: float = 0.0
-    x_dot0: float = 0.0
-    theta0: float = 0.0
-    theta_dot0: float = 0.0
-    disturbance: int = DIST_NONE
-    # 0: d(t) evaluated continuously in time; 1: d = profile(t_k) held over
-    # [t_k, t_k + h] (the plant FMU's Integer parameter of the same name)
-    disturbance_hold: int = 0
-    b_x: float = 0.0
-    F_c: float = 0.0
+
+# the controller's parameters (interface.md): law, exponent_rule (1 theory, 2 published),
+# M, m, l, g, the gains kappa, k1..k4, alpha, the observer's rho_d, k_d, c1d, c2d, a1d, a2d,
+# the EDC / PSCDC gains, theta_limit, discretization (1 explicit = section 5, 2 implicit
+# consistent), force_limit (N, 0 = none), soft_start_time (s, 0 = the paper's step target)
+# and sample_period (Model Exchange only)
+ControllerParams = _params_class(
+    "ControllerParams", model_defaults.CONTROLLER,
+    "Controller parameters; names and defaults from modelDescription/CraneController.xml.",
+    exponents=_exponents)
+
+# the plant's: M, m, l, g, the initial state x0, x_dot0, theta0, theta_dot0, disturbance
+# (profile 0..3), disturbance_hold (0: d(t) continuous; 1: d = profile(t_k) held over
+# [t_k, t_k + h]), the friction b_x, F_c and rtol (the FMU's integrator; not used here)
+PlantParams = _params_class(
+    "PlantParams", model_defaults.PLANT,
+    "Plant parameters; names and defaults from modelDescription/CranePlant.xml.")
 
 
 CONTROLLER_INTEGER_PARAMS = ("law", "exponent_rule", "discretization")
@@ -340,8 +315,10 @@ class Controller:
         out = ControllerOutput(F=F, phi_d_hat=0.0, d_hat=0.0, w=0.0, e=0.0)
         return out, ("pfl", S, s)
 
-    def output(self, x, x_dot, theta, theta_dot, p_d=15.0) -> ControllerOutput:
-        """Steps 1-4 only (Initialization Mode)."""
+    def output(self, x, x_dot, theta, theta_dot, p_d=None) -> ControllerOutput:
+        """Steps 1-4 only (Initialization Mode); p_d None = the input's start value."""
+        if p_d is None:
+            p_d = DEFAULT_P_D
         out, _ = self._compute(x, x_dot, theta, theta_dot, p_d, None)
         return out
 
@@ -792,12 +769,12 @@ def scenario_params(name: str, law=LAW_DOBC, exponent_rule=RULE_PUBLISHED,
     discretization None = the default (2, implicit); the spec's rows are the
     section-5 algorithm, discretization = 1."""
     sc = SCENARIOS[name]
-    cp = ControllerParams(law=law, exponent_rule=exponent_rule, M=24.0, m=sc.m,
-                          l=2.0, g=9.8, force_limit=float(force_limit))
+    # the paper's crane (M, l, g) is the FMUs' default one
+    cp = ControllerParams(law=law, exponent_rule=exponent_rule, m=sc.m,
+                          force_limit=float(force_limit))
     if discretization is not None:
         cp = replace(cp, discretization=int(discretization))
-    pp = PlantParams(M=24.0, m=sc.m, l=2.0, g=9.8, disturbance=sc.disturbance,
-                     disturbance_hold=int(disturbance_hold))
+    pp = PlantParams(m=sc.m, disturbance=sc.disturbance, disturbance_hold=int(disturbance_hold))
     return cp, pp, sc.p_d
 
 

@@ -14,7 +14,8 @@ classic RK4 with ``n_sub`` equal substeps (default 8: 0.125 ms substeps at
 h = 1 ms, a local error far below 1e-12). The state starts at rest at x = 0,
 theta = 0.
 
-Outputs (names as the CranePlant FMU's): x, x_dot, theta, theta_dot, d (the
+Parameter names and default values are the CranePlant FMU's (read from its
+modelDescription XML); outputs (names as the CranePlant FMU's): x, x_dot, theta, theta_dot, d (the
 disturbance acting at the current time), phi_d = -d cos th / ((M + m sin^2 th) l).
 """
 
@@ -22,7 +23,15 @@ import math
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 
+# the CranePlant FMU's defaults, from its XML (pyplant.build copies model_defaults.py and
+# CranePlant.xml into this FMU's resources, next to this script)
+from model_defaults import PLANT, defaults
+
 _TWO_PI_FIFTH = 0.4 * math.pi
+
+
+# the parameters this plant shares with CranePlant (defaults from CranePlant.xml)
+SHARED_PARAMETERS = ("M", "m", "l", "g", "disturbance", "disturbance_hold")
 
 
 class PyCranePlant(Fmi2Slave):
@@ -35,13 +44,9 @@ class PyCranePlant(Fmi2Slave):
         super().__init__(**kwargs)
         # input
         self.F = 0.0
-        # parameters
-        self.M = 24.0
-        self.m = 12.0
-        self.l = 2.0
-        self.g = 9.8
-        self.disturbance = 0
-        self.disturbance_hold = 0
+        # parameters: the names and defaults of the CranePlant FMU's, n_sub its own
+        for name, value in defaults(PLANT, SHARED_PARAMETERS).items():
+            setattr(self, name, value)
         self.n_sub = 8
         # state / outputs
         self.x = 0.0

@@ -2,24 +2,33 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
 
-SCRIPT = Path(__file__).resolve().parent / "PyCranePlant.py"
+HERE = Path(__file__).resolve().parent
+SCRIPT = HERE / "PyCranePlant.py"
+# copied into the FMU's resources: the plant reads its defaults with model_defaults.py from
+# CranePlant.xml
+PROJECT_FILES = (HERE.parent / "model_defaults.py",
+                 HERE.parent.parent / "modelDescription" / "CranePlant.xml")
 MODEL_IDENTIFIER = "PyCranePlant"
 
 
 def build(dest) -> Path:
-    """``pythonfmu build -f PyCranePlant.py -d dest --no-external-tool``; returns the .fmu.
+    """``pythonfmu build -f PyCranePlant.py PROJECT_FILES -d dest --no-external-tool``;
+    returns the .fmu.
 
     (needsExecutionTool=false: the FMU runs inside the host's Python, e.g. FMPy.)"""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    exe = Path(sys.executable).parent / "pythonfmu"
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "pythonfmu"]
-    p = subprocess.run(cmd + ["build", "-f", str(SCRIPT), "-d", str(dest), "--no-external-tool"],
-                       capture_output=True, text=True, timeout=300)
+    cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(SCRIPT),
+           *map(str, PROJECT_FILES), "-d", str(dest), "--no-external-tool"]
+    # the builder imports the script from here first, so model_defaults must be importable
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(HERE.parent)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
     fmu = dest / f"{MODEL_IDENTIFIER}.fmu"
     if p.returncode != 0 or not fmu.is_file():
         raise RuntimeError(f"pythonfmu build failed (rc {p.returncode}):\n{p.stdout}\n{p.stderr}")
