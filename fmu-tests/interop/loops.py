@@ -37,7 +37,6 @@ from __future__ import annotations
 import numpy as np
 
 import cosim
-from cosim import FMUError, FMUInstance
 
 CTRL_IN = ("x", "x_dot", "theta", "theta_dot")          # connected controller inputs
 CTRL_OUT = ("F", "phi_d_hat", "d_hat")                    # controller outputs (SSD connectors)
@@ -53,106 +52,42 @@ FMPY_SSP_COLUMNS = (("time",)
 
 def fmpy_ssp_loop(controller_params: dict, plant_params: dict, h: float, t_end: float,
                   controller_fmu=None, plant_fmu=None) -> dict[str, np.ndarray]:
-    """The crane loop on FMPy's FMU2Slave doing exactly the calls (and
-    arithmetic on time) of ``simulate_ssp`` for CraneSystem.ssp.
+    """The crane loop on FMPy's FMU2Slave with the conventions of ``simulate_ssp`` for
+    CraneSystem.ssp: ``cosim.run_closed_loop`` with Jacobi coupling, the "zero" first step
+    and the accumulated clock.
 
-    Returns the columns of ``simulate_ssp``'s result (``FMPY_SSP_COLUMNS``)."""
-    ctrl = FMUInstance(controller_fmu or cosim.CONTROLLER_FMU, instance_name="controller")
-    plant = FMUInstance(plant_fmu or cosim.PLANT_FMU, instance_name="plant")
-    try:
-        for inst, params in ((ctrl, controller_params), (plant, plant_params)):
-            inst.setup(start=0.0)          # setupExperiment(startTime), no stop time
-            inst.set(params)               # the parameter set, before enterInitializationMode
-            inst.enter_init()
-            inst.exit_init()
-        # connectors: 0.0 until the first copy
-        u_c = np.zeros(len(CTRL_IN))
-        u_p = np.zeros(1)
-        y_c = np.zeros(len(CTRL_OUT))
-        y_p = np.zeros(len(PLANT_OUT))
-        a_cin, a_cout, cc, cset, cstep, cget = ctrl.raw_calls(CTRL_IN, CTRL_OUT)
-        a_pin, a_pout, pc, pset, pstep, pget = plant.raw_calls(("F",), PLANT_OUT)
-        b_uc, b_up, b_yc, b_yp = (u_c.ctypes.data, u_p.ctypes.data, y_c.ctypes.data,
-                                  y_p.ctypes.data)
-        rows = []
-
-        def check(st, who, what, t):
-            if st > 1:
-                inst = ctrl if who == "controller" else plant
-                raise FMUError(f"{who} {what} at t={t} returned {st}: "
-                               + " | ".join(inst.messages(1)[-3:]))
-
-        time = 0.0
-        while time < t_end:
-            check(cset(cc, a_cin, len(CTRL_IN), b_uc), "controller", "fmi2SetReal", time)
-            check(cstep(cc, time, h, 1), "controller", "fmi2DoStep", time)
-            check(cget(cc, a_cout, len(CTRL_OUT), b_yc), "controller", "fmi2GetReal", time)
-            check(pset(pc, a_pin, 1, b_up), "plant", "fmi2SetReal", time)
-            check(pstep(pc, time, h, 1), "plant", "fmi2DoStep", time)
-            check(pget(pc, a_pout, len(PLANT_OUT), b_yp), "plant", "fmi2GetReal", time)
-            # connections, after all components have stepped
-            u_c[:] = y_p[:len(CTRL_IN)]
-            u_p[0] = y_c[0]
-            rows.append((time, *u_c, *y_c, u_p[0], *y_p))
-            time += h
-        data = np.array(rows)
-        return {name: np.ascontiguousarray(data[:, i]) for i, name in enumerate(FMPY_SSP_COLUMNS)}
-    finally:
-        ctrl.close()
-        plant.close()
+    Returns the columns of ``simulate_ssp``'s result (``FMPY_SSP_COLUMNS``): row k is
+    labelled with the step's start time and holds the post-step values, the connectors
+    after the copy (controller inputs = plant outputs at t_{k+1}, plant.F = controller F of
+    step k)."""
+    rec = cosim.run_closed_loop(controller_params, plant_params, h, t_end, "jacobi",
+                                controller_fmu=controller_fmu, plant_fmu=plant_fmu,
+                                plant_stop_time=False, first_step="zero", clock="accumulate",
+                                final_controller_step=False, controller_outputs=CTRL_OUT)
+    after, step = slice(1, None), slice(None, -1)
+    cols = {"time": rec["t"][step]}
+    cols.update({f"controller.{n}": rec[n][after] for n in CTRL_IN})
+    cols.update({f"controller.{n}": rec[n][step] for n in CTRL_OUT})
+    cols["plant.F"] = rec["F"][step]
+    cols.update({f"plant.{n}": rec[n][after] for n in PLANT_OUT})
+    return {name: np.ascontiguousarray(cols[name]) for name in FMPY_SSP_COLUMNS}
 
 
 def libcosim_loop(controller_params: dict, plant_params: dict, n_steps: int, step_ns: int,
                   controller_fmu=None, plant_fmu=None) -> dict[str, np.ndarray]:
-    """Jacobi with libcosim's conventions on FMU2Slave: parameters and the
-    plant's initial outputs set in Initialization Mode, the controller's
-    initialisation output used by the plant's first step (as
-    ``cosim.run_closed_loop(coupling="jacobi")``), and libcosim's time grid
-    t_k = (k step_ns) / 1e9 with the step h_k = t_{k+1} - t_k (integer
-    nanoseconds converted to seconds as libcosim does), which ``cosim``
-    (t_k = k h, h fixed) matches only to rounding.
+    """Jacobi with libcosim's conventions on FMU2Slave: ``cosim.run_closed_loop`` with
+    the "initial-outputs" first step (parameters and the plant's initial outputs set in
+    Initialization Mode, the controller's initialisation output used by the plant's first
+    step, as ``cosim.run_closed_loop(coupling="jacobi")``) and the nanosecond clock
+    (t_k = (k step_ns) / 1e9, h_k = t_{k+1} - t_k), which ``cosim``'s t_k = k h, h fixed,
+    matches only to rounding.
 
     Returns a record with rows k = 0 .. n_steps - 1."""
-    ctrl = FMUInstance(controller_fmu or cosim.CONTROLLER_FMU, instance_name="controller")
-    plant = FMUInstance(plant_fmu or cosim.PLANT_FMU, instance_name="plant")
-    try:
-        plant.initialize(plant_params)
-        y_p = np.array(plant.get_reals(PLANT_OUT))
-        ctrl.initialize(controller_params, dict(zip(CTRL_IN, y_p[:len(CTRL_IN)])))
-        y_c = np.array(ctrl.get_reals(CTRL_OUT))
-        a_cin, a_cout, cc, cset, cstep, cget = ctrl.raw_calls(CTRL_IN, CTRL_OUT)
-        a_pin, a_pout, pc, pset, pstep, pget = plant.raw_calls(("F",), PLANT_OUT)
-        P = np.zeros((n_steps, len(PLANT_OUT)))
-        C = np.zeros((n_steps, len(CTRL_OUT)))
-        u_p = np.zeros(1)
-        t = np.zeros(n_steps)
-        for k in range(n_steps):
-            tk = (k * step_ns) / 1e9
-            h = ((k + 1) * step_ns) / 1e9 - tk
-            t[k] = tk
-            P[k] = y_p
-            u_p[0] = y_c[0]                       # F of the previous step (k = 0: init output)
-            for st, who, what in (
-                    (cset(cc, a_cin, len(CTRL_IN), y_p.ctypes.data), "controller", "SetReal"),
-                    (pset(pc, a_pin, 1, u_p.ctypes.data), "plant", "SetReal"),
-                    (cstep(cc, tk, h, 1), "controller", "DoStep"),
-                    (pstep(pc, tk, h, 1), "plant", "DoStep"),
-                    (cget(cc, a_cout, len(CTRL_OUT), y_c.ctypes.data), "controller", "GetReal"),
-                    (pget(pc, a_pout, len(PLANT_OUT), y_p.ctypes.data), "plant", "GetReal")):
-                if st > 1:
-                    inst = ctrl if who == "controller" else plant
-                    raise FMUError(f"{who} fmi2{what} at t={tk} returned {st}: "
-                                   + " | ".join(inst.messages(1)[-3:]))
-            C[k] = y_c
-        rec = {"t": t}
-        for i, n in enumerate(PLANT_OUT):
-            rec[n] = np.ascontiguousarray(P[:, i])
-        for i, n in enumerate(CTRL_OUT):
-            rec[n] = np.ascontiguousarray(C[:, i])
-        return rec
-    finally:
-        ctrl.close()
-        plant.close()
+    rec = cosim.run_closed_loop(controller_params, plant_params, step_ns / 1e9, None,
+                                "jacobi", controller_fmu=controller_fmu, plant_fmu=plant_fmu,
+                                plant_stop_time=False, clock="nanoseconds", n_steps=n_steps,
+                                final_controller_step=False, controller_outputs=CTRL_OUT)
+    return record_from_cosim(rec, slice(0, n_steps))
 
 
 def fmpy_columns(result) -> dict[str, np.ndarray]:
