@@ -61,7 +61,7 @@ def format_metrics(m: dict) -> str:
 # "equations" rows at h = 1 ms, DOBC with exponent_rule = published. All cells,
 # G2.2's included, are reproduced with the plant's disturbance_hold = 1 (d(t_k)
 # held over each step); with d(t) continuous G2.2 gives theta_res 0.2222 and
-# phi_err_max 0.22548 (outside SPEC_TOL_PHI_G22).
+# phi_err_max 0.22548 (outside SPEC_TOL_PHI_G22; PIN_G22_CONTINUOUS).
 SPEC_EQUATIONS = {
     "G1": dict(tr=8.67, theta_max=15.06, theta_res=0.383, e_max=0.036, F_max=70.48,
                phi_err_max=0.0028),
@@ -103,9 +103,17 @@ PAPER_TABLE1 = {
 }
 
 # other section-7 statements checked by the tests: (value, tolerance)
-SPEC_THEORY_G1 = dict(tr_strict=(17.31, 0.05), theta_max=(10.11, 0.05), F_max=(44.7, 0.3))
 SPEC_EDC_G1 = dict(tr=(8.2, 0.2), F_max=(108.0, 1.0))
 SPEC_PSCDC_G1 = dict(tr=(16.0, 0.2), F_max=(43.2, 1.0))
+
+# Regression pins, not the spec: values this project's implementation printed (the
+# reference loop and the FMUs agree on them), kept so that a change of the results shows.
+# The spec and the paper give no number for them. (value, tolerance)
+# G1 with the theory rule (eq. 42), section-5 discretization, d held:
+PIN_THEORY_G1 = dict(tr_strict=(17.31, 0.05), theta_max=(10.11, 0.05), F_max=(44.7, 0.3))
+# G2.2 with d continuous (disturbance_hold = 0), published rule: the two cells that leave
+# the paper's / spec's bounds (held: theta_res 0.2179, phi_err_max 0.22444)
+PIN_G22_CONTINUOUS = dict(theta_res=(0.2222, 0.001), phi_err_max=(0.22548, 0.0002))
 
 # tables printed by conftest.pytest_terminal_summary
 REPORT: dict[str, list[str]] = {}

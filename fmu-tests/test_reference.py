@@ -27,9 +27,9 @@ import numpy as np
 import pytest
 
 import reference as R
-from metrics import (CONTINUOUS, EQUATIONS_CELLS, HELD, PAPER_TABLE1, REPORT, SPEC_EDC_G1,
-                     SPEC_EQUATIONS, SPEC_PSCDC_G1, SPEC_THEORY_G1, SPEC_TOL, SPEC_TOL_PHI_G22,
-                     diff_row, metrics, table_header, table_row)
+from metrics import (CONTINUOUS, EQUATIONS_CELLS, HELD, PAPER_TABLE1, PIN_G22_CONTINUOUS,
+                     PIN_THEORY_G1, REPORT, SPEC_EDC_G1, SPEC_EQUATIONS, SPEC_PSCDC_G1, SPEC_TOL,
+                     SPEC_TOL_PHI_G22, diff_row, metrics, table_header, table_row)
 
 H = 1e-3
 HOLD_NAME = {HELD: "d held", CONTINUOUS: "d continuous"}
@@ -116,16 +116,19 @@ def test_g22_continuous_differs_from_held():
     than a quarter of the spec's tolerance. Continuous d gives theta_res 0.2222
     (0.0043 above the held 0.2179, and outside the paper's 0.21 +- 0.01) and
     phi_err_max 0.22548 (0.00104 above the held 0.22444, outside the spec's
-    0.2234 +- 0.002). Values found with this reference loop."""
+    0.2234 +- 0.002). Values found with this reference loop: regression pins
+    (metrics.PIN_G22_CONTINUOUS)."""
     held, cont = run("G2.2", HELD)[2], run("G2.2", CONTINUOUS)[2]
     spec, paper = SPEC_EQUATIONS["G2.2"], PAPER_TABLE1["G2.2"]
     # theta_res
-    assert abs(cont["theta_res"] - 0.2222) <= 0.001, cont["theta_res"]
+    want, tol = PIN_G22_CONTINUOUS["theta_res"]  # regression pin
+    assert abs(cont["theta_res"] - want) <= tol, cont["theta_res"]
     assert 0.003 <= cont["theta_res"] - held["theta_res"] <= 0.006
     assert abs(held["theta_res"] - paper["theta_res"]) <= 0.01
     assert abs(cont["theta_res"] - paper["theta_res"]) > 0.01
     # phi_err_max
-    assert abs(cont["phi_err_max"] - 0.22548) <= 0.0002, cont["phi_err_max"]
+    want, tol = PIN_G22_CONTINUOUS["phi_err_max"]  # regression pin
+    assert abs(cont["phi_err_max"] - want) <= tol, cont["phi_err_max"]
     assert 0.0006 <= cont["phi_err_max"] - held["phi_err_max"] <= 0.0015
     assert abs(held["phi_err_max"] - spec["phi_err_max"]) <= SPEC_TOL_PHI_G22
     assert abs(cont["phi_err_max"] - spec["phi_err_max"]) > SPEC_TOL_PHI_G22
@@ -142,13 +145,14 @@ def test_hold_changes_nothing_else(scenario):
 
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
-@pytest.mark.parametrize("key,spec", [("G1 theory", SPEC_THEORY_G1), ("EDC G1", SPEC_EDC_G1),
-                                      ("PSCDC G1", SPEC_PSCDC_G1)],
+# EDC / PSCDC: the spec's section-7 statements; theory: a regression pin
+@pytest.mark.parametrize("key,expected", [("G1 theory", PIN_THEORY_G1), ("EDC G1", SPEC_EDC_G1),
+                                          ("PSCDC G1", SPEC_PSCDC_G1)],
                          ids=["theory", "EDC", "PSCDC"])
-def test_other_laws(key, spec, hold):
+def test_other_laws(key, expected, hold):
     _, _, m = run(key, hold)
-    for name, (want, tol) in spec.items():
-        assert abs(m[name] - want) <= tol, f"{key} {name}: got {m[name]:.4f}, spec {want} +- {tol}"
+    for name, (want, tol) in expected.items():
+        assert abs(m[name] - want) <= tol, f"{key} {name}: got {m[name]:.4f}, want {want} +- {tol}"
 
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
