@@ -144,8 +144,9 @@ def test_initialization_edge_cases_converge(harness, case, rule):
 # ---------------------------------------------------------------------------
 
 def test_tiny_steps_give_the_1ms_metrics(harness):
-    """h = 1e-5 s (2 million steps) against h = 1e-3 s, G1, published rule: within 1 %.
-    phi_err_max is not compared: the observer's sign-driven estimate chatters by h (rho_d + k_d)
+    """h = 1e-5 s (2 million steps) against h = 1e-3 s, G1, published rule: within 0.2 %
+    (measured: e_max 0.13 %, theta_res 0.07 %, theta_max 0.05 %, F_max 0.04 %, tr 0.01 %; the
+    README quotes 0.13 %). phi_err_max is not compared: the observer's sign-driven estimate chatters by h (rho_d + k_d)
     per step, so its error scales with h (recorded)."""
     fine = loop(harness, "h=1e-5")
     ref = loop(harness, "h=1e-3")
@@ -154,9 +155,11 @@ def test_tiny_steps_give_the_1ms_metrics(harness):
     for r in (fine, ref):
         assert r.values["status"] == "ok" and r.values["finite"] == "1"
     assert fine.values["steps"] == "2000000"
-    for key in ("tr", "theta_max", "theta_res", "e_max", "F_max"):
-        a, b = fine.real(key), ref.real(key)
-        assert abs(a - b) <= 0.01 * abs(b), f"{key}: h=1e-5 {a}, h=1e-3 {b}"
+    rel = {key: abs(fine.real(key) - ref.real(key)) / abs(ref.real(key))
+           for key in ("tr", "theta_max", "theta_res", "e_max", "F_max")}
+    lines.append("relative difference: " + "  ".join(f"{k} {v:.3%}" for k, v in rel.items()))
+    for key, v in rel.items():
+        assert v <= 0.002, f"{key}: h=1e-5 {fine.real(key)}, h=1e-3 {ref.real(key)}"
     assert fine.real("phi_err_max") < ref.real("phi_err_max")
 
 

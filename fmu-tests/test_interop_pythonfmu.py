@@ -3,9 +3,9 @@ from the crane equations (interop/PyCranePlant.py, not from the Rust code),
 built at test time with `pythonfmu build`.
 
 G1 through FMPy (cosim.run_closed_loop, Gauss-Seidel) with the pythonfmu
-plant must give the metrics of the run with CranePlant within 1e-3 relative,
-with the same disturbance setting on both plants (held per step, and
-continuous).
+plant must give the metrics and trajectories of the run with CranePlant to the
+bounds below (the README quotes the measured figures), with the same disturbance
+setting on both plants (held per step, and continuous).
 """
 
 from __future__ import annotations
@@ -19,12 +19,20 @@ from fmpy.validation import validate_fmu
 import cosim
 import metrics
 from interop import loops, pyplant, tools
+from model_defaults import PLANT, defaults
 
 H = 1e-3
 T_END = 20.0
-REL = 1e-3
+# Agreement of the two plants in the G1 loop (both integrate the same equations to ~1e-13):
+# measured 8.7e-13 (theta_res, d continuous) for every metric but phi_err_max, 1.3e-10 for
+# phi_err_max (the largest |phi_d_hat - phi_d|, a difference of nearly equal numbers), 3.1e-12
+# for the trajectories (phi_d_hat); bounds about 2.5x to 4x above.
+REL = 2e-12
+REL_PHI_ERR = 5e-10
+REL_TRAJECTORY = 1e-11
 
 G1_CONTROLLER = {"exponent_rule": 2, "m": 12.0, "p_d": 15.0}
+CRANE = defaults(PLANT, ("M", "m", "l", "g"))  # the default crane (the paper's)
 
 TITLE = "interop: controller against the independent pythonfmu plant (G1, Gauss-Seidel, FMPy)"
 _LINES = metrics.REPORT.setdefault(TITLE, [])
@@ -61,7 +69,7 @@ def test_pythonfmu_plant_rk4_matches_dop853(py_plant):
     against one scipy DOP853 solution (rtol 1e-12)."""
     from scipy.integrate import solve_ivp
 
-    p = {"M": 24.0, "m": 12.0, "l": 2.0, "g": 9.8}
+    p = CRANE
     n = 3000
     F = np.full(n, 20.0)
     out = cosim.drive_plant(py_plant, {**p, "disturbance": 1, "disturbance_hold": 0}, F, H)
@@ -80,8 +88,7 @@ def test_pythonfmu_plant_rk4_matches_dop853(py_plant):
 
 @pytest.mark.parametrize("hold", [1, 0], ids=["d held per step", "d continuous"])
 def test_g1_against_the_pythonfmu_plant(py_plant, plant_fmu, hold):
-    plant = {"M": 24.0, "m": 12.0, "l": 2.0, "g": 9.8, "disturbance": 1,
-             "disturbance_hold": hold}
+    plant = {**CRANE, "disturbance": 1, "disturbance_hold": hold}
     rec_py = cosim.run_closed_loop(dict(G1_CONTROLLER), plant, H, T_END, "gauss-seidel",
                                    plant_fmu=py_plant)
     rec_rs = cosim.run_closed_loop(dict(G1_CONTROLLER), plant, H, T_END, "gauss-seidel",
@@ -97,5 +104,8 @@ def test_g1_against_the_pythonfmu_plant(py_plant, plant_fmu, hold):
     report(f"d {label}: metric rel diff {loops.format_differences(rel)}")
     report(f"d {label}: trajectories (max|diff| / max|CranePlant|) "
            f"{loops.format_differences(traj)}")
-    bad = {k: v for k, v in rel.items() if not v <= REL}
+    bad = {k: v for k, v in rel.items()
+           if not v <= (REL_PHI_ERR if k == "phi_err_max" else REL)}
+    assert not bad, bad
+    bad = {k: v for k, v in traj.items() if not v <= REL_TRAJECTORY}
     assert not bad, bad

@@ -21,6 +21,7 @@ from fmpy import read_model_description
 import cosim
 import metrics
 from interop import loops, tools
+from model_defaults import CONTROLLER, PLANT, start_values
 
 HERE = Path(__file__).resolve().parent
 FMU_DIR = Path(os.environ.get("CRANE_FMU_DIR", HERE.parent / "target" / "fmu"))
@@ -30,7 +31,12 @@ H = 1e-3                 # the SSD's step (osp:FixedStepAlgorithm) and the FMUs'
 STEP_NS = 1_000_000
 T_END = 20.0
 N = 20_000
-REL = 1e-9               # required agreement of tool runs with their FMU2Slave loop
+# A tool run against the FMU2Slave loop with the same coupling, first step and clock: bit for
+# bit. Against cosim's Jacobi loop (t_k = k h, where libcosim has t_k = k ns / 1e9): measured
+# 2.3e-11 (trajectories) and 4.1e-10 (metrics), bounds about 4x and 5x above.
+EXACT = 0.0
+REL_CLOCK_TRAJECTORY = 1e-10
+REL_CLOCK_METRICS = 2e-9
 
 # scenario G1 as the SSP must carry it (issue 6)
 G1_CONTROLLER = {"exponent_rule": 2, "m": 12.0, "p_d": 15.0}
@@ -82,15 +88,16 @@ def _max(d: dict) -> float:
     return max(d.values()) if d else 0.0
 
 
-def _compare(label, tool_rec, loop_rec, p_d):
-    """Trajectories and metrics of a tool run against its loop (asserted <= REL)."""
+def _compare(label, tool_rec, loop_rec, p_d, traj_tol=EXACT, metric_tol=EXACT):
+    """Trajectories and metrics of a tool run against its loop (asserted <= the tolerances,
+    relative; 0: identical)."""
     traj = loops.trajectory_differences(tool_rec, loop_rec)
     m_tool, m_loop = metrics.metrics(tool_rec, p_d), metrics.metrics(loop_rec, p_d)
     mdiff = loops.metric_differences(m_tool, m_loop)
     report(f"{label}: trajectories max rel diff {_max(traj):.2e}, metrics max rel diff "
            f"{_max(mdiff):.2e}")
-    bad_t = {k: v for k, v in traj.items() if not v <= REL}
-    bad_m = {k: v for k, v in mdiff.items() if not v <= REL}
+    bad_t = {k: v for k, v in traj.items() if not v <= traj_tol}
+    bad_m = {k: v for k, v in mdiff.items() if not v <= metric_tol}
     assert not bad_t, f"{label}: trajectories differ: {bad_t}"
     assert not bad_m, f"{label}: metrics differ: {bad_m}\n{m_tool}\n{m_loop}"
     return m_tool
@@ -192,7 +199,7 @@ def test_fmpy_ssp_equals_its_fmu2slave_loop(ssp, params, gauss_seidel):
         col_diff[name] = float(np.max(np.abs(a - b))) / scale
     report(f"FMPy simulate_ssp vs fmpy_ssp_loop (FMU2Slave): raw result columns max rel diff "
            f"{_max(col_diff):.2e}")
-    assert _max(col_diff) <= REL, col_diff
+    assert _max(col_diff) == EXACT, col_diff
     # first-step convention: the plant's first step saw F = 0, not the controller's init output
     assert cols["plant.F"][0] == cols["controller.F"][0] != 0.0
     rec_tool = loops.record_from_fmpy_ssp(cols)
@@ -214,7 +221,9 @@ READ_BACK = {"controller": ["exponent_rule", "m", "p_d", "law"],
 def _check_read_back(seen):
     expected = {f"controller.{k}": v for k, v in G1_CONTROLLER.items()}
     expected.update({f"plant.{k}": v for k, v in G1_PLANT.items()})
-    expected.update({"controller.law": 1, "plant.M": 24.0})
+    # the parameters the .ssv leaves at their defaults
+    expected.update({"controller.law": start_values(CONTROLLER)["law"],
+                     "plant.M": start_values(PLANT)["M"]})
     assert seen == expected
 
 
@@ -225,11 +234,12 @@ def test_libcosim_ssp_equals_its_jacobi_loop(ssp, params, gauss_seidel):
     _check_read_back(seen)       # the .ssv values reached the FMUs
     jac = cosim.run_closed_loop(dict(cp), dict(pp), H, T_END, "jacobi")
     m = _compare("libcosim SSP vs cosim.run_closed_loop(jacobi)", rec,
-                 loops.record_from_cosim(jac, slice(0, N)), cp["p_d"])
+                 loops.record_from_cosim(jac, slice(0, N)), cp["p_d"], REL_CLOCK_TRAJECTORY,
+                 REL_CLOCK_METRICS)
     # with libcosim's time arithmetic (t_k = k ns / 1e9, h_k = t_k+1 - t_k) the loop is exact
     exact = loops.trajectory_differences(rec, loops.libcosim_loop(cp, pp, N, STEP_NS))
     report(f"libcosim SSP vs libcosim_loop (same time arithmetic): max rel diff {_max(exact):.2e}")
-    assert _max(exact) <= REL
+    assert _max(exact) == EXACT, exact
     _TABLE["Jacobi, libcosim SSP"] = m
     _distance_to_gs("libcosim (Jacobi, initial outputs propagated)", rec, gauss_seidel,
                     slice(0, N), cp["p_d"])
@@ -259,11 +269,12 @@ def test_libcosim_connect_real_variables_equals_jacobi_loop(params, controller_f
     _check_read_back(seen)
     jac = cosim.run_closed_loop(dict(cp), dict(pp), H, T_END, "jacobi")
     _compare("libcosim connect_real_variables vs cosim.run_closed_loop(jacobi)", rec,
-             loops.record_from_cosim(jac, slice(0, N)), cp["p_d"])
+             loops.record_from_cosim(jac, slice(0, N)), cp["p_d"], REL_CLOCK_TRAJECTORY,
+             REL_CLOCK_METRICS)
     exact = loops.trajectory_differences(rec, loops.libcosim_loop(cp, pp, N, STEP_NS,
                                                                   controller_fmu, plant_fmu))
     report(f"libcosim connect_real_variables vs libcosim_loop: max rel diff {_max(exact):.2e}")
-    assert _max(exact) <= REL
+    assert _max(exact) == EXACT, exact
 
 
 def test_report_table(gauss_seidel):

@@ -81,10 +81,8 @@ def test_simulate_ssp_without_parameter_set_runs_the_defaults_and_with_it_g2_2()
     pp = {k.split(".", 1)[1]: v for k, v in run.params.items() if k.startswith("plant.")}
     mine = loops.fmpy_ssp_loop(cp, pp, H, T_END)
     assert len(mine["time"]) == len(t)
-    for name in loops.FMPY_SSP_COLUMNS:
-        a, b = cols[name], mine[name]
-        scale = float(np.max(np.abs(b))) or 1.0
-        assert float(np.max(np.abs(a - b))) / scale <= 1e-9, name
+    for name in loops.FMPY_SSP_COLUMNS:  # bit for bit (README)
+        assert np.array_equal(cols[name], mine[name]), name
     assert np.max(np.abs(cols["plant.x"])) > 0.1  # the crane moved
 
 

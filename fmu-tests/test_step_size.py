@@ -27,11 +27,15 @@ from __future__ import annotations
 
 import functools
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import model_defaults
 import reference as R
+import stepsize_table
 from metrics import REPORT
 from stepsize_table import run_case
 
@@ -113,6 +117,47 @@ def test_g1_fmu_loop_equals_reference_loop(coupling, h, controller_fmu, plant_fm
     for name in ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max", "x20"):
         assert abs(r[name] - ref[name]) <= 1e-6 * abs(ref[name]) + 1e-12, name
     assert d["x"] < 1e-6 and d["theta"] < 1e-7 and d["F"] < 1e-4 and d["phi_d_hat"] < 1e-6, d
+
+
+# ---------------------------------------------------------------------------
+# the README's step-size table, row by row
+# ---------------------------------------------------------------------------
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+README_HEAD = "| coupling | discretization | h | θmax (°) |"
+README_COLS = ("theta_max", "theta_res", "e_max", "F_max", "phi_err_max", "x20")
+README_COUPLING = {"GS": "gauss-seidel", "Jacobi": "jacobi"}
+# the README's words for a refused step -> what the controller FMU logs
+README_REASONS = {"theta_limit": "theta_limit", "non-finite ζ": "non-finite zeta"}
+
+
+def _readme_table():
+    text = README.read_text()
+    lines = text[text.index(README_HEAD):].split("\n\n")[0].splitlines()[2:]
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in lines]
+    return [pytest.param(r, id=f"{r[0]}-{r[1].split()[0]}-{r[2].replace(' ', '')}") for r in rows]
+
+
+@pytest.mark.parametrize("row", _readme_table())
+def test_readme_step_size_table_row(row, controller_fmu, plant_fmu):
+    """Each row of the README's table is what the FMU loop gives: the completed runs' cells
+    to the printed digits (stepsize_table's formats), the refused runs' reason and time."""
+    coupling, disc, h_ms, *cells, outcome = row
+    disc = int(disc.split()[0])
+    assert disc in (R.DISC_EXPLICIT, model_defaults.start_values(model_defaults.CONTROLLER)[
+        "discretization"])  # "2 implicit" is the FMU's default, which fmu_case(disc=None) runs
+    h = float(h_ms.removesuffix(" ms")) * 1e-3
+    r = fmu_case(README_COUPLING[coupling], h, None if disc == R.DISC_IMPLICIT else disc)
+    if outcome == "completed":
+        assert r["outcome"] == "completed", r["outcome"]
+        got = [stepsize_table.FMT[c].format(r[c]) for c in README_COLS]
+        assert got == cells, dict(zip(README_COLS, zip(got, cells)))
+        return
+    assert r["outcome"] != "completed" and not any(cells), (r["outcome"], cells)
+    (phrase,) = [p for p in README_REASONS if p in outcome]
+    assert README_REASONS[phrase] in r["error"], r["error"]
+    t = re.search(r"at ([0-9.]+) s", outcome).group(1)
+    assert f"{r['t_fail']:.{len(t.split('.')[1])}f}" == t, (r["t_fail"], outcome)
 
 
 # ---------------------------------------------------------------------------
