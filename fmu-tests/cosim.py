@@ -268,6 +268,21 @@ class FMUInstance:
         return (ctypes.addressof(vin), ctypes.addressof(vout), self.component,
                 self._raw_set, self._raw_step, self._raw_get)
 
+    def state_replays(self, run_on) -> tuple:
+        """(a, b, c): run_on() from here, again after fmi2SetFMUstate back to here, and again
+        after restoring the state serialized here (fmi2SerializeFMUstate / DeSerialize)."""
+        s = self.slave.getFMUstate()
+        blob = self.slave.serializeFMUstate(s)
+        a = run_on()
+        self.slave.setFMUstate(s)
+        b = run_on()
+        s2 = self.slave.deSerializeFMUstate(blob)
+        self.slave.setFMUstate(s2)
+        c = run_on()
+        self.slave.freeFMUstate(s)
+        self.slave.freeFMUstate(s2)
+        return a, b, c
+
     def messages(self, min_status: int = 0) -> list[str]:
         return [m for s, _, m in self.log if s >= min_status]
 
@@ -607,6 +622,18 @@ def assert_exports_exactly_fmi2(fmu_path, model_identifier: str) -> None:
     assert fmi2_T == FMI2_EXPORTS, (
         f"missing: {sorted(FMI2_EXPORTS - fmi2_T)}, extra: {sorted(fmi2_T - FMI2_EXPORTS)}")
     assert fmi2_any == fmi2_T, f"fmi2 symbols not of type T: {sorted(fmi2_any - fmi2_T)}"
+
+
+def interface_reals(inputs: dict, outputs=(), locals_=(), parameters: dict | None = None,
+                    variability: str = "continuous") -> dict:
+    """The Real variables of an interface table as assert_cs_interface takes them: continuous
+    inputs and fixed parameters with their starts, outputs and locals (of `variability`)
+    without one."""
+    reals = {n: ("input", "continuous", v) for n, v in inputs.items()}
+    reals.update({n: ("output", variability, None) for n in outputs})
+    reals.update({n: ("local", variability, None) for n in locals_})
+    reals.update({n: ("parameter", "fixed", v) for n, v in (parameters or {}).items()})
+    return reals
 
 
 def assert_cs_interface(fmu_path, model_identifier: str, reals: dict, **approx):

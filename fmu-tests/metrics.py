@@ -58,18 +58,24 @@ def format_metrics(m: dict) -> str:
 # reference tables (controller.md section 7)
 # ---------------------------------------------------------------------------
 
+TABLE_COLS = ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max")
+
+
+def _cells(rows: dict) -> dict:
+    """{row: {metric: value}} of a table written as {row: values in TABLE_COLS order}."""
+    return {name: dict(zip(TABLE_COLS, values, strict=True)) for name, values in rows.items()}
+
+
 # "equations" rows at h = 1 ms, DOBC with exponent_rule = published. All cells,
 # G2.2's included, are reproduced with the plant's disturbance_hold = 1 (d(t_k)
 # held over each step); with d(t) continuous G2.2 gives theta_res 0.2222 and
 # phi_err_max 0.22548 (outside SPEC_TOL_PHI_G22; PIN_G22_CONTINUOUS).
-SPEC_EQUATIONS = {
-    "G1": dict(tr=8.67, theta_max=15.06, theta_res=0.383, e_max=0.036, F_max=70.48,
-               phi_err_max=0.0028),
-    "G2.1": dict(tr=10.79, theta_max=10.17, theta_res=0.104, e_max=0.029, F_max=51.45,
-                 phi_err_max=0.0027),
-    "G2.2": dict(tr=10.87, theta_max=10.17, theta_res=0.218, e_max=0.030, F_max=56.01,
-                 phi_err_max=0.2234),
-}
+SPEC_EQUATIONS = _cells({
+    #        tr     theta_max theta_res e_max  F_max  phi_err_max
+    "G1":   (8.67,  15.06,    0.383,    0.036, 70.48, 0.0028),
+    "G2.1": (10.79, 10.17,    0.104,    0.029, 51.45, 0.0027),
+    "G2.2": (10.87, 10.17,    0.218,    0.030, 56.01, 0.2234),
+})
 SPEC_TOL = dict(tr=0.03, theta_max=0.03, theta_res=0.01, e_max=0.003, F_max=0.2,
                 phi_err_max=0.0005)
 SPEC_TOL_PHI_G22 = 0.002
@@ -84,23 +90,19 @@ EQUATIONS_CELLS = [
     (hold, sc, m)
     for hold in (HELD, CONTINUOUS)
     for sc in ("G1", "G2.1", "G2.2")
-    for m in ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max")
+    for m in TABLE_COLS
     if (hold, sc, m) != (CONTINUOUS, "G2.2", "phi_err_max")
 ]
 
 # published Table 1 (None: no value in the paper)
-PAPER_TABLE1 = {
-    "G1": dict(tr=8.67, theta_max=15.05, theta_res=0.38, e_max=0.04, F_max=70.43,
-               phi_err_max=0.005),
-    "G2.1": dict(tr=10.80, theta_max=10.16, theta_res=0.11, e_max=0.0, F_max=51.44,
-                 phi_err_max=0.004),
-    "G2.2": dict(tr=10.90, theta_max=10.16, theta_res=0.21, e_max=0.0, F_max=56.05,
-                 phi_err_max=0.222),
-    "EDC G1": dict(tr=8.13, theta_max=15.61, theta_res=1.31, e_max=0.11, F_max=112.5,
-                   phi_err_max=None),
-    "PSCDC G1": dict(tr=15.86, theta_max=7.31, theta_res=2.12, e_max=0.17, F_max=43.2,
-                     phi_err_max=None),
-}
+PAPER_TABLE1 = _cells({
+    #            tr     theta_max theta_res e_max F_max  phi_err_max
+    "G1":       (8.67,  15.05,    0.38,     0.04, 70.43, 0.005),
+    "G2.1":     (10.80, 10.16,    0.11,     0.0,  51.44, 0.004),
+    "G2.2":     (10.90, 10.16,    0.21,     0.0,  56.05, 0.222),
+    "EDC G1":   (8.13,  15.61,    1.31,     0.11, 112.5, None),
+    "PSCDC G1": (15.86, 7.31,     2.12,     0.17, 43.2,  None),
+})
 
 # other section-7 statements checked by the tests: (value, tolerance)
 SPEC_EDC_G1 = dict(tr=(8.2, 0.2), F_max=(108.0, 1.0))
@@ -120,7 +122,6 @@ REPORT: dict[str, list[str]] = {}
 
 _FMT = dict(tr="{:8.3f}", tr_strict="{:9.3f}", theta_max="{:9.3f}", theta_res="{:9.4f}",
             e_max="{:7.4f}", F_max="{:8.2f}", phi_err_max="{:11.5f}")
-TABLE_COLS = ("tr", "theta_max", "theta_res", "e_max", "F_max", "phi_err_max")
 
 
 def table_header(cols=TABLE_COLS, label_width=26) -> str:

@@ -11,37 +11,20 @@ from fmpy.validation import validate_fmu
 
 import reference as R
 from cosim import (CTRL_OUT, FMUInstance, assert_cs_interface, assert_exports_exactly_fmi2,
-                   inputs_from_record, replay_controller, replay_reference)
+                   inputs_from_record, interface_reals, replay_controller, replay_reference)
 from metrics import REPORT
 
 H = 1e-3
 
-INTERFACE_REALS = {
-    # name: (causality, variability, start or None)
-    "x": ("input", "continuous", 0.0),
-    "x_dot": ("input", "continuous", 0.0),
-    "theta": ("input", "continuous", 0.0),
-    "theta_dot": ("input", "continuous", 0.0),
-    "p_d": ("input", "continuous", 15.0),
-    "F": ("output", "discrete", None),
-    "phi_d_hat": ("output", "discrete", None),
-    "d_hat": ("output", "discrete", None),
-    "w": ("local", "discrete", None),
-    "e": ("local", "discrete", None),
-    "M": ("parameter", "fixed", 24.0), "m": ("parameter", "fixed", 12.0),
-    "l": ("parameter", "fixed", 2.0), "g": ("parameter", "fixed", 9.8),
-    "kappa": ("parameter", "fixed", 3.0), "k1": ("parameter", "fixed", 1.0),
-    "k2": ("parameter", "fixed", 3.0), "k3": ("parameter", "fixed", 3.4),
-    "k4": ("parameter", "fixed", 1.7), "alpha": ("parameter", "fixed", 0.9),
-    "rho_d": ("parameter", "fixed", 0.01), "k_d": ("parameter", "fixed", 1.0),
-    "c1d": ("parameter", "fixed", 2.0), "c2d": ("parameter", "fixed", 2.0),
-    "a1d": ("parameter", "fixed", 30.0), "a2d": ("parameter", "fixed", 0.5),
-    "edc_kp": ("parameter", "fixed", 0.3), "edc_kd": ("parameter", "fixed", 3.2),
-    "edc_kE": ("parameter", "fixed", 1.4), "edc_lambda": ("parameter", "fixed", 1.8),
-    "pscdc_kp": ("parameter", "fixed", 1.8), "pscdc_kd": ("parameter", "fixed", 1000.0),
-    "theta_limit": ("parameter", "fixed", 1.3963),
-    "force_limit": ("parameter", "fixed", 0.0),
-}
+# interface.md's variable table (the spec, typed from it: the packed description must say
+# the same; model_defaults.py reads the XML instead, and test_model_defaults.py checks it)
+INTERFACE_REALS = interface_reals(
+    inputs=dict(x=0.0, x_dot=0.0, theta=0.0, theta_dot=0.0, p_d=15.0),
+    outputs=("F", "phi_d_hat", "d_hat"), locals_=("w", "e"), variability="discrete",
+    parameters=dict(M=24.0, m=12.0, l=2.0, g=9.8, kappa=3.0, k1=1.0, k2=3.0, k3=3.4, k4=1.7,
+                    alpha=0.9, rho_d=0.01, k_d=1.0, c1d=2.0, c2d=2.0, a1d=30.0, a2d=0.5,
+                    edc_kp=0.3, edc_kd=3.2, edc_kE=1.4, edc_lambda=1.8, pscdc_kp=1.8,
+                    pscdc_kd=1000.0, theta_limit=1.3963, force_limit=0.0))
 INTERFACE_INTEGERS = {"law": 1, "exponent_rule": 1, "discretization": 2}
 
 
@@ -292,8 +275,6 @@ def test_fmu_state_roundtrip(controller_fmu, disc):
         for k in range(3000):
             inst.set(dict(zip(names, U[k])))
             inst.do_step(k * H, H)
-        s = inst.slave.getFMUstate()
-        blob = inst.slave.serializeFMUstate(s)
 
         def run_on():
             out = []
@@ -303,14 +284,7 @@ def test_fmu_state_roundtrip(controller_fmu, disc):
                 out.append(inst.get_reals(CTRL_OUT[:3]))
             return np.array(out)
 
-        a = run_on()
-        inst.slave.setFMUstate(s)
-        b = run_on()
-        s2 = inst.slave.deSerializeFMUstate(blob)
-        inst.slave.setFMUstate(s2)
-        c = run_on()
-        inst.slave.freeFMUstate(s)
-        inst.slave.freeFMUstate(s2)
+        a, b, c = inst.state_replays(run_on)
     np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(a, c)
     np.testing.assert_allclose(a[:, 0], rec["F"][3000:3500], rtol=1e-12 if disc == 1 else 1e-9,

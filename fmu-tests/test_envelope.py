@@ -6,21 +6,14 @@ CSV; the pass column and the summary's fraction follow from the limits.
 from __future__ import annotations
 
 import re
-import subprocess
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from test_native_master import _binary
+from test_native_master import run_binary as _run
 
 COMMON = ["--exponent-rule", "2", "--t-end", "15"]
-
-
-def _run(*args: str) -> subprocess.CompletedProcess:
-    done = subprocess.run([str(_binary()), *args], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
-    return done
 
 
 @pytest.fixture(scope="module")

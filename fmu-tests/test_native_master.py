@@ -33,6 +33,14 @@ def _binary() -> Path:
     return BINARY
 
 
+def run_binary(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """The binary with `args`, output captured; it must exit 0."""
+    done = subprocess.run([str(_binary()), *args], capture_output=True, text=True,
+                          timeout=timeout)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done
+
+
 def _native(tmp_path: Path, controller_fmu, plant_fmu, hold: int) -> dict:
     name = f"g1_hold{hold}"
     cmd = [str(_binary()), "simulate", "--scenario", "G1", "--law", "1",

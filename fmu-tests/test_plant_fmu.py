@@ -14,25 +14,14 @@ from fmpy.validation import validate_fmu
 
 import reference as R
 from cosim import (PLANT_OUT, FMUInstance, assert_cs_interface, assert_exports_exactly_fmi2,
-                   drive_plant)
+                   drive_plant, interface_reals)
 from metrics import REPORT
 
-INTERFACE_REALS = {
-    "F": ("input", "continuous", 0.0),
-    "d_ext": ("input", "continuous", 0.0),
-    "x": ("output", "continuous", None),
-    "x_dot": ("output", "continuous", None),
-    "theta": ("output", "continuous", None),
-    "theta_dot": ("output", "continuous", None),
-    "d": ("output", "continuous", None),
-    "phi_d": ("output", "continuous", None),
-    "M": ("parameter", "fixed", 24.0), "m": ("parameter", "fixed", 12.0),
-    "l": ("parameter", "fixed", 2.0), "g": ("parameter", "fixed", 9.8),
-    "x0": ("parameter", "fixed", 0.0), "x_dot0": ("parameter", "fixed", 0.0),
-    "theta0": ("parameter", "fixed", 0.0), "theta_dot0": ("parameter", "fixed", 0.0),
-    "b_x": ("parameter", "fixed", 0.0), "F_c": ("parameter", "fixed", 0.0),
-    "rtol": ("parameter", "fixed", 1e-9),
-}
+# interface.md's variable table (the spec; see test_controller_fmu.py)
+INTERFACE_REALS = interface_reals(
+    inputs=dict(F=0.0, d_ext=0.0), outputs=PLANT_OUT,
+    parameters=dict(M=24.0, m=12.0, l=2.0, g=9.8, x0=0.0, x_dot0=0.0, theta0=0.0,
+                    theta_dot0=0.0, b_x=0.0, F_c=0.0, rtol=1e-9))
 
 
 def test_validate_fmu(plant_fmu):
@@ -228,8 +217,6 @@ def test_fmu_state_roundtrip(plant_fmu):
         inst.initialize(R.params_dict(pp), {"F": 5.0})
         for k in range(150):
             inst.do_step(k * h, h)
-        s = inst.slave.getFMUstate()
-        blob = inst.slave.serializeFMUstate(s)
 
         def run_on():
             rows = []
@@ -239,14 +226,7 @@ def test_fmu_state_roundtrip(plant_fmu):
                 rows.append(inst.get_reals(PLANT_OUT))
             return np.array(rows)
 
-        a = run_on()
-        inst.slave.setFMUstate(s)
-        b = run_on()
-        s2 = inst.slave.deSerializeFMUstate(blob)
-        inst.slave.setFMUstate(s2)
-        c = run_on()
-        inst.slave.freeFMUstate(s)
-        inst.slave.freeFMUstate(s2)
+        a, b, c = inst.state_replays(run_on)
     np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(a, c)
 

@@ -50,15 +50,21 @@ RUNS = {
 _cache: dict = {}
 
 
+def section5_loop(scenario: str, hold: int, law=R.LAW_DOBC, rule=R.RULE_PUBLISHED, **kw):
+    """(record, p_d, metrics) of the reference loop on a paper scenario, 20 s at h = 1 ms,
+    with the section-5 algorithm (discretization = 1, what the spec's rows are);
+    keywords go to reference.closed_loop."""
+    cp, pp, p_d = R.scenario_params(scenario, law, rule, disturbance_hold=hold,
+                                    discretization=R.DISC_EXPLICIT)
+    rec = R.closed_loop(cp, pp, H, 20.0, p_d, **kw)
+    return rec, p_d, metrics(rec, p_d)
+
+
 def run(key: str, hold: int = HELD):
-    """(record, p_d, metrics) of RUNS[key] with disturbance_hold = hold."""
+    """(record, p_d, metrics) of RUNS[key] with disturbance_hold = hold, computed once."""
     if (key, hold) not in _cache:
-        sc, law, rule = RUNS[key]
-        # the spec's rows are the section-5 algorithm: discretization = 1
-        cp, pp, p_d = R.scenario_params(sc, law, rule, disturbance_hold=hold,
-                                        discretization=R.DISC_EXPLICIT)
-        rec = R.closed_loop(cp, pp, H, 20.0, p_d)
-        _cache[(key, hold)] = (rec, p_d, metrics(rec, p_d))
+        scenario, law, rule = RUNS[key]
+        _cache[(key, hold)] = section5_loop(scenario, hold, law, rule)
     return _cache[(key, hold)]
 
 
@@ -188,10 +194,7 @@ def test_recording_alignment(hold):
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
 def test_jacobi_loop_close_to_gauss_seidel(hold):
-    cp, pp, p_d = R.scenario_params("G1", disturbance_hold=hold,
-                                    discretization=R.DISC_EXPLICIT)
-    rj = R.closed_loop(cp, pp, H, 20.0, p_d, coupling="jacobi")
-    mj = metrics(rj, p_d)
+    mj = section5_loop("G1", hold, coupling="jacobi")[2]
     mg = run("G1", hold)[2]
     assert abs(mj["tr"] - mg["tr"]) < 0.01
     assert abs(mj["theta_max"] - mg["theta_max"]) < 0.05
@@ -226,10 +229,7 @@ def test_fast_plant_matches_dop853(scenario, hold):
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
 def test_closed_loop_metrics_independent_of_plant_integrator(hold):
-    cp, pp, p_d = R.scenario_params("G2.2", disturbance_hold=hold,
-                                    discretization=R.DISC_EXPLICIT)
-    rec = R.closed_loop(cp, pp, H, 20.0, p_d, integrator="ivp")
-    m_ivp = metrics(rec, p_d)
+    m_ivp = section5_loop("G2.2", hold, integrator="ivp")[2]
     m = run("G2.2", hold)[2]
     for k, v in m.items():
         if math.isnan(v):

@@ -8,21 +8,14 @@ samples at t = 0 and at t = Ts; Ts = 0 gives the same CSV as the parameter left 
 from __future__ import annotations
 
 import re
-import subprocess
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from test_native_master import _binary
+from test_native_master import run_binary as _run
 
 RUN = ["simulate", "--exponent-rule", "2", "--pd", "30", "--t-end", "30", "--no-figures"]
-
-
-def _run(*args: str) -> subprocess.CompletedProcess:
-    done = subprocess.run([str(_binary()), *args], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
-    return done
 
 
 @pytest.fixture(scope="module")
