@@ -276,6 +276,7 @@ def test_closed_loop_in_model_exchange_reproduces_table1_g1(controller_fmu, plan
     dF = np.max(np.abs(rec["F"] - cs_rec["F"]))
     dx = np.max(np.abs(rec["x"] - cs_rec["x"]))
     _LINES.append(f"  ME loop - CS loop: max |dF| {dF:.2e} N, max |dx| {dx:.2e} m")
+    assert dF < 1e-10, dF  # measured 1.5e-11 N (README): solve_ivp against the CS plant
     for name in TABLE_COLS:
         want = SPEC_EQUATIONS["G1"][name]
         assert abs(m_me[name] - want) <= SPEC_TOL[name], (name, m_me[name], want)

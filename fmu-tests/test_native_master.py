@@ -1,6 +1,6 @@
 """The native master (the root package's binary, `simulate`) against the FMPy loop of
-cosim.py: same FMUs, same Gauss-Seidel order, so every signal must agree to 1e-12
-relative on G1 (published exponents), with the disturbance held (hold 1, the tables)
+cosim.py: same FMUs, same Gauss-Seidel order, so every signal must be the same, bit for
+bit, on G1 (published exponents), with the disturbance held (hold 1, the tables)
 and continuous (hold 0, the physical plant).
 
 The binary is target/release/crane-dobc-fmu (built by `cargo build --release`;
@@ -23,7 +23,6 @@ from cosim import run_scenario
 
 BINARY = Path(os.environ.get("CRANE_NATIVE_MASTER",
                              REPO_ROOT / "target" / "release" / "crane-dobc-fmu"))
-RTOL = 1e-12
 
 
 def _binary() -> Path:
@@ -66,9 +65,9 @@ def test_native_master_equals_fmpy_loop(tmp_path, controller_fmu, plant_fmu, hol
     assert p_d == 15.0
     assert set(native) == set(R.CSV_COLUMNS), sorted(native)
     assert len(native["t"]) == len(rec["t"]) == 20001
-    for col in R.CSV_COLUMNS:
-        np.testing.assert_allclose(native[col], rec[col], rtol=RTOL, atol=0.0,
-                                   err_msg=f"column {col}, disturbance_hold {hold}")
+    for col in R.CSV_COLUMNS:  # bit for bit: the CSV writes every double exactly
+        np.testing.assert_array_equal(native[col], rec[col],
+                                      err_msg=f"column {col}, disturbance_hold {hold}")
     # Not a trivial agreement: the run moves the crane and the disturbance acts.
     assert native["x"][-1] > 14.9
     assert np.max(np.abs(native["d"])) > 4.9

@@ -204,3 +204,28 @@ def test_force_limit_without_full_anti_windup_is_worse(disc):
     for worse in (plain, integ):
         assert worse["overshoot"] > 5 * full["overshoot"]
         assert worse["phi_err_max"] > 10 * full["phi_err_max"]
+
+
+FORCE_LIMIT_HEAD = "| anti-windup | overshoot (m) |"
+# the README's rows -> the runs they come from
+FORCE_LIMIT_ROWS = {"both (the FMU)": lambda: fmu_case("gauss-seidel", 1e-3, None, LIMIT),
+                    "∫μ only": lambda: ref_case("gauss-seidel", 1e-3, R.DISC_IMPLICIT, LIMIT,
+                                                "integral"),
+                    "plain clamping": lambda: ref_case("gauss-seidel", 1e-3, R.DISC_IMPLICIT,
+                                                       LIMIT, "none")}
+
+
+def test_readme_force_limit_table(controller_fmu, plant_fmu):
+    """The README's 40 N table (overshoot, |x(20) - p_d|, phi_err_max per anti-windup rule) is
+    what the runs give, to the digits printed in each cell."""
+    text = README.read_text()
+    lines = text[text.index(FORCE_LIMIT_HEAD):].split("\n\n")[0].splitlines()[2:]
+    seen = []
+    for line in lines:
+        label, *cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        r = FORCE_LIMIT_ROWS[label]()
+        for name, cell in zip(("overshoot", "x20", "phi_err_max"), cells, strict=True):
+            decimals = len(cell.split(".")[1])
+            assert f"{r[name]:.{decimals}f}" == cell, (label, name, r[name], cell)
+        seen.append(label)
+    assert seen == list(FORCE_LIMIT_ROWS)
