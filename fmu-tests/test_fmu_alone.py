@@ -144,7 +144,8 @@ def test_thousand_seconds_limit_off(controller_fmu):
         f"1000 s constant inputs, limit off: F(1000 s) = {F[-1]:.4g} N, slope "
         f"{slope:.4f} N/s (law: {rate:.4f} N/s)")
     assert slope == pytest.approx(rate, rel=1e-6)
-    assert F[-1] == pytest.approx(rate * 1000.0, rel=0.01)
+    # the README quotes F(1000 s) = 1.443e5 N to 4 digits: the law's rate times 1000 s
+    assert F[-1] == pytest.approx(rate * 1000.0, rel=5e-4)
     # the first 20 s are the reference's
     want = _reference_constant_inputs(20000, 1e-3)
     np.testing.assert_allclose(F[:20000], want, rtol=RTOL_IMPLICIT,

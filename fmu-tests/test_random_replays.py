@@ -358,7 +358,8 @@ def test_constant_phi_d(controller_fmu, disc):
     # the loop moves: F and the measured xi4 change all along
     assert np.ptp(got[1000:, 0]) > 1.0
     if disc == R.DISC_IMPLICIT:
-        assert late.max() < 1e-9
+        # lands on phi_d to rounding: measured 1.45e-13 (the README quotes it), bound 7x that
+        assert late.max() < 1e-12, late.max()
         # mutant 6 (e' over this step's h): the estimate is no longer exact
         bad = consistent_loop(_ref_stepper(p, mutant_h=True), p, PHI_D, hs)
         assert np.abs(bad[1000:, 1] - PHI_D).max() > 1e-6
