@@ -590,7 +590,7 @@ class FastPlant:
     With the default dt_max = 5e-4 s (2 substeps per 1 ms step) it agrees with
     DOP853 (rtol = atol = 1e-12) to about 4e-13 m in x and 1e-14 rad in theta
     over the paper's 20 s closed-loop force sequences; test_reference.py
-    asserts < 1e-11 m and < 1e-12 rad."""
+    asserts < 1e-12 m and < 1e-13 rad."""
 
     def __init__(self, p: PlantParams, dt_max: float = 5e-4):
         self.p = p

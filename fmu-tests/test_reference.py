@@ -223,8 +223,10 @@ def test_fast_plant_matches_dop853(scenario, hold):
     REPORT.setdefault("fast RK4 plant vs DOP853 (rtol=atol=1e-12), 20 s, h = 1 ms", []).append(
         f"{scenario:5} hold {hold}  max|dx| {err_x:.2e} m  max|dx'| {err_xd:.2e} m/s  "
         f"max|dtheta| {err_th:.2e} rad  max|dtheta'| {err_thd:.2e} rad/s")
-    assert err_x < 1e-11 and err_xd < 1e-11
-    assert err_th < 1e-12 and err_thd < 1e-11
+    # measured (the README quotes them): x 3.5e-13 m, x' 4.3e-14 m/s, theta 1.2e-14 rad,
+    # theta' 3.8e-14 rad/s; bounds about 3x to 8x above
+    assert err_x < 1e-12 and err_xd < 2e-13
+    assert err_th < 1e-13 and err_thd < 2e-13
 
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
