@@ -1,19 +1,25 @@
-"""A small co-simulation master for the two crane FMUs, on FMPy's FMU2Slave.
+"""The Python co-simulation master for the two crane FMUs, on FMPy's FMU2Slave (the one
+loop every Python caller uses; reference.closed_loop, the independent oracle, is the other).
 
 * :class:`FMUInstance` loads and instantiates one FMU, sets parameters and
   inputs **by name** (Real, Integer and Boolean variables are dispatched to the
   right fmi2Set*), captures the FMU's log messages per instance (a logger
   callback through FMPy's printf proxy) and offers fast raw ctypes access
   for hot loops.
-* :func:`run_closed_loop` couples CraneController and CranePlant
-  (Gauss-Seidel order of controller.md section 5, or Jacobi) and records every
-  signal into numpy arrays in the same format as
-  ``reference.closed_loop`` (the pure-Python loop).
+* :func:`run_closed_loop` couples CraneController and CranePlant and records every
+  signal into numpy arrays in the same format as ``reference.closed_loop``. Its
+  options: the coupling (Gauss-Seidel order of controller.md section 5, or Jacobi),
+  the first-step convention (FIRST_STEPS: section 5 / libcosim, or FMPy's SSP master),
+  the clock (CLOCKS: k h, FMPy's accumulated time, libcosim's nanoseconds) and the
+  call path (CALLS: raw ctypes, or FMU2Slave's methods as bench_fmpy_api_loop.py
+  times them). interop/loops.py holds the tools' settings of it.
+* :func:`replay_controller` / :func:`drive_plant` drive one FMU open loop through
+  the same per-FMU calls.
 
 Row k of a record holds the plant outputs at t_k = k h and the controller
 outputs of the step starting at t_k (F_k held over [t_k, t_k + h] and the
-phi_d_hat used for it). The controller is stepped once more at t_N = t_end so
-that the last row is complete; the plant is stepped N times.
+phi_d_hat used for it). By default the controller is stepped once more at
+t_N = t_end so that the last row is complete; the plant is stepped N times.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Helpers of the interop tests (fmu-tests/test_interop_*.py).
 
-* :mod:`interop.loops` -- FMU2Slave co-simulation loops that reproduce the
-  coupling conventions of FMPy's SSP master and of libcosim, and the
+* :mod:`interop.loops` -- the settings of ``cosim.run_closed_loop`` that
+  reproduce the conventions of FMPy's SSP master and of libcosim, and the
   conversions of those tools' results into the record format of
   ``cosim.run_closed_loop`` (row k: plant outputs at t_k, controller outputs
   of the step that starts at t_k).

@@ -1,5 +1,6 @@
-"""FMU2Slave loops with the coupling conventions of FMPy's SSP master and of
-libcosim, and conversions of both tools' results into one record format.
+"""The coupling conventions of FMPy's SSP master and of libcosim as settings of
+the one master, ``cosim.run_closed_loop``, and conversions of both tools' results
+into one record format.
 
 Record format (as ``cosim.run_closed_loop``): a dict of equally long arrays,
 ``t`` plus the plant outputs at t_k (``x, x_dot, theta, theta_dot, d,
@@ -38,9 +39,9 @@ import numpy as np
 
 import cosim
 
-CTRL_IN = ("x", "x_dot", "theta", "theta_dot")          # connected controller inputs
-CTRL_OUT = ("F", "phi_d_hat", "d_hat")                    # controller outputs (SSD connectors)
-PLANT_OUT = ("x", "x_dot", "theta", "theta_dot", "d", "phi_d")
+CTRL_IN = cosim.CTRL_IN                 # connected controller inputs
+CTRL_OUT = ("F", "phi_d_hat", "d_hat")  # controller outputs (SSD connectors)
+PLANT_OUT = cosim.PLANT_OUT
 RECORD_SIGNALS = ("t",) + PLANT_OUT + CTRL_OUT
 
 # the column names of simulate_ssp's result for CraneSystem.ssp, in order
