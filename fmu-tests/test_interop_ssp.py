@@ -278,7 +278,9 @@ def test_libcosim_connect_real_variables_equals_jacobi_loop(params, controller_f
 
 
 def test_report_table(gauss_seidel):
-    """The metrics table of the runs above (printed at the end of the session)."""
+    """The metrics table of the runs above (printed at the end of the session), and the
+    README's figures for it: the one-step delay raises phi_err_max from 0.0013 to 0.0038 and
+    moves theta_max by up to 0.009 deg, in both tools (to the printed digits)."""
     rows = [("Gauss-Seidel (FMU2Slave)", _TABLE["Gauss-Seidel (FMU2Slave)"])]
     rows += [(k, v) for k, v in _TABLE.items() if k != "Gauss-Seidel (FMU2Slave)"]
     cols = metrics.TABLE_COLS + ("tr_strict",)
@@ -288,4 +290,8 @@ def test_report_table(gauss_seidel):
         _LINES.append(metrics.table_row(label, m, cols, 30))
     for label, m in rows[1:]:
         _LINES.append(metrics.diff_row(f"  {label.split(', ')[-1]} - GS", m, gs, cols, 30))
-    assert len(rows) >= 1
+    jacobi = [m for label, m in rows if label.startswith("Jacobi")]
+    assert len(jacobi) == 2, [label for label, _ in rows]
+    assert f"{gs['phi_err_max']:.4f}" == "0.0013"
+    assert [f"{m['phi_err_max']:.4f}" for m in jacobi] == ["0.0038", "0.0038"]
+    assert f"{max(abs(m['theta_max'] - gs['theta_max']) for m in jacobi):.3f}" == "0.009"

@@ -71,7 +71,9 @@ def test_plant_me_on_cvode_matches_cs(plant_fmu, profile, capfd):
     _LINES.append(f"plant alone, F = {F_CONST} N, disturbance {profile}: ME (CVode, rtol 1e-10) "
                   f"- CS: max |dx| {dx:.2e} m, max |dtheta| {dth:.2e} rad "
                   f"(x(20) = {cs['x'][-1]:.6f} m)")
-    assert dx < 1e-5 and dth < 1e-6, (dx, dth)
+    # measured (README): 4.2e-9 m, 6.3e-9 rad (no disturbance), 6.1e-9 m, 9.2e-9 rad (G2.2);
+    # CVODE at rtol 1e-10 against the CS plant's Dormand-Prince at rtol 1e-9, bounds >= 10x above
+    assert dx < 1e-7 and dth < 1e-7, (dx, dth)
     if profile == 3:
         events = [m.strip() for m in me_log if "time event" in m]
         assert len(events) == 4, me_log
