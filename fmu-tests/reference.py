@@ -751,6 +751,8 @@ class Scenario:
     disturbance: int
 
 
+PAPER_M, PAPER_L, PAPER_G = 24.0, 2.0, 9.8  # the paper's trolley mass, cable length, gravity
+
 SCENARIOS = {
     "G1": Scenario("G1", 12.0, 15.0, DIST_G1),
     "G2.1": Scenario("G2.1", 16.0, 10.0, DIST_G21),
@@ -769,12 +771,14 @@ def scenario_params(name: str, law=LAW_DOBC, exponent_rule=RULE_PUBLISHED,
     discretization None = the default (2, implicit); the spec's rows are the
     section-5 algorithm, discretization = 1."""
     sc = SCENARIOS[name]
-    # the paper's crane (M, l, g) is the FMUs' default one
-    cp = ControllerParams(law=law, exponent_rule=exponent_rule, m=sc.m,
-                          force_limit=float(force_limit))
+    # the paper's crane (section 7), whatever the defaults are
+    crane = dict(M=PAPER_M, m=sc.m, l=PAPER_L, g=PAPER_G)
+    cp = ControllerParams(law=law, exponent_rule=exponent_rule, force_limit=float(force_limit),
+                          **crane)
     if discretization is not None:
         cp = replace(cp, discretization=int(discretization))
-    pp = PlantParams(m=sc.m, disturbance=sc.disturbance, disturbance_hold=int(disturbance_hold))
+    pp = PlantParams(disturbance=sc.disturbance, disturbance_hold=int(disturbance_hold),
+                     **crane)
     return cp, pp, sc.p_d
 
 

@@ -346,17 +346,24 @@ def test_phi_d_formula():
 # ---------------------------------------------------------------------------
 
 
+# the numbers the by-hand checks below write out (the paper's crane and gains), given
+# explicitly so that these checks of the equations do not depend on the defaults
+BY_HAND = dict(M=24.0, m=12.0, l=2.0, g=9.8, kappa=3.0, k1=1.0, k2=3.0, k3=3.4, k4=1.7,
+               alpha=0.9)
+
+
 def test_exponents():
-    th = R.ControllerParams(exponent_rule=R.RULE_THEORY).exponents()
+    th = R.ControllerParams(exponent_rule=R.RULE_THEORY, **BY_HAND).exponents()
     np.testing.assert_allclose(th, (0.9 / 1.3, 0.75, 0.9 / 1.1, 0.9), rtol=1e-15)
-    pub = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED).exponents()
+    pub = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED, **BY_HAND).exponents()
     np.testing.assert_allclose(pub, (0.9 / 1.1, 0.75, 0.9 / 1.1, 0.9), rtol=1e-15)
 
 
 def test_first_step_by_hand():
     """Step 1-4 written out once more, for one arbitrary input (section 5:
     discretization = 1)."""
-    p = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED, discretization=R.DISC_EXPLICIT)
+    p = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED, discretization=R.DISC_EXPLICIT,
+                           **BY_HAND)
     x, xd, th, thd, pd = 1.0, 0.4, 0.1, -0.05, 15.0
     c = R.Controller(p)
     o = c.step(x, xd, th, thd, pd, 1e-3)
