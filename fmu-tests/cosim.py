@@ -328,7 +328,8 @@ CALLS = ("raw", "fmu2slave")
 def communication_points(h: float, t_end: float | None, n_steps: int | None = None,
                          clock: str = "multiply") -> tuple[list[float], list[float]]:
     """(t_k for k = 0..N, h_k for k = 0..N) of a run of N steps under `clock`; h_N is the
-    step of the controller's extra step at t_N."""
+    step of the controller's extra step at t_N. N = n_steps, else round(t_end / h); with
+    "accumulate" N is how often the loop runs (n_steps is not used)."""
     if clock == "multiply":
         n = n_steps if n_steps is not None else int(round(t_end / h))
         return [k * h for k in range(n + 1)], [h] * (n + 1)
@@ -348,6 +349,8 @@ def communication_points(h: float, t_end: float | None, n_steps: int | None = No
 
 
 class _CallFailed(Exception):
+    """A call of a hot loop that returned Error or Fatal (turned into FMUError with k, t)."""
+
     def __init__(self, inst: "FMUInstance", function: str, status: int):
         super().__init__(function)
         self.inst, self.function, self.status = inst, function, status
@@ -481,7 +484,7 @@ def run_closed_loop(controller_params, plant_params, h: float = 1e-3,
             for k in range(n):
                 t = ts[k]
                 pget(k)
-                cset(k)
+                cset(zero_p if k == 0 and first_step == "zero" else k)
                 cstep(t, hs[k])
                 cget(k)
                 pset(k)
