@@ -160,7 +160,7 @@ impl Model for CraneController {
     }
 
     fn calculate_outputs(
-        &mut self,
+        &self,
         vars: &mut Variables,
         _t: f64,
         log: &mut Logger,

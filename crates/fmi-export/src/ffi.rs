@@ -7,7 +7,7 @@ use std::ffi::{CStr, c_char, c_int};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use crate::instance::{Instance, Model, Snapshot};
-use crate::logger::{Logger, Reject};
+use crate::logger::{EvalError, Failure, Logger, Reject};
 use crate::state::{Call, Interface};
 use crate::types::*;
 use crate::uri;
@@ -17,34 +17,46 @@ pub const TYPES_PLATFORM: &CStr = c"default";
 /// The `fmi2GetVersion` string.
 pub const VERSION: &CStr = c"2.0";
 
-/// Runs `f` on the instance behind `c` under the full guard.
+/// Runs `f` on the instance behind `c` under the full guard. A handle that is not a live
+/// instance of this model, or a call made while another call of the same instance runs, is
+/// refused with fmi2Error before anything of the instance is read.
 ///
 /// # Safety
-/// `c` must be null or a pointer returned by `fmi2Instantiate` of this model and not yet freed.
+/// `c` must be null or a pointer returned by `fmi2Instantiate` of an FMU on this layer and not
+/// yet freed.
 pub unsafe fn guarded<M: Model>(
     c: Fmi2Component,
     call: Call,
     f: impl FnOnce(&mut Instance<M>) -> Result<(), Reject>,
 ) -> Fmi2Status {
-    if c.is_null() {
+    // SAFETY: the caller's contract is this function's.
+    unsafe { guarded_may_discard::<M, Reject>(c, call, f) }
+}
+
+/// [`guarded`] for the calls that may also return fmi2Discard ([`EvalError`]).
+///
+/// # Safety
+/// As for [`guarded`].
+pub unsafe fn guarded_may_discard<M: Model, E: Failure + From<Reject>>(
+    c: Fmi2Component,
+    call: Call,
+    f: impl FnOnce(&mut Instance<M>) -> Result<(), E>,
+) -> Fmi2Status {
+    // SAFETY: by the caller's contract `c` is null or one of this layer's blocks; `enter`
+    // checks its header before reading anything else.
+    let Some(mut entry) = (unsafe { Instance::<M>::enter(c) }) else {
         return Fmi2Status::Error;
-    }
-    // SAFETY: by the caller's contract `c` came from `instantiate::<M>` (a leaked
-    // `Box<Instance<M>>`) and is not freed; the importer does not call one instance from two
-    // threads at once (FMI 2.0 §2.1.2), so this is the only reference.
-    let inst = unsafe { &mut *(c as *mut Instance<M>) };
-    if !inst.is_valid() {
-        return Fmi2Status::Error;
-    }
+    };
+    let inst = entry.instance();
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         inst.check_state(call)?;
         f(inst)
     }));
     match outcome {
         Ok(Ok(())) => Fmi2Status::Ok,
-        Ok(Err(reject)) => {
-            inst.enter_failure(reject.status());
-            reject.status()
+        Ok(Err(failure)) => {
+            inst.enter_failure(failure.status());
+            failure.status()
         }
         Err(payload) => {
             let what = payload
@@ -166,8 +178,7 @@ pub unsafe fn instantiate<M: Model>(
                 "fmi2Instantiate: resource location {location:?} is not a local file URI; this FMU reads no resources, so it is ignored"
             ));
         }
-        let instance = Box::new(Instance::<M>::new(logger, resources, interface));
-        Box::into_raw(instance) as Fmi2Component
+        Instance::<M>::new(logger, resources, interface).into_component()
     });
     made.unwrap_or(std::ptr::null_mut())
 }
@@ -184,22 +195,10 @@ unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a CStr> {
 }
 
 /// # Safety
-/// `c` must be null or a live instance of this model; it is invalid afterwards.
+/// `c` must be null or a live instance of an FMU on this layer; it is invalid afterwards.
 pub unsafe fn free_instance<M: Model>(c: Fmi2Component) {
-    if c.is_null() {
-        return;
-    }
-    let _ = catch_unwind(|| {
-        let p = c as *mut Instance<M>;
-        // SAFETY: `c` is a leaked Box<Instance<M>> not yet freed (caller contract).
-        let inst = unsafe { &mut *p };
-        if !inst.is_valid() {
-            return;
-        }
-        inst.invalidate();
-        // SAFETY: the pointer came from Box::into_raw in `instantiate` and is freed only here.
-        drop(unsafe { Box::from_raw(p) });
-    });
+    // SAFETY: caller contract; `free` checks the header and the re-entrancy guard first.
+    let _ = catch_unwind(|| unsafe { Instance::<M>::free(c) });
 }
 
 /// # Safety
@@ -405,7 +404,7 @@ pub unsafe fn set_string<M: Model>(
 }
 
 /// # Safety
-/// See [`guarded`]; `state` must be null or point to null or to a state of this model.
+/// See [`guarded`]; `state` must be null or point to null or to a block of an FMU on this layer.
 pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
@@ -417,11 +416,10 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState
                     "FMUstate",
                 ));
             }
-            let existing = *state as *mut Snapshot<M>;
-            // SAFETY: `*state` is null or a snapshot this model made (caller contract).
-            let reuse = existing.as_mut();
-            if let Some(new) = inst.get_state(reuse)? {
-                *state = Box::into_raw(new) as Fmi2FmuState;
+            // SAFETY: `*state` is null or a block of this layer (caller contract).
+            let reuse = inst.snapshot(Call::GetFmuState, *state)?;
+            if let Some(new) = inst.get_state(reuse) {
+                *state = Snapshot::into_handle(new);
             }
             Ok(())
         })
@@ -429,13 +427,13 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState
 }
 
 /// # Safety
-/// See [`guarded`]; `state` must be a state of this model.
+/// See [`guarded`]; `state` must be null or a block of an FMU on this layer.
 pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::SetFmuState, |inst| {
-            // SAFETY: null or a snapshot this model made (caller contract).
-            match (state as *const Snapshot<M>).as_ref() {
+            // SAFETY: null or a block of this layer (caller contract).
+            match inst.snapshot(Call::SetFmuState, state)? {
                 Some(s) => inst.set_state(s),
                 None => Err(null_argument(
                     &mut inst.logger,
@@ -448,7 +446,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> 
 }
 
 /// # Safety
-/// See [`guarded`]; `state` must be null or point to null or to a state of this model.
+/// See [`guarded`]; `state` must be null or point to null or to a block of an FMU on this layer.
 pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
@@ -460,16 +458,9 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
                     "FMUstate",
                 ));
             }
-            let p = *state as *mut Snapshot<M>;
-            // SAFETY: null or a snapshot made by Box::into_raw in this module (caller contract).
-            if let Some(s) = p.as_mut() {
-                if !s.is_valid() {
-                    return Err(inst.logger.error(format_args!(
-                        "fmi2FreeFMUstate: the state was not made by this FMU or was freed already"
-                    )));
-                }
-                s.invalidate();
-                drop(Box::from_raw(p));
+            // SAFETY: null or a block of this layer (caller contract); freed once, here.
+            if let Some(s) = inst.snapshot(Call::FreeFmuState, *state)? {
+                Snapshot::free(s);
             }
             *state = std::ptr::null_mut();
             Ok(())
@@ -478,7 +469,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
 }
 
 /// # Safety
-/// See [`guarded`]; `state` a state of this model, `size` writable.
+/// See [`guarded`]; `state` null or a block of an FMU on this layer, `size` writable.
 pub unsafe fn serialized_fmu_state_size<M: Model>(
     c: Fmi2Component,
     state: Fmi2FmuState,
@@ -487,8 +478,8 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::SerializedFmuStateSize, |inst| {
-            let (Some(s), Some(size)) = ((state as *const Snapshot<M>).as_ref(), size.as_mut())
-            else {
+            let s = inst.snapshot(Call::SerializedFmuStateSize, state)?;
+            let (Some(s), Some(size)) = (s, size.as_mut()) else {
                 return Err(null_argument(
                     &mut inst.logger,
                     Call::SerializedFmuStateSize,
@@ -502,7 +493,8 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
 }
 
 /// # Safety
-/// See [`guarded`]; `bytes` must hold `size` writable bytes.
+/// See [`guarded`]; `state` as for [`serialized_fmu_state_size`]; `bytes` must hold `size`
+/// writable bytes.
 pub unsafe fn serialize_fmu_state<M: Model>(
     c: Fmi2Component,
     state: Fmi2FmuState,
@@ -512,10 +504,8 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::SerializeFmuState, |inst| {
-            let (Some(s), Some(out)) = (
-                (state as *const Snapshot<M>).as_ref(),
-                slice_out(bytes as *mut u8, size),
-            ) else {
+            let s = inst.snapshot(Call::SerializeFmuState, state)?;
+            let (Some(s), Some(out)) = (s, slice_out(bytes as *mut u8, size)) else {
                 return Err(null_argument(
                     &mut inst.logger,
                     Call::SerializeFmuState,
@@ -554,11 +544,11 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
                     "buffer or FMUstate",
                 ));
             };
+            // SAFETY: `*state` is null or a block of this layer (caller contract).
+            let reuse = inst.snapshot(Call::DeSerializeFmuState, *state)?;
             let core = inst.deserialize_state(blob)?;
-            let existing = *state as *mut Snapshot<M>;
-            // SAFETY: `*state` is null or a snapshot this model made (caller contract).
-            if let Some(new) = inst.snapshot_from(core, existing.as_mut())? {
-                *state = Box::into_raw(new) as Fmi2FmuState;
+            if let Some(new) = inst.snapshot_from(core, reuse) {
+                *state = Snapshot::into_handle(new);
             }
             Ok(())
         })
@@ -697,15 +687,16 @@ pub unsafe fn get_real_array<M: Model>(
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
-        guarded::<M>(c, call, |inst| {
+        guarded_may_discard::<M, EvalError>(c, call, |inst| {
             let Some(out) = slice_out(out, n) else {
-                return Err(null_argument(&mut inst.logger, call, "the array"));
+                return Err(null_argument(&mut inst.logger, call, "the array").into());
             };
+            // Only the model's evaluations may discard.
             match call {
                 Call::GetDerivatives => inst.get_derivatives(out),
                 Call::GetEventIndicators => inst.get_event_indicators(out),
-                Call::GetContinuousStates => inst.get_continuous_states(out),
-                _ => inst.get_nominals(out),
+                Call::GetContinuousStates => Ok(inst.get_continuous_states(out)?),
+                _ => Ok(inst.get_nominals(out)?),
             }
         })
     }
@@ -732,14 +723,13 @@ pub unsafe fn unsupported<M: Model>(
 
 /// `fmi2GetStatus`, `fmi2GetIntegerStatus`, `fmi2GetStringStatus` and the unsupported kinds of
 /// the Real and Boolean ones: `fmi2Discard`, as FMI 2.0 §4.2.3 asks.
-fn status_not_available(inst: &mut Instance<impl Model>, call: Call, kind: c_int) -> Reject {
-    inst.logger.reject(
-        Fmi2Status::Discard,
-        format_args!(
+fn status_not_available(inst: &mut Instance<impl Model>, call: Call, kind: c_int) -> EvalError {
+    inst.logger
+        .discard(format_args!(
             "{}: status kind {kind} is not available (this FMU steps synchronously)",
             call.name()
-        ),
-    )
+        ))
+        .into()
 }
 
 /// # Safety
@@ -751,13 +741,9 @@ pub unsafe fn get_real_status<M: Model>(
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
-        guarded::<M>(c, Call::GetRealStatus, |inst| {
+        guarded_may_discard::<M, EvalError>(c, Call::GetRealStatus, |inst| {
             let Some(out) = value.as_mut() else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::GetRealStatus,
-                    "value",
-                ));
+                return Err(null_argument(&mut inst.logger, Call::GetRealStatus, "value").into());
             };
             if kind == FMI2_LAST_SUCCESSFUL_TIME {
                 *out = inst.last_successful_time();
@@ -778,13 +764,11 @@ pub unsafe fn get_boolean_status<M: Model>(
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
-        guarded::<M>(c, Call::GetBooleanStatus, |inst| {
+        guarded_may_discard::<M, EvalError>(c, Call::GetBooleanStatus, |inst| {
             let Some(out) = value.as_mut() else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::GetBooleanStatus,
-                    "value",
-                ));
+                return Err(
+                    null_argument(&mut inst.logger, Call::GetBooleanStatus, "value").into(),
+                );
             };
             if kind == FMI2_TERMINATED {
                 // The FMU never asks the master to stop.
@@ -803,7 +787,11 @@ pub unsafe fn get_boolean_status<M: Model>(
 /// See [`guarded`].
 pub unsafe fn get_other_status<M: Model>(c: Fmi2Component, call: Call, kind: c_int) -> Fmi2Status {
     // SAFETY: contract of this function.
-    unsafe { guarded::<M>(c, call, |inst| Err(status_not_available(inst, call, kind))) }
+    unsafe {
+        guarded_may_discard::<M, EvalError>(c, call, |inst| {
+            Err(status_not_available(inst, call, kind))
+        })
+    }
 }
 
 /// Exports the 44 FMI 2.0 functions (25 common, 9 Co-Simulation, 10 Model Exchange) for one

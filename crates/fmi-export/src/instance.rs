@@ -2,8 +2,9 @@
 //! the safe implementation of every FMI call. The `extern "C"` side ([`crate::ffi`]) only turns
 //! raw pointers into references and slices.
 
-use std::ffi::CStr;
+use std::ffi::{CStr, CString, c_int, c_void};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -11,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::info::ModelInfo;
 use crate::logger::{EvalError, Logger, Reject};
 use crate::state::{Call, Interface, State};
-use crate::types::Fmi2Status;
+use crate::types::{Fmi2CallbackLogger, Fmi2Component, Fmi2FmuState, Fmi2Status};
 use crate::variables::{Variables, check_set};
 
 /// What a model implements to become an FMU. Everything else (the C API, the state machine,
@@ -28,9 +29,10 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     fn new() -> Self;
 
     /// Computes the outputs at the start time `t` from the current inputs and parameters,
-    /// for reads in Initialization Mode. Must leave `self` unchanged.
+    /// for reads in Initialization Mode (the model itself is set up only by
+    /// [`Model::exit_initialization`]).
     fn calculate_outputs(
-        &mut self,
+        &self,
         vars: &mut Variables,
         t: f64,
         log: &mut Logger,
@@ -45,15 +47,18 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
         log: &mut Logger,
     ) -> Result<(), Reject>;
 
-    /// Checks a state decoded by `fmi2DeSerializeFMUstate` before it is accepted. The blob's
-    /// checksum catches accidents, not a crafted state whose parameters no initialization
-    /// validated; a model whose fixed setup could be invalid says why here.
+    /// Checks the model part of a state before `fmi2DeSerializeFMUstate` accepts it or
+    /// `fmi2SetFMUstate` restores it (the layer checks its own part, the clock included). The
+    /// blob's checksum catches accidents, not a crafted state whose parameters no
+    /// initialization validated; a model whose fixed setup could be invalid says why here.
     fn check_restored(&self) -> Result<(), String> {
         Ok(())
     }
 
-    /// Advances from `t` to `t + h` (h > 0, already checked). On `Err` neither `self` nor `vars`
-    /// may have changed. Must not allocate.
+    /// Advances from `t` to `t + h` (h > 0, already checked). A Co-Simulation step cannot be
+    /// discarded: it fails only with fmi2Error or fmi2Fatal (a [`Reject`]), and the instance
+    /// enters the Error or Fatal state. On `Err` neither `self` nor `vars` may have changed.
+    /// Must not allocate.
     fn do_step(
         &mut self,
         vars: &mut Variables,
@@ -155,6 +160,41 @@ impl Clock {
         }
     }
 
+    /// Whether the clock is one an instance in `state` can have (for a restored state).
+    /// Before and during initialization the time is the start time; between Co-Simulation
+    /// steps it lies within [startTime, stopTime] up to [`Clock::tolerance`]; Model Exchange
+    /// (`fmi2SetTime`) may set any finite time, so the other states need only finite values.
+    pub fn check(&self, state: State) -> Result<(), &'static str> {
+        if !(self.start.is_finite() && self.now.is_finite()) {
+            return Err("the times must be finite");
+        }
+        if let Some(stop) = self.stop
+            && !(stop.is_finite() && stop >= self.start)
+        {
+            return Err("stopTime must be finite and not before startTime");
+        }
+        match state {
+            State::Instantiated | State::InitializationMode if self.now != self.start => {
+                Err("before initialization ends the time is the start time")
+            }
+            State::Instantiated | State::Error | State::Fatal => Ok(()),
+            _ if !self.experiment_set => {
+                Err("initialization is entered only after fmi2SetupExperiment")
+            }
+            State::StepComplete if self.now < self.start - Clock::tolerance(self.start) => {
+                Err("the time is before startTime")
+            }
+            State::StepComplete
+                if self
+                    .stop
+                    .is_some_and(|stop| self.now > stop + Clock::tolerance(stop)) =>
+            {
+                Err("the time is after stopTime")
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// How far a communication point may be from the expected one and still continue it:
     /// masters compute `t_n = n·h` or use integer nanoseconds, so the points drift from the
     /// summed steps by a few ulps of t.
@@ -207,22 +247,85 @@ impl<M: Model> Core<M> {
     }
 }
 
-/// Marks memory that holds an [`Instance`] or a [`Snapshot`], so a pointer from another FMU or
-/// a freed one is refused where it can be detected.
+/// The first bytes of every block the layer hands to the importer (an instance's
+/// `fmi2Component`, an `fmi2FMUstate`): what kind of block it is and which model made it. A
+/// handle is checked by reading only these 16 bytes, at offset 0 in every FMU built on this
+/// layer, so a block of another FMU (whose layout differs) is refused before any of its
+/// model-specific fields is read.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Header {
+    /// [`INSTANCE_TAG`] or [`SNAPSHOT_TAG`] while the block is live, 0 once freed.
+    tag: u64,
+    /// The address of the model's [`ModelInfo`]: distinct for every model type in the process,
+    /// including two FMUs that share this layer's code.
+    model: usize,
+}
+
 const INSTANCE_TAG: u64 = 0x464d_4932_494e_5354;
 const SNAPSHOT_TAG: u64 = 0x464d_4932_5354_4154;
 
-/// An FMU state returned by `fmi2GetFMUstate`.
+impl Header {
+    fn of<M: Model>(tag: u64) -> Self {
+        Header {
+            tag,
+            model: std::ptr::from_ref(M::info()) as usize,
+        }
+    }
+
+    /// Whether `p` points to a live block of kind `tag` made by model `M`.
+    ///
+    /// # Safety
+    /// `p` must be null or point to at least 16 readable bytes (any block of any FMU on this
+    /// layer has them; memory already freed cannot be detected).
+    unsafe fn marks<M: Model>(p: *const c_void, tag: u64) -> bool {
+        // SAFETY: 16 readable bytes by the caller's contract; unaligned in case an importer
+        // passes a pointer that is not one of ours.
+        !p.is_null() && unsafe { p.cast::<Header>().read_unaligned() } == Header::of::<M>(tag)
+    }
+}
+
+/// An FMU state returned by `fmi2GetFMUstate` (a leaked box), [`Header`] first.
+#[repr(C)]
 pub struct Snapshot<M: Model> {
-    tag: u64,
-    guid: &'static str,
+    header: Header,
     core: Core<M>,
 }
 
 impl<M: Model> Snapshot<M> {
-    /// Whether this memory really is a snapshot of this model.
-    pub fn is_valid(&self) -> bool {
-        self.tag == SNAPSHOT_TAG && std::ptr::eq(self.guid, M::info().guid)
+    fn boxed(core: Core<M>) -> Box<Self> {
+        Box::new(Snapshot {
+            header: Header::of::<M>(SNAPSHOT_TAG),
+            core,
+        })
+    }
+
+    /// The snapshot behind an importer's `fmi2FMUstate`: `Ok(None)` for null, `Err(())` for
+    /// memory whose header is not that of a live snapshot of this model.
+    ///
+    /// # Safety
+    /// `p` must be null or point to a block of an FMU on this layer (see [`Header::marks`]); if
+    /// it is a snapshot of `M`, nothing else may reference it for `'a`.
+    pub(crate) unsafe fn from_handle<'a>(p: Fmi2FmuState) -> Result<Option<&'a mut Self>, ()> {
+        if p.is_null() {
+            Ok(None)
+        } else if unsafe { Header::marks::<M>(p, SNAPSHOT_TAG) } {
+            // SAFETY: the header says this is a live Snapshot<M> made by `boxed`; exclusive by
+            // the caller's contract.
+            Ok(Some(unsafe { &mut *p.cast::<Self>() }))
+        } else {
+            Err(())
+        }
+    }
+
+    /// Frees a snapshot returned by [`Snapshot::from_handle`].
+    ///
+    /// # Safety
+    /// `s` must come from [`Snapshot::from_handle`] and not be used afterwards.
+    pub(crate) unsafe fn free(s: &mut Self) {
+        s.header.tag = 0;
+        // SAFETY: every live snapshot is a leaked Box made by `boxed` (caller contract).
+        drop(unsafe { Box::from_raw(std::ptr::from_mut(s)) });
     }
 
     /// The captured core (for tests that compare states).
@@ -230,14 +333,89 @@ impl<M: Model> Snapshot<M> {
         &self.core
     }
 
-    pub(crate) fn invalidate(&mut self) {
-        self.tag = 0;
+    /// Leaks the box as the importer's handle.
+    pub(crate) fn into_handle(s: Box<Self>) -> Fmi2FmuState {
+        Box::into_raw(s).cast()
+    }
+}
+
+/// The re-entrancy guard of one instance, beside the instance in its block, so that a call
+/// which arrives while another call of the same instance runs (from inside the importer's
+/// logger callback, or from a second thread) is refused without forming a second reference to
+/// the instance, and so without touching the logger's message buffer the first call's callback
+/// may still be reading.
+struct CallGuard {
+    /// Set while a call runs; atomic so that two threads racing on one instance (an importer
+    /// bug) are refused too instead of being a data race.
+    busy: AtomicBool,
+    /// Copies of the logger's callback, environment and instance name: the refusal is logged
+    /// through them while the logger itself belongs to the call in progress.
+    callback: Option<Fmi2CallbackLogger>,
+    environment: *mut c_void,
+    instance_name: CString,
+}
+
+/// Sent when a call is refused because another call of the same instance is in progress. A
+/// constant, so that it cannot overwrite anything a callback is reading.
+const NESTED_CALL: &CStr = c"refused with fmi2Error: another call of this instance is still in progress (the importer called it again from inside its logger callback, or from a second thread); the instance was not changed";
+
+impl CallGuard {
+    fn refuse_nested(&self) {
+        let Some(callback) = self.callback else {
+            return;
+        };
+        // SAFETY: the callback and environment are the importer's from fmi2Instantiate, valid
+        // for the instance's lifetime; every string is NUL-terminated and outlives the call
+        // (the message is a constant), and the message goes through "%s". `logStatusError` is
+        // declared by every model description (`fmi-md` checks it). The logger's enabled
+        // categories belong to the call in progress, so this refusal is always sent.
+        unsafe {
+            callback(
+                self.environment,
+                self.instance_name.as_ptr(),
+                Fmi2Status::Error as c_int,
+                c"logStatusError".as_ptr(),
+                c"%s".as_ptr(),
+                NESTED_CALL.as_ptr(),
+            );
+        }
+    }
+}
+
+/// What an instance's `fmi2Component` points to (a leaked box): [`Header`] first, then the
+/// re-entrancy guard, then the instance.
+#[repr(C)]
+struct InstanceBlock<M: Model> {
+    header: Header,
+    guard: CallGuard,
+    instance: Instance<M>,
+}
+
+/// One call's exclusive access to an instance, given by [`Instance::enter`]; the guard is
+/// released on drop.
+pub struct Entry<'a, M: Model> {
+    block: *mut InstanceBlock<M>,
+    guard: &'a CallGuard,
+}
+
+impl<M: Model> Entry<'_, M> {
+    /// The instance, for this call only.
+    pub fn instance(&mut self) -> &mut Instance<M> {
+        // SAFETY: `enter` checked the header and set `busy`, so this entry is the only path to
+        // the instance until it drops; the reference covers the instance field only, not the
+        // header or the guard that nested calls read.
+        unsafe { &mut *std::ptr::addr_of_mut!((*self.block).instance) }
+    }
+}
+
+impl<M: Model> Drop for Entry<'_, M> {
+    fn drop(&mut self) {
+        self.guard.busy.store(false, Ordering::Release);
     }
 }
 
 /// One instance created by `fmi2Instantiate`.
 pub struct Instance<M: Model> {
-    tag: u64,
     /// Fixed at instantiation; not part of the FMU state, which is refused by an instance of
     /// the other interface.
     pub interface: Interface,
@@ -255,7 +433,6 @@ impl<M: Model> Instance<M> {
     /// A new instance in the `Instantiated` state.
     pub fn new(logger: Logger, resources: Option<PathBuf>, interface: Interface) -> Self {
         Instance {
-            tag: INSTANCE_TAG,
             interface,
             core: Core::fresh(),
             logger,
@@ -263,13 +440,98 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    /// Whether this memory really is a live instance.
-    pub fn is_valid(&self) -> bool {
-        self.tag == INSTANCE_TAG
+    /// Leaks the instance, in its block, as the importer's `fmi2Component`.
+    pub fn into_component(self) -> Fmi2Component {
+        let (callback, environment) = self.logger.callback();
+        let block = Box::new(InstanceBlock {
+            header: Header::of::<M>(INSTANCE_TAG),
+            guard: CallGuard {
+                busy: AtomicBool::new(false),
+                callback,
+                environment,
+                instance_name: self.logger.instance_name().to_owned(),
+            },
+            instance: self,
+        });
+        Box::into_raw(block).cast()
     }
 
-    pub(crate) fn invalidate(&mut self) {
-        self.tag = 0;
+    /// Exclusive access to the instance behind `c` for one call: `None` if `c` is not a live
+    /// instance of this model, or if another call of it is in progress (that refusal is
+    /// logged).
+    ///
+    /// # Safety
+    /// `c` must be null or point to a block of an FMU on this layer (see [`Header::marks`]).
+    pub unsafe fn enter<'a>(c: Fmi2Component) -> Option<Entry<'a, M>> {
+        // SAFETY: caller contract.
+        if !unsafe { Header::marks::<M>(c, INSTANCE_TAG) } {
+            return None;
+        }
+        let block = c.cast::<InstanceBlock<M>>();
+        // SAFETY: the header says this is a live InstanceBlock<M>; the guard is only ever
+        // borrowed shared.
+        let guard = unsafe { &*std::ptr::addr_of!((*block).guard) };
+        if guard.busy.swap(true, Ordering::Acquire) {
+            guard.refuse_nested();
+            return None;
+        }
+        Some(Entry { block, guard })
+    }
+
+    /// `fmi2FreeInstance`: frees the instance behind `c` unless it is not a live instance of
+    /// this model or a call of it is in progress (then nothing happens; the latter is logged).
+    ///
+    /// # Safety
+    /// As for [`Instance::enter`]; `c` is invalid afterwards.
+    pub unsafe fn free(c: Fmi2Component) {
+        // SAFETY: caller contract.
+        let Some(entry) = (unsafe { Self::enter(c) }) else {
+            return;
+        };
+        let block = entry.block;
+        std::mem::forget(entry);
+        // SAFETY: this call holds the guard, so nothing else uses the block; it was leaked by
+        // `into_component` and is freed only here, after its tag is cleared.
+        unsafe {
+            (*block).header.tag = 0;
+            drop(Box::from_raw(block));
+        }
+    }
+
+    /// The instance behind `c` for a test that looks inside it between calls; `None` unless
+    /// `c` is a live instance of this model.
+    ///
+    /// # Safety
+    /// As for [`Instance::enter`]; no FMI call on this instance may run while the reference
+    /// lives.
+    pub unsafe fn from_component<'a>(c: Fmi2Component) -> Option<&'a mut Instance<M>> {
+        // SAFETY: caller contract.
+        if !unsafe { Header::marks::<M>(c, INSTANCE_TAG) } {
+            return None;
+        }
+        let block = c.cast::<InstanceBlock<M>>();
+        // SAFETY: a live InstanceBlock<M>; exclusive by the caller's contract.
+        Some(unsafe { &mut *std::ptr::addr_of_mut!((*block).instance) })
+    }
+
+    /// The snapshot behind an importer's `fmi2FMUstate` handle (`None` for null); refused and
+    /// logged if the handle is not a live snapshot of this model.
+    ///
+    /// # Safety
+    /// As for [`Snapshot::from_handle`].
+    pub unsafe fn snapshot<'a>(
+        &mut self,
+        call: Call,
+        p: Fmi2FmuState,
+    ) -> Result<Option<&'a mut Snapshot<M>>, Reject> {
+        // SAFETY: caller contract.
+        unsafe { Snapshot::from_handle(p) }.map_err(|()| {
+            self.logger.error(format_args!(
+                "{}: the FMU state was not made by this FMU ({}) or was freed",
+                call.name(),
+                M::info().model_identifier
+            ))
+        })
     }
 
     /// Refuses a call the state table does not allow here.
@@ -646,14 +908,13 @@ impl<M: Model> Instance<M> {
     }
 
     /// `fmi2GetDerivatives`: the model may discard a point it cannot evaluate.
-    pub fn get_derivatives(&mut self, out: &mut [f64]) -> Result<(), Reject> {
+    pub fn get_derivatives(&mut self, out: &mut [f64]) -> Result<(), EvalError> {
         let states = M::info().continuous_states;
         self.check_count(Call::GetDerivatives, "nx", out.len(), states.len())?;
         let core = &mut self.core;
         let t = core.clock.now;
         core.model
-            .derivatives(&mut core.vars, t, &mut self.logger)
-            .map_err(EvalError::into_reject)?;
+            .derivatives(&mut core.vars, t, &mut self.logger)?;
         for (s, o) in states.iter().zip(out) {
             *o = core.vars.real(s.derivative);
         }
@@ -661,14 +922,13 @@ impl<M: Model> Instance<M> {
     }
 
     /// `fmi2GetEventIndicators`.
-    pub fn get_event_indicators(&mut self, out: &mut [f64]) -> Result<(), Reject> {
+    pub fn get_event_indicators(&mut self, out: &mut [f64]) -> Result<(), EvalError> {
         let n = M::info().event_indicators;
         self.check_count(Call::GetEventIndicators, "ni", out.len(), n)?;
         let core = &mut self.core;
         let t = core.clock.now;
         core.model
             .event_indicators(&core.vars, t, out, &mut self.logger)
-            .map_err(EvalError::into_reject)
     }
 
     /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`.
@@ -708,53 +968,63 @@ impl<M: Model> Instance<M> {
     }
 
     /// `fmi2GetFMUstate`: a new snapshot, or the given one overwritten in place.
-    pub fn get_state(
-        &mut self,
-        reuse: Option<&mut Snapshot<M>>,
-    ) -> Result<Option<Box<Snapshot<M>>>, Reject> {
+    pub fn get_state(&mut self, reuse: Option<&mut Snapshot<M>>) -> Option<Box<Snapshot<M>>> {
         match reuse {
             Some(s) => {
-                if !s.is_valid() {
-                    return Err(self.logger.error(format_args!(
-                        "fmi2GetFMUstate: the state to overwrite was not made by this FMU or was freed"
-                    )));
-                }
                 s.core.clone_from(&self.core);
-                Ok(None)
+                None
             }
-            None => Ok(Some(Box::new(Snapshot {
-                tag: SNAPSHOT_TAG,
-                guid: M::info().guid,
-                core: self.core.clone(),
-            }))),
+            None => Some(Snapshot::boxed(self.core.clone())),
         }
     }
 
-    /// `fmi2SetFMUstate`: restores everything, including the state-machine state.
+    /// `fmi2SetFMUstate`: restores everything, including the state-machine state. A state
+    /// may be deserialized by an instance of either interface, but restored only into one of
+    /// the interface it was taken in.
     pub fn set_state(&mut self, s: &Snapshot<M>) -> Result<(), Reject> {
-        if !s.is_valid() {
-            return Err(self.logger.error(format_args!(
-                "fmi2SetFMUstate: the state was not made by this FMU or was freed"
-            )));
-        }
         if !self.interface.states().contains(&s.core.state) {
             return Err(self.logger.error(format_args!(
                 "fmi2SetFMUstate: the state is in {:?}, which an instance for {:?} cannot be in (it was taken from an instance of the other interface)",
                 s.core.state, self.interface
             )));
         }
+        self.check_restored_core(Call::SetFmuState, &s.core)?;
         self.core.clone_from(&s.core);
         Ok(())
+    }
+
+    /// The one check of a state about to be restored (`fmi2SetFMUstate`) or accepted from a
+    /// blob (`fmi2DeSerializeFMUstate`). A blob's checksum catches accidents, not a crafted
+    /// state: its variable table, clock and model are checked here.
+    fn check_restored_core(&mut self, call: Call, core: &Core<M>) -> Result<(), Reject> {
+        if !core.vars.fits(M::info()) {
+            return Err(self.logger.error(format_args!(
+                "{}: the state's variable table does not match this FMU",
+                call.name()
+            )));
+        }
+        if let Err(why) = core.clock.check(core.state) {
+            let c = core.clock;
+            return Err(self.logger.error(format_args!(
+                "{}: the state's clock (startTime {:?} s, stopTime {:?} s, time {:?} s, in {:?}) is not one this FMU can be in: {why}",
+                call.name(),
+                c.start,
+                c.stop,
+                c.now,
+                core.state
+            )));
+        }
+        core.model.check_restored().map_err(|why| {
+            self.logger.error(format_args!(
+                "{}: the state is not one this FMU can be in: {why}",
+                call.name()
+            ))
+        })
     }
 
     /// The serialized form of a snapshot: magic, format and model versions, GUID, payload
     /// length, payload, checksum.
     pub fn serialize_state(&mut self, s: &Snapshot<M>) -> Result<Vec<u8>, Reject> {
-        if !s.is_valid() {
-            return Err(self.logger.error(format_args!(
-                "fmi2SerializeFMUstate: the state was not made by this FMU or was freed"
-            )));
-        }
         let payload = match postcard::to_allocvec(&s.core) {
             Ok(p) => p,
             Err(e) => {
@@ -783,11 +1053,7 @@ impl<M: Model> Instance<M> {
             self.logger
                 .error(format_args!("fmi2DeSerializeFMUstate: {why}"))
         })?;
-        core.model.check_restored().map_err(|why| {
-            self.logger.error(format_args!(
-                "fmi2DeSerializeFMUstate: the state is not one this FMU can be in: {why}"
-            ))
-        })?;
+        self.check_restored_core(Call::DeSerializeFmuState, &core)?;
         Ok(core)
     }
 
@@ -796,22 +1062,13 @@ impl<M: Model> Instance<M> {
         &mut self,
         core: Core<M>,
         reuse: Option<&mut Snapshot<M>>,
-    ) -> Result<Option<Box<Snapshot<M>>>, Reject> {
+    ) -> Option<Box<Snapshot<M>>> {
         match reuse {
             Some(s) => {
-                if !s.is_valid() {
-                    return Err(self.logger.error(format_args!(
-                        "fmi2DeSerializeFMUstate: the state to overwrite was not made by this FMU or was freed"
-                    )));
-                }
                 s.core = core;
-                Ok(None)
+                None
             }
-            None => Ok(Some(Box::new(Snapshot {
-                tag: SNAPSHOT_TAG,
-                guid: M::info().guid,
-                core,
-            }))),
+            None => Some(Snapshot::boxed(core)),
         }
     }
 }
@@ -844,12 +1101,7 @@ fn decode_blob<M: Model>(blob: &[u8]) -> Result<Core<M>, &'static str> {
     if r.data.len() != 8 {
         return Err("the buffer has trailing bytes");
     }
-    let core: Core<M> =
-        postcard::from_bytes(payload).map_err(|_| "the payload cannot be decoded")?;
-    if !core.vars.fits(M::info()) {
-        return Err("the variable table does not match this FMU");
-    }
-    Ok(core)
+    postcard::from_bytes(payload).map_err(|_| "the payload cannot be decoded")
 }
 
 struct Reader<'a> {

@@ -23,7 +23,7 @@ pub use info::{
     VariableInfo,
 };
 pub use instance::{Clock, Core, EventUpdate, Instance, Model, Snapshot};
-pub use logger::{Category, Discard, EvalError, Logger, Reject};
+pub use logger::{Category, Discard, EvalError, Failure, Logger, Reject};
 pub use state::{Call, Interface, State};
 pub use types::Fmi2Status;
 pub use variables::Variables;

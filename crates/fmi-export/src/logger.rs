@@ -49,31 +49,37 @@ impl Category {
     }
 }
 
-/// Proof that a failure was logged: the only way to make one is [`Logger::reject`], so every
-/// non-OK status the layer returns has a logged reason.
+/// Proof that a call failed with fmi2Error or fmi2Fatal and a logged reason: the only ways to
+/// make one are [`Logger::error`] and [`Logger::fatal`]. It cannot carry fmi2Discard, so a model
+/// hook that returns it (such as [`crate::Model::do_step`]) cannot discard.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[must_use]
 pub struct Reject {
-    status: Fmi2Status,
+    fatal: bool,
 }
 
 impl Reject {
-    /// The status to return.
+    /// The status to return: fmi2Error or fmi2Fatal.
     pub fn status(self) -> Fmi2Status {
-        self.status
+        if self.fatal {
+            Fmi2Status::Fatal
+        } else {
+            Fmi2Status::Error
+        }
     }
 }
 
 /// Proof that a Model Exchange evaluation (`fmi2GetDerivatives`, `fmi2GetEventIndicators`) was
 /// discarded with a logged reason: the solver's trial point cannot be evaluated, and the importer
 /// should retry with a smaller step. Only [`Logger::discard`] makes one, and only the evaluation
-/// hooks of [`crate::Model`] can return one ([`EvalError`]): every other call can fail only with
-/// a [`Reject`] of status Error or Fatal.
+/// hooks of [`crate::Model`] can return one ([`EvalError`]): every other hook can fail only with
+/// a [`Reject`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[must_use]
 pub struct Discard(());
 
-/// Why a Model Exchange evaluation did not give values.
+/// Why a call that may discard did not give values: the Model Exchange evaluations, and the
+/// layer's status queries that FMI 2.0 answers with fmi2Discard.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[must_use]
 pub enum EvalError {
@@ -95,14 +101,24 @@ impl From<Discard> for EvalError {
     }
 }
 
-impl EvalError {
-    /// The layer's status token for this outcome.
-    pub(crate) fn into_reject(self) -> Reject {
+/// A logged failure the C edge turns into the status it returns: [`Reject`] for the calls that
+/// fail only with Error or Fatal, [`EvalError`] for the ones that may also discard.
+pub trait Failure: Copy {
+    /// The status to return.
+    fn status(self) -> Fmi2Status;
+}
+
+impl Failure for Reject {
+    fn status(self) -> Fmi2Status {
+        Reject::status(self)
+    }
+}
+
+impl Failure for EvalError {
+    fn status(self) -> Fmi2Status {
         match self {
-            EvalError::Discard(_) => Reject {
-                status: Fmi2Status::Discard,
-            },
-            EvalError::Reject(r) => r,
+            EvalError::Discard(_) => Fmi2Status::Discard,
+            EvalError::Reject(r) => r.status(),
         }
     }
 }
@@ -161,6 +177,12 @@ impl Logger {
     /// The instance name given to `fmi2Instantiate`.
     pub fn instance_name(&self) -> &CStr {
         &self.instance_name
+    }
+
+    /// The importer's callback and its componentEnvironment, for the re-entrancy guard's
+    /// message (which is sent while this logger is in use).
+    pub(crate) fn callback(&self) -> (Option<Fmi2CallbackLogger>, *mut c_void) {
+        (self.callback, self.environment)
     }
 
     /// `fmi2SetDebugLogging` with no category names: every category on or off.
@@ -249,23 +271,24 @@ impl Logger {
     /// Logs why a call fails and returns the token that lets it fail. Crate-private: a model
     /// fails with [`Logger::error`] or [`Logger::fatal`], and discards only through
     /// [`Logger::discard`].
-    pub(crate) fn reject(&mut self, status: Fmi2Status, args: fmt::Arguments<'_>) -> Reject {
-        let status = match status {
-            Fmi2Status::Ok | Fmi2Status::Pending => Fmi2Status::Error,
-            s => s,
+    pub(crate) fn reject(&mut self, fatal: bool, args: fmt::Arguments<'_>) -> Reject {
+        let (status, category) = if fatal {
+            (Fmi2Status::Fatal, Category::Fatal)
+        } else {
+            (Fmi2Status::Error, Category::Error)
         };
-        self.log(status, Category::of_status(status), args);
-        Reject { status }
+        self.log(status, category, args);
+        Reject { fatal }
     }
 
     /// Logs why a call fails with fmi2Error.
     pub fn error(&mut self, args: fmt::Arguments<'_>) -> Reject {
-        self.reject(Fmi2Status::Error, args)
+        self.reject(false, args)
     }
 
     /// Logs why a call fails with fmi2Fatal (the instance is unusable afterwards).
     pub fn fatal(&mut self, args: fmt::Arguments<'_>) -> Reject {
-        self.reject(Fmi2Status::Fatal, args)
+        self.reject(true, args)
     }
 
     /// Logs why a Model Exchange evaluation is discarded (`logStatusDiscard`).

@@ -226,8 +226,8 @@ impl<M: Model> Driver<M> {
     pub fn me_step(&self, inputs: &[u32], values: &[f64], h: f64) -> Fmi2Status {
         let t = {
             // SAFETY: live instance, read only, no FMI call while the reference is held.
-            let inst = unsafe { &*(self.c as *const crate::instance::Instance<M>) };
-            inst.core.clock.now
+            let inst = unsafe { crate::instance::Instance::<M>::from_component(self.c) };
+            inst.expect("a live instance").core.clock.now
         };
         let n = M::info().continuous_states.len();
         let mut x = vec![0.0; n];
@@ -586,7 +586,7 @@ pub mod toy {
             Toy { y: 0.0, steps: 0 }
         }
         fn calculate_outputs(
-            &mut self,
+            &self,
             vars: &mut Variables,
             _: f64,
             _: &mut Logger,
@@ -792,8 +792,8 @@ pub mod hardening {
             // SAFETY: `c` is the live `Box<Instance<M>>` leaked by `ffi::instantiate::<M>` and
             // freed only when the driver drops; no FMI call runs while `f` holds the reference
             // (the driver is not Sync and `f` is told not to call the FMU).
-            let inst = unsafe { &*(self.c as *const Instance<M>) };
-            f(&inst.core)
+            let inst = unsafe { Instance::<M>::from_component(self.c) };
+            f(&inst.expect("a live instance").core)
         }
 
         /// The instance's place in the state machine.
@@ -810,8 +810,9 @@ pub mod hardening {
         /// crane FMUs never fail fatally, so their fatal row of the table is reached this way.
         pub fn force_fatal(&self) {
             // SAFETY: as in `with_core`; this is the only reference for the call's duration.
-            let inst = unsafe { &mut *(self.c as *mut Instance<M>) };
-            inst.enter_failure(Fmi2Status::Fatal);
+            let inst = unsafe { Instance::<M>::from_component(self.c) };
+            inst.expect("a live instance")
+                .enter_failure(Fmi2Status::Fatal);
         }
 
         /// [`model_bytes`] of an FMU state taken now with fmi2GetFMUstate (of the core itself in

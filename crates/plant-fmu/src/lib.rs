@@ -232,7 +232,7 @@ impl Model for CranePlant {
     }
 
     fn calculate_outputs(
-        &mut self,
+        &self,
         vars: &mut Variables,
         t: f64,
         log: &mut Logger,
