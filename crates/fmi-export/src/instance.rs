@@ -1129,8 +1129,9 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// 64-bit FNV-1a: detects a cut or altered blob; not a security measure.
-fn fnv1a(data: &[u8]) -> u64 {
+/// 64-bit FNV-1a, the checksum that ends a serialized state: detects a cut or altered blob;
+/// not a security measure.
+pub fn fnv1a(data: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in data {
         h ^= u64::from(*b);

@@ -51,7 +51,21 @@ impl Category {
 
 /// Proof that a call failed with fmi2Error or fmi2Fatal and a logged reason: the only ways to
 /// make one are [`Logger::error`] and [`Logger::fatal`]. It cannot carry fmi2Discard, so a model
-/// hook that returns it (such as [`crate::Model::do_step`]) cannot discard.
+/// hook that returns it (such as [`crate::Model::do_step`]) cannot discard:
+///
+/// ```compile_fail,E0308
+/// fn do_step(log: &mut fmi_export::Logger) -> Result<(), fmi_export::Reject> {
+///     Err(log.discard(format_args!("a Co-Simulation step cannot be discarded")))
+/// }
+/// ```
+///
+/// while an evaluation hook, which returns an [`EvalError`], can:
+///
+/// ```
+/// fn derivatives(log: &mut fmi_export::Logger) -> Result<(), fmi_export::EvalError> {
+///     Err(log.discard(format_args!("a trial state can be discarded")).into())
+/// }
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[must_use]
 pub struct Reject {
