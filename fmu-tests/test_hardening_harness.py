@@ -2,8 +2,9 @@
 instantiate/free cycles, load -> free -> unload -> load again in one process, valgrind memcheck,
 closed-loop initialization edge cases, and very small and very large communication steps.
 
-The harness dlopens the .so files unzipped from the .fmu archives, resolves all 34 FMI
-functions and logs through a real variadic C callback that applies the FMU's printf format.
+The harness dlopens the .so files unzipped from the .fmu archives, checks that all 44 FMI
+functions are exported, resolves those it calls and logs through a real variadic C callback that
+applies the FMU's printf format.
 """
 
 from __future__ import annotations
@@ -92,6 +93,30 @@ def test_valgrind_memcheck_is_clean(harness, name):
     assert vg.definitely_lost == 0 and vg.indirectly_lost == 0, vg.summary
     assert vg.invalid_reads == 0 and vg.invalid_writes == 0, vg.summary
     assert r.values.get("failures") == "0"
+
+
+REENTRY_CASES = ("same_instance", "other_instance", "free_inside_callback", "model_exchange")
+
+
+def test_valgrind_misuse_is_refused_without_invalid_reads(harness):
+    """Importer mistakes under memcheck with 512-byte red zones: plant components and FMU states
+    passed to the controller (and back), an instance passed as a state, and logger callbacks
+    that call back into the same instance, free it, or call another instance. Every foreign
+    call is refused with fmi2Error, nothing is read outside its block, and the message handed
+    to a callback is still intact after the callback called back (the harness compares it)."""
+    r = harness("misuse", valgrind=True)
+    vg = r.valgrind
+    REPORT.setdefault("valgrind memcheck (C harness)", []).append(
+        f"misuse ({r.values.get('foreign_refused')}/{r.values.get('foreign_calls')} foreign "
+        "calls refused, re-entrant loggers): " + "; ".join(vg.summary))
+    assert r.returncode == 0, r.stderr
+    assert vg.errors == 0 and vg.invalid_reads == 0 and vg.invalid_writes == 0, vg.summary
+    assert vg.definitely_lost == 0 and vg.indirectly_lost == 0, vg.summary
+    assert r.values["failures"] == "0"
+    assert int(r.values["foreign_calls"]) > 0
+    assert r.values["foreign_refused"] == r.values["foreign_calls"]
+    for case in REENTRY_CASES:
+        assert r.values[f"reentry_{case}"] == "intact", case
 
 
 def test_valgrind_reports_a_leaked_fmu_state(harness):

@@ -1,8 +1,10 @@
 /*
- * A small FMI 2.0 Co-Simulation host for the two crane FMUs, in plain C: it dlopens the shared
- * libraries of the unzipped FMUs, resolves all 34 common and Co-Simulation functions (as FMPy
- * does), and logs through a real variadic callback that applies the printf format, as every
- * importer does. Used by fmu-tests/test_hardening_harness.py, directly and under valgrind.
+ * A small FMI 2.0 host for the two crane FMUs, in plain C: it dlopens the shared libraries of
+ * the unzipped FMUs, checks that all 44 functions are exported (the 34 common and
+ * Co-Simulation ones FMPy resolves, and the 10 Model Exchange ones), resolves those it calls,
+ * and logs through a real variadic callback that applies the printf format, as every importer
+ * does. Used by fmu-tests/test_hardening_harness.py and scripts/valgrind.sh, directly and
+ * under valgrind.
  *
  *   harness cycles <controller dir> <plant dir> N
  *       N instantiate/free cycles of each FMU (init, steps, FMU state round trip, terminate,
@@ -11,6 +13,13 @@
  *       closed loop (Gauss-Seidel, fmu-tests/cosim.py order), prints key=value metrics.
  *   harness reload <controller dir> <plant dir> [key=value ...]
  *       three rounds of dlopen, closed loop, free, dlclose: every round gives the same bits.
+ *   harness misuse <controller dir> <plant dir>
+ *       an importer's mistakes that must be refused without touching memory they do not own
+ *       (run under valgrind --redzone-size=512, so a read past a block's end is an error):
+ *       plant components and FMU states passed to the controller's functions and back, an
+ *       instance passed as an FMU state; and logger callbacks that call back into the same
+ *       instance (Co-Simulation and Model Exchange), free it, or call another instance, while
+ *       the message they were handed must stay intact.
  *   harness leak <controller dir> <plant dir>
  *       drops an FMU state without fmi2FreeFMUstate: valgrind must report it (a negative
  *       control of the memory check itself).
@@ -74,6 +83,18 @@ typedef fmi2Status (*StateSizeFn)(fmi2Component, fmi2FMUstate, size_t *);
 typedef fmi2Status (*SerializeFn)(fmi2Component, fmi2FMUstate, fmi2Byte *, size_t);
 typedef fmi2Status (*DeSerializeFn)(fmi2Component, const fmi2Byte *, size_t, fmi2FMUstate *);
 typedef fmi2Status (*RealStatusFn)(fmi2Component, int, fmi2Real *);
+typedef struct {
+    fmi2Boolean newDiscreteStatesNeeded;
+    fmi2Boolean terminateSimulation;
+    fmi2Boolean nominalsOfContinuousStatesChanged;
+    fmi2Boolean valuesOfContinuousStatesChanged;
+    fmi2Boolean nextEventTimeDefined;
+    fmi2Real nextEventTime;
+} fmi2EventInfo;
+typedef fmi2Status (*NewDiscreteStatesFn)(fmi2Component, fmi2EventInfo *);
+typedef fmi2Status (*SetTimeFn)(fmi2Component, fmi2Real);
+typedef fmi2Status (*SetStatesFn)(fmi2Component, const fmi2Real *, size_t);
+typedef fmi2Status (*RealArrayFn)(fmi2Component, fmi2Real *, size_t);
 
 /* The 34 names FMPy's FMU2Slave and fmusim resolve at load time. */
 static const char *const ALL_FUNCTIONS[34] = {
@@ -87,6 +108,13 @@ static const char *const ALL_FUNCTIONS[34] = {
     "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives", "fmi2DoStep",
     "fmi2CancelStep", "fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus",
     "fmi2GetBooleanStatus", "fmi2GetStringStatus"};
+
+/* The 10 Model Exchange functions (both FMUs declare <ModelExchange>). */
+static const char *const ME_FUNCTIONS[10] = {
+    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates",
+    "fmi2GetDerivatives", "fmi2GetEventIndicators", "fmi2GetContinuousStates",
+    "fmi2GetNominalsOfContinuousStates"};
 
 #define MAX_VARS 128
 
@@ -121,6 +149,12 @@ typedef struct {
     SerializeFn serialize;
     DeSerializeFn deserialize;
     RealStatusFn getRealStatus;
+    /* Model Exchange */
+    CompFn enterEventMode, enterContinuousTimeMode;
+    NewDiscreteStatesFn newDiscreteStates;
+    SetTimeFn setTime;
+    SetStatesFn setContinuousStates;
+    RealArrayFn getDerivatives, getContinuousStates;
 } Fmu;
 
 /* What the logger saw for one instance (its componentEnvironment). */
@@ -279,9 +313,10 @@ static void load(Fmu *f) {
         fprintf(stderr, "harness: dlopen %s: %s\n", f->so, dlerror());
         exit(2);
     }
-    for (int i = 0; i < 34; i++) {
-        if (dlsym(f->lib, ALL_FUNCTIONS[i]) == NULL) {
-            fprintf(stderr, "harness: %s lacks %s\n", f->so, ALL_FUNCTIONS[i]);
+    for (int i = 0; i < 44; i++) {
+        const char *name = i < 34 ? ALL_FUNCTIONS[i] : ME_FUNCTIONS[i - 34];
+        if (dlsym(f->lib, name) == NULL) {
+            fprintf(stderr, "harness: %s lacks %s\n", f->so, name);
             exit(2);
         }
     }
@@ -306,6 +341,13 @@ static void load(Fmu *f) {
     RESOLVE(serialize, SerializeFn, "fmi2SerializeFMUstate");
     RESOLVE(deserialize, DeSerializeFn, "fmi2DeSerializeFMUstate");
     RESOLVE(getRealStatus, RealStatusFn, "fmi2GetRealStatus");
+    RESOLVE(enterEventMode, CompFn, "fmi2EnterEventMode");
+    RESOLVE(enterContinuousTimeMode, CompFn, "fmi2EnterContinuousTimeMode");
+    RESOLVE(newDiscreteStates, NewDiscreteStatesFn, "fmi2NewDiscreteStates");
+    RESOLVE(setTime, SetTimeFn, "fmi2SetTime");
+    RESOLVE(setContinuousStates, SetStatesFn, "fmi2SetContinuousStates");
+    RESOLVE(getDerivatives, RealArrayFn, "fmi2GetDerivatives");
+    RESOLVE(getContinuousStates, RealArrayFn, "fmi2GetContinuousStates");
     if (strcmp(f->getVersion(), "2.0") != 0 || strcmp(f->getTypesPlatform(), "default") != 0) {
         die("fmi2GetVersion / fmi2GetTypesPlatform");
     }
@@ -326,9 +368,14 @@ static int unload(Fmu *f) {
     return 1;
 }
 
+static fmi2Component instantiate_with(Fmu *f, const char *name, fmi2Type type,
+                                      fmi2CallbackLogger log, void *env, int logging_on) {
+    fmi2CallbackFunctions cb = {log, calloc, free, NULL, env};
+    return f->instantiate(name, type, f->guid, f->uri, &cb, 0, logging_on);
+}
+
 static fmi2Component instantiate(Fmu *f, const char *name, LogEnv *env, int logging_on) {
-    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, env};
-    return f->instantiate(name, fmi2CoSimulation, f->guid, f->uri, &cb, 0, logging_on);
+    return instantiate_with(f, name, fmi2CoSimulation, logger, env, logging_on);
 }
 
 static int g_failures = 0;
@@ -700,9 +747,258 @@ static int run_reload(Fmu *ctrl, Fmu *plant, const Scenario *s) {
     return g_failures ? 1 : 0;
 }
 
+/* ---- misuse ---- */
+
+/* Sets up, initializes and steps one Co-Simulation instance as one_life does. */
+static int initialized(Fmu *f, fmi2Component c, int is_controller, const LogEnv *env) {
+    int ok = OK(f->setupExperiment(c, 0, 0.0, 0.0, 0, 0.0), "setup", env) &&
+             OK(f->enterInit(c), "enter init", env);
+    if (is_controller) {
+        fmi2ValueReference vr[2] = {vr_of(f, "theta"), vr_of(f, "p_d")};
+        fmi2Real v[2] = {0.05, 3.0};
+        ok = ok && OK(f->setReal(c, vr, 2, v), "set inputs", env);
+    } else {
+        fmi2ValueReference vr = vr_of(f, "theta0");
+        fmi2Real v = 0.05;
+        ok = ok && OK(f->setReal(c, &vr, 1, &v), "set theta0", env);
+    }
+    ok = ok && OK(f->exitInit(c), "exit init", env);
+    for (int k = 0; ok && k < 3; k++) {
+        ok = OK(f->doStep(c, k * 1e-3, 1e-3, 1), "step", env);
+    }
+    return ok;
+}
+
+static int g_foreign_calls = 0, g_foreign_refused = 0;
+
+/* A call with another FMU's (or the wrong kind of) handle: refused with fmi2Error. */
+static void refused(fmi2Status st, const char *what) {
+    g_foreign_calls++;
+    g_foreign_refused += st == fmi2Error;
+    check(st == fmi2Error, what, NULL);
+}
+
+/* (a) Plant handles passed to the controller and controller handles to the plant. */
+static void foreign_handles(Fmu *ctrl, Fmu *plant) {
+    LogEnv cenv = {0}, penv = {0};
+    cenv.tag = "controller";
+    penv.tag = "plant";
+    fmi2Component cc = instantiate(ctrl, "controller", &cenv, 0);
+    fmi2Component pc = instantiate(plant, "plant", &penv, 0);
+    if (!check(cc && pc && initialized(ctrl, cc, 1, &cenv) && initialized(plant, pc, 0, &penv),
+               "misuse: initialization", &cenv)) {
+        return;
+    }
+    fmi2FMUstate cs = NULL, ps = NULL, kept;
+    OK(ctrl->getState(cc, &cs), "controller state", &cenv);
+    OK(plant->getState(pc, &ps), "plant state", &penv);
+    kept = ps;
+    /* A plant FMU state to the controller's functions (cc ends in Error: each is logged). */
+    refused(ctrl->setState(cc, ps), "controller fmi2SetFMUstate(plant state)");
+    check(strstr(cenv.last, "was not made by this FMU") != NULL, "refusal logged", &cenv);
+    size_t n = 0;
+    char buf[64];
+    refused(ctrl->stateSize(cc, ps, &n), "controller fmi2SerializedFMUstateSize(plant state)");
+    refused(ctrl->serialize(cc, ps, buf, sizeof buf), "controller fmi2SerializeFMUstate(plant)");
+    refused(ctrl->getState(cc, &ps), "controller fmi2GetFMUstate into a plant state");
+    refused(ctrl->freeState(cc, &ps), "controller fmi2FreeFMUstate(plant state)");
+    check(ps == kept, "a refused free leaves the handle", NULL);
+    refused(ctrl->setState(cc, cc), "controller fmi2SetFMUstate(an instance)");
+    /* The plant's component to the controller's functions: refused before anything is read,
+       so the plant instance is untouched (and not freed). */
+    fmi2ValueReference vr = 0;
+    fmi2Real v = 0.0, dx[4];
+    refused(ctrl->doStep(pc, 3e-3, 1e-3, 1), "controller fmi2DoStep(plant)");
+    refused(ctrl->getReal(pc, &vr, 1, &v), "controller fmi2GetReal(plant)");
+    refused(ctrl->setReal(pc, &vr, 1, &v), "controller fmi2SetReal(plant)");
+    refused(ctrl->getState(pc, &cs), "controller fmi2GetFMUstate(plant)");
+    refused(ctrl->setState(pc, cs), "controller fmi2SetFMUstate(plant, controller state)");
+    refused(ctrl->reset(pc), "controller fmi2Reset(plant)");
+    refused(ctrl->terminate(pc), "controller fmi2Terminate(plant)");
+    refused(ctrl->setTime(pc, 0.0), "controller fmi2SetTime(plant)");
+    refused(ctrl->getDerivatives(pc, dx, 4), "controller fmi2GetDerivatives(plant)");
+    ctrl->freeInstance(pc); /* ignored */
+    /* ... and the other way round. */
+    refused(plant->doStep(cc, 3e-3, 1e-3, 1), "plant fmi2DoStep(controller)");
+    refused(plant->getContinuousStates(cc, dx, 4), "plant fmi2GetContinuousStates(controller)");
+    plant->freeInstance(cc); /* ignored */
+    OK(plant->doStep(pc, 3e-3, 1e-3, 1), "the plant steps on after the refusals", &penv);
+    refused(plant->setState(pc, cs), "plant fmi2SetFMUstate(controller state)");
+    /* Each FMU restores its own state and steps on. */
+    OK(ctrl->setState(cc, cs), "controller restores its own state", &cenv);
+    OK(ctrl->doStep(cc, 3e-3, 1e-3, 1), "controller steps after the restore", &cenv);
+    OK(plant->setState(pc, ps), "plant restores its own state", &penv);
+    OK(plant->doStep(pc, 3e-3, 1e-3, 1), "plant steps after the restore", &penv);
+    OK(ctrl->freeState(cc, &cs), "free controller state", &cenv);
+    OK(plant->freeState(pc, &ps), "free plant state", &penv);
+    ctrl->freeInstance(cc);
+    plant->freeInstance(pc);
+}
+
+/* (b) A logger that calls back into the FMU from inside its callback. */
+typedef struct {
+    Fmu *fmu;
+    fmi2Component c;      /* the instance whose logger this is */
+    fmi2Component other;  /* another instance, for calls that must still work */
+    int armed;            /* call back on the next message */
+    int depth;
+    fmi2Status (*nested)(Fmu *, fmi2Component self, fmi2Component other);
+    fmi2Status nested_status;
+    int outer_intact;     /* the message handed to the outer callback survived the nested call */
+    char outer[1100];     /* its copy, taken before the nested call */
+    char nested_text[1100];
+    char nested_category[64];
+} Reentry;
+
+static void reentrant_logger(fmi2ComponentEnvironment env, fmi2String instanceName,
+                             fmi2Status status, fmi2String category, fmi2String message, ...) {
+    Reentry *r = (Reentry *)env;
+    (void)instanceName;
+    (void)status;
+    va_list ap;
+    va_start(ap, message);
+    /* The FMU always passes "%s" and the text: keep the text's own pointer, to check that
+       what it points to does not change while the callback runs. */
+    const char *text = strcmp(message, "%s") == 0 ? va_arg(ap, const char *) : message;
+    va_end(ap);
+    if (r->depth > 0) {
+        snprintf(r->nested_text, sizeof r->nested_text, "%s", text);
+        snprintf(r->nested_category, sizeof r->nested_category, "%s", category);
+        return;
+    }
+    if (!r->armed) {
+        return;
+    }
+    r->armed = 0;
+    snprintf(r->outer, sizeof r->outer, "%s", text);
+    r->depth++;
+    r->nested_status = r->nested(r->fmu, r->c, r->other);
+    r->depth--;
+    r->outer_intact = strcmp(text, r->outer) == 0;
+}
+
+static fmi2Status nested_bad_step(Fmu *f, fmi2Component self, fmi2Component other) {
+    (void)other;
+    return f->doStep(self, 0.0, -2.0, 1); /* would log "... got -2.0" */
+}
+static fmi2Status nested_free(Fmu *f, fmi2Component self, fmi2Component other) {
+    (void)other;
+    f->freeInstance(self);
+    return fmi2OK;
+}
+static fmi2Status nested_other_instance(Fmu *f, fmi2Component self, fmi2Component other) {
+    (void)self;
+    return f->doStep(other, 0.0, -2.0, 1);
+}
+static fmi2Status nested_bad_time(Fmu *f, fmi2Component self, fmi2Component other) {
+    (void)other;
+    return f->setTime(self, NAN); /* would log "fmi2SetTime: time NaN is not finite" */
+}
+
+static const char *const NESTED_REFUSAL = "another call of this instance is still in progress";
+
+/* One re-entry: `outer` makes a logging call on r->c with the callback armed. */
+static void reentry_case(Reentry *r, const char *what, fmi2Status outer_status,
+                         fmi2Status (*outer)(Fmu *, fmi2Component),
+                         fmi2Status nested_status, int nested_refused) {
+    char label[2400];
+    r->armed = 1;
+    r->outer_intact = -1;
+    r->nested_text[0] = '\0';
+    fmi2Status st = outer(r->fmu, r->c);
+    snprintf(label, sizeof label, "%s: outer status %d", what, (int)st);
+    check(st == outer_status, label, NULL);
+    snprintf(label, sizeof label, "%s: the outer message stayed intact (%s)", what, r->outer);
+    check(r->outer_intact == 1, label, NULL);
+    snprintf(label, sizeof label, "%s: nested status %d", what, (int)r->nested_status);
+    check(r->nested_status == nested_status, label, NULL);
+    snprintf(label, sizeof label, "%s: nested refusal logged (%s)", what, r->nested_text);
+    check(!nested_refused || (strstr(r->nested_text, NESTED_REFUSAL) != NULL &&
+                              strcmp(r->nested_category, "logStatusError") == 0),
+          label, NULL);
+    printf("reentry_%s=%s\n", what, r->outer_intact == 1 ? "intact" : "overwritten");
+}
+
+static fmi2Status outer_bad_step(Fmu *f, fmi2Component c) {
+    return f->doStep(c, 0.0, -1.0, 1); /* logs "... got -1.0" */
+}
+static fmi2Status outer_derivatives(Fmu *f, fmi2Component c) {
+    fmi2Real dx[4];
+    return f->getDerivatives(c, dx, 4); /* discarded at theta >= 90 degrees, logged */
+}
+
+static void reentrant_loggers(Fmu *ctrl, Fmu *plant) {
+    LogEnv oenv = {0};
+    oenv.tag = "other";
+    Reentry r = {0};
+    r.fmu = ctrl;
+    r.c = instantiate_with(ctrl, "reentered", fmi2CoSimulation, reentrant_logger, &r, 0);
+    r.other = instantiate(ctrl, "other", &oenv, 0);
+    check(r.c && r.other && initialized(ctrl, r.c, 1, NULL) && initialized(ctrl, r.other, 1, NULL),
+          "reentry: initialization", NULL);
+    /* The same instance again, with a call that would log: refused, logged with a constant
+       message; the instance stays as the outer call leaves it (Error). */
+    r.nested = nested_bad_step;
+    reentry_case(&r, "same_instance", fmi2Error, outer_bad_step, fmi2Error, 1);
+    /* Another instance from inside the callback works as usual (and logs to its own). */
+    OK(ctrl->reset(r.c), "reset", NULL);
+    check(initialized(ctrl, r.c, 1, NULL), "initialized again", NULL);
+    r.nested = nested_other_instance;
+    reentry_case(&r, "other_instance", fmi2Error, outer_bad_step, fmi2Error, 0);
+    check(strstr(oenv.last, "got -2.0") != NULL, "the other instance logged its own refusal",
+          &oenv);
+    /* fmi2FreeInstance from inside the callback: ignored (and logged), the instance lives on. */
+    r.nested = nested_free;
+    reentry_case(&r, "free_inside_callback", fmi2Error, outer_bad_step, fmi2OK, 1);
+    fmi2ValueReference vr = vr_of(ctrl, "F");
+    fmi2Real F = NAN;
+    OK(ctrl->getReal(r.c, &vr, 1, &F), "the instance is still alive after the nested free",
+       NULL);
+    ctrl->freeInstance(r.c);
+    ctrl->freeInstance(r.other);
+
+    /* Model Exchange: a discarded fmi2GetDerivatives whose callback sets a bad time. */
+    Reentry m = {0};
+    m.fmu = plant;
+    m.c = instantiate_with(plant, "reentered-me", fmi2ModelExchange, reentrant_logger, &m, 0);
+    fmi2EventInfo info;
+    fmi2Real x[4], dx[4];
+    int ok = check(m.c != NULL, "ME instantiate", NULL) &&
+             OK(plant->setupExperiment(m.c, 0, 0.0, 0.0, 0, 0.0), "ME setup", NULL) &&
+             OK(plant->enterInit(m.c), "ME enter init", NULL) &&
+             OK(plant->exitInit(m.c), "ME exit init", NULL) &&
+             OK(plant->newDiscreteStates(m.c, &info), "ME new discrete states", NULL) &&
+             OK(plant->enterContinuousTimeMode(m.c), "ME continuous-time mode", NULL) &&
+             OK(plant->getContinuousStates(m.c, x, 4), "ME states", NULL);
+    if (ok) {
+        double theta = x[2];
+        x[2] = 2.0; /* rad: beyond 90 degrees, a trial state the model discards */
+        OK(plant->setContinuousStates(m.c, x, 4), "ME trial state", NULL);
+        m.nested = nested_bad_time;
+        reentry_case(&m, "model_exchange", fmi2Discard, outer_derivatives, fmi2Error, 1);
+        x[2] = theta; /* the discard changed nothing: the retry at a good state works */
+        OK(plant->setContinuousStates(m.c, x, 4), "ME retry state", NULL);
+        OK(plant->getDerivatives(m.c, dx, 4), "ME derivatives after the discard", NULL);
+    }
+    plant->freeInstance(m.c);
+}
+
+static int run_misuse(Fmu *ctrl, Fmu *plant) {
+    load(ctrl);
+    load(plant);
+    foreign_handles(ctrl, plant);
+    reentrant_loggers(ctrl, plant);
+    unload(ctrl);
+    unload(plant);
+    printf("foreign_calls=%d\nforeign_refused=%d\nfailures=%d\n", g_foreign_calls,
+           g_foreign_refused, g_failures);
+    return g_failures ? 1 : 0;
+}
+
 int main(int argc, char **argv) {
     if (argc < 4) {
-        fprintf(stderr, "usage: %s cycles|loop|reload <controller dir> <plant dir> [args]\n",
+        fprintf(stderr,
+                "usage: %s cycles|loop|reload|misuse|leak <controller dir> <plant dir> [args]\n",
                 argv[0]);
         return 2;
     }
@@ -720,6 +1016,9 @@ int main(int argc, char **argv) {
         unload(&ctrl);
         printf("leaked=%d\n", ok);
         return ok ? 0 : 1;
+    }
+    if (strcmp(argv[1], "misuse") == 0) {
+        return run_misuse(&ctrl, &plant);
     }
     if (strcmp(argv[1], "cycles") == 0) {
         return run_cycles(&ctrl, &plant, argc > 4 ? strtol(argv[4], NULL, 10) : 1000);

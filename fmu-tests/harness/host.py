@@ -5,7 +5,8 @@ Used by fmu-tests/test_hardening_harness.py and, as a command, by scripts/valgri
     python fmu-tests/harness/host.py valgrind [--fmu-dir DIR] [--cycles N] [--steps N]
 
 builds the harness with gcc into a temporary folder, unzips both FMUs there, runs the
-instantiate/free cycles, a closed loop and the dlopen/dlclose/dlopen rounds under valgrind
+instantiate/free cycles, a closed loop, the dlopen/dlclose/dlopen rounds and the importer
+mistakes (foreign handles, re-entrant logger callbacks; with 512-byte red zones) under valgrind
 memcheck, prints each valgrind summary and exits 1 if anything leaked or was invalid.
 """
 
@@ -39,6 +40,10 @@ VALGRIND_ARGS = [
     f"--error-exitcode={VALGRIND_ERROR_EXIT}",
     "--track-origins=no",
 ]
+# For the misuse run: a read up to 512 bytes past a block's end lands in a red zone and is an
+# invalid read (the default red zone is 16 bytes, and a foreign FMU's block can be read far
+# beyond it).
+MISUSE_VALGRIND_ARGS = ["--redzone-size=512"]
 
 
 class HarnessError(RuntimeError):
@@ -123,13 +128,15 @@ def parse_valgrind(log: str) -> Valgrind:
 
 def run(exe: Path, mode: str, controller: Path, plant: Path, *args: str,
         valgrind: bool = False, timeout: float = 600.0) -> Run:
-    """Runs the harness; with valgrind=True under memcheck (log parsed into .valgrind)."""
+    """Runs the harness; with valgrind=True under memcheck (log parsed into .valgrind). The
+    misuse mode runs with MISUSE_VALGRIND_ARGS too."""
     cmd = [str(exe), mode, str(controller), str(plant), *[str(a) for a in args]]
     log_path = None
     if valgrind:
         fd, log_path = tempfile.mkstemp(prefix="valgrind-", suffix=".log")
         os.close(fd)
-        cmd = [tool("valgrind"), *VALGRIND_ARGS, f"--log-file={log_path}", *cmd]
+        extra = MISUSE_VALGRIND_ARGS if mode == "misuse" else []
+        cmd = [tool("valgrind"), *VALGRIND_ARGS, *extra, f"--log-file={log_path}", *cmd]
     try:
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
         values = {}
@@ -148,8 +155,8 @@ def run(exe: Path, mode: str, controller: Path, plant: Path, *args: str,
 
 def valgrind_suite(exe: Path, controller: Path, plant: Path, cycles: int = 10_000,
                    steps: int = 20_000) -> dict[str, Run]:
-    """The three memcheck runs: instantiate/free cycles, a closed loop of `steps` steps at
-    h = 1 ms, and three dlopen/closed loop/dlclose rounds."""
+    """The four memcheck runs: instantiate/free cycles, a closed loop of `steps` steps at
+    h = 1 ms, three dlopen/closed loop/dlclose rounds, and the importer mistakes."""
     h = 1e-3
     return {
         f"{cycles} instantiate/free cycles of each FMU": run(
@@ -158,6 +165,8 @@ def valgrind_suite(exe: Path, controller: Path, plant: Path, cycles: int = 10_00
             exe, "loop", controller, plant, f"h={h}", f"t_end={steps * h}", valgrind=True),
         "dlopen, closed loop, dlclose (3 rounds of 2000 steps)": run(
             exe, "reload", controller, plant, f"h={h}", "t_end=2", valgrind=True),
+        "foreign handles and re-entrant loggers (--redzone-size=512)": run(
+            exe, "misuse", controller, plant, valgrind=True),
     }
 
 
@@ -181,6 +190,8 @@ def main(argv: list[str]) -> int:
             print(f"== {name}: {'clean' if ok else 'PROBLEM'} (exit status {r.returncode})")
             for line in vg.summary if vg else []:
                 print(f"   {line}")
+            for key in sorted(k for k in r.values if k.startswith(("foreign_", "reentry_"))):
+                print(f"   {key} = {r.values[key]}")
             if not ok:
                 print(r.stderr)
         return 1 if bad else 0
