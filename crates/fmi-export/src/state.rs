@@ -7,8 +7,9 @@
 //! then looks the (state, function) pair up in [`Call::allowed_in`].
 //!
 //! `stepFailed`, `stepCanceled` and `stepInProgress` are absent on purpose: the export layer
-//! never returns `fmi2Discard` from `fmi2DoStep` and never steps asynchronously, so those states
-//! cannot be entered. Calls the standard allows only there (`fmi2CancelStep`) are refused.
+//! never returns `fmi2Discard` from `fmi2DoStep` (a model's `do_step` fails with a
+//! [`crate::Reject`], which is Error or Fatal by type) and never steps asynchronously, so those
+//! states cannot be entered. Calls the standard allows only there (`fmi2CancelStep`) are refused.
 
 use serde::{Deserialize, Serialize};
 
