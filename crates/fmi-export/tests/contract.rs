@@ -5,6 +5,8 @@
 //! - restored states are checked in one place, the clock included (crafted blobs);
 //! - a handle of another model (instance or FMU state) is refused by its header.
 
+use std::sync::LazyLock;
+
 use fmi_export::instance::fnv1a;
 use fmi_export::testing::Driver;
 use fmi_export::testing::toy::{self, FORCED, U};
@@ -27,32 +29,34 @@ struct Decay;
 const X: RealRef = RealRef(0);
 const DER_X: RealRef = RealRef(1);
 
-const fn real(
-    name: &'static str,
-    causality: Causality,
-    initial: Initial,
-    start: Option<f64>,
-) -> VariableInfo<f64> {
-    VariableInfo {
-        name,
-        causality,
+/// x, then der(x) (value references 0 and 1).
+fn decay_reals() -> [VariableInfo<f64>; 2] {
+    let der_x = VariableInfo {
+        name: "der(x)",
+        causality: Causality::Local,
         variability: Variability::Continuous,
-        initial: Some(initial),
-        start,
+        initial: Some(Initial::Calculated),
+        start: None,
         min: None,
         max: None,
-    }
+    };
+    let x = VariableInfo {
+        name: "x",
+        causality: Causality::Output,
+        initial: Some(Initial::Exact),
+        start: Some(1.0),
+        ..der_x
+    };
+    [x, der_x]
 }
 
-static DECAY_INFO: ModelInfo = ModelInfo {
+/// The toy's standard log categories; one state, no events.
+static DECAY_INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo {
     model_identifier: "Decay",
     guid: "{decay}",
     model_exchange: true,
     co_simulation: false,
-    reals: &[
-        real("x", Causality::Output, Initial::Exact, Some(1.0)),
-        real("der(x)", Causality::Local, Initial::Calculated, None),
-    ],
+    reals: Box::leak(Box::new(decay_reals())),
     integers: &[],
     booleans: &[],
     continuous_states: &[ContinuousState {
@@ -61,15 +65,11 @@ static DECAY_INFO: ModelInfo = ModelInfo {
         nominal: 1.0,
     }],
     event_indicators: 0,
-    log_categories: &[
-        "logEvents",
-        "logStatusWarning",
-        "logStatusDiscard",
-        "logStatusError",
-        "logStatusFatal",
-        "logAll",
-    ],
-};
+    log_categories: Toy::info().log_categories,
+});
+
+/// What the evaluation hooks return.
+type Evaluated = Result<(), EvalError>;
 
 impl Model for Decay {
     fn info() -> &'static ModelInfo {
@@ -98,12 +98,7 @@ impl Model for Decay {
     ) -> Result<(), Reject> {
         Err(log.error(format_args!("Decay is Model Exchange only")))
     }
-    fn derivatives(
-        &mut self,
-        vars: &mut Variables,
-        t: f64,
-        log: &mut Logger,
-    ) -> Result<(), EvalError> {
+    fn derivatives(&mut self, vars: &mut Variables, t: f64, log: &mut Logger) -> Evaluated {
         let x = vars.real(X);
         if x.abs() > 1e6 {
             return Err(log.error(format_args!("x = {x} is out of range")).into());
