@@ -936,33 +936,28 @@ impl<M: Model> Instance<M> {
         self.core.clock.now
     }
 
+    /// `fmi2SetDebugLogging`: every name is checked before any category changes, so a refused
+    /// call changes nothing.
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&CStr]) -> Result<(), Reject> {
         if categories.is_empty() {
             self.logger.set_all(on);
             return Ok(());
         }
-        let mut indices = [0usize; 32];
-        if categories.len() > indices.len() {
+        let logger = &self.logger;
+        if let Some(name) = categories
+            .iter()
+            .find(|n| logger.category_index(n).is_none())
+        {
             return Err(self.logger.error(format_args!(
-                "fmi2SetDebugLogging: {} categories given, this FMU declares {}",
-                categories.len(),
-                M::info().log_categories.len()
+                "fmi2SetDebugLogging: unknown log category {:?}; declared: {}",
+                name.to_string_lossy(),
+                M::info().log_categories.join(", ")
             )));
         }
-        for (slot, name) in indices.iter_mut().zip(categories) {
-            match self.logger.category_index(name) {
-                Some(i) => *slot = i,
-                None => {
-                    return Err(self.logger.error(format_args!(
-                        "fmi2SetDebugLogging: unknown log category {:?}; declared: {}",
-                        name.to_string_lossy(),
-                        M::info().log_categories.join(", ")
-                    )));
-                }
+        for name in categories {
+            if let Some(i) = self.logger.category_index(name) {
+                self.logger.set_enabled(i, on);
             }
-        }
-        for i in &indices[..categories.len()] {
-            self.logger.set_enabled(*i, on);
         }
         Ok(())
     }
