@@ -307,9 +307,12 @@ impl<M: Model> Snapshot<M> {
     /// `p` must be null or point to a block of an FMU on this layer (see [`Header::marks`]); if
     /// it is a snapshot of `M`, nothing else may reference it for `'a`.
     pub(crate) unsafe fn from_handle<'a>(p: Fmi2FmuState) -> Result<Option<&'a mut Self>, ()> {
+        // SAFETY: a non-null `p` is a block of this layer (caller contract), so its 16 header
+        // bytes are readable.
+        let ours = !p.is_null() && unsafe { Header::marks::<M>(p, SNAPSHOT_TAG) };
         if p.is_null() {
             Ok(None)
-        } else if unsafe { Header::marks::<M>(p, SNAPSHOT_TAG) } {
+        } else if ours {
             // SAFETY: the header says this is a live Snapshot<M> made by `boxed`; exclusive by
             // the caller's contract.
             Ok(Some(unsafe { &mut *p.cast::<Self>() }))
