@@ -2,8 +2,9 @@
 instantiate/free cycles, load -> free -> unload -> load again in one process, valgrind memcheck,
 closed-loop initialization edge cases, and very small and very large communication steps.
 
-The harness dlopens the .so files unzipped from the .fmu archives, resolves all 34 FMI
-functions and logs through a real variadic C callback that applies the FMU's printf format.
+The harness dlopens the .so files unzipped from the .fmu archives, checks that all 44 FMI
+functions are exported, resolves those it calls and logs through a real variadic C callback that
+applies the FMU's printf format.
 """
 
 from __future__ import annotations
@@ -94,6 +95,30 @@ def test_valgrind_memcheck_is_clean(harness, name):
     assert r.values.get("failures") == "0"
 
 
+REENTRY_CASES = ("same_instance", "other_instance", "free_inside_callback", "model_exchange")
+
+
+def test_valgrind_misuse_is_refused_without_invalid_reads(harness):
+    """Importer mistakes under memcheck with 512-byte red zones: plant components and FMU states
+    passed to the controller (and back), an instance passed as a state, and logger callbacks
+    that call back into the same instance, free it, or call another instance. Every foreign
+    call is refused with fmi2Error, nothing is read outside its block, and the message handed
+    to a callback is still intact after the callback called back (the harness compares it)."""
+    r = harness("misuse", valgrind=True)
+    vg = r.valgrind
+    REPORT.setdefault("valgrind memcheck (C harness)", []).append(
+        f"misuse ({r.values.get('foreign_refused')}/{r.values.get('foreign_calls')} foreign "
+        "calls refused, re-entrant loggers): " + "; ".join(vg.summary))
+    assert r.returncode == 0, r.stderr
+    assert vg.errors == 0 and vg.invalid_reads == 0 and vg.invalid_writes == 0, vg.summary
+    assert vg.definitely_lost == 0 and vg.indirectly_lost == 0, vg.summary
+    assert r.values["failures"] == "0"
+    assert int(r.values["foreign_calls"]) > 0
+    assert r.values["foreign_refused"] == r.values["foreign_calls"]
+    for case in REENTRY_CASES:
+        assert r.values[f"reentry_{case}"] == "intact", case
+
+
 def test_valgrind_reports_a_leaked_fmu_state(harness):
     """Negative control: the check above can fail."""
     r = harness("leak", valgrind=True)
@@ -144,8 +169,9 @@ def test_initialization_edge_cases_converge(harness, case, rule):
 # ---------------------------------------------------------------------------
 
 def test_tiny_steps_give_the_1ms_metrics(harness):
-    """h = 1e-5 s (2 million steps) against h = 1e-3 s, G1, published rule: within 1 %.
-    phi_err_max is not compared: the observer's sign-driven estimate chatters by h (rho_d + k_d)
+    """h = 1e-5 s (2 million steps) against h = 1e-3 s, G1, published rule: within 0.2 %
+    (measured: e_max 0.13 %, theta_res 0.07 %, theta_max 0.05 %, F_max 0.04 %, tr 0.01 %; the
+    README quotes 0.13 %). phi_err_max is not compared: the observer's sign-driven estimate chatters by h (rho_d + k_d)
     per step, so its error scales with h (recorded)."""
     fine = loop(harness, "h=1e-5")
     ref = loop(harness, "h=1e-3")
@@ -154,9 +180,11 @@ def test_tiny_steps_give_the_1ms_metrics(harness):
     for r in (fine, ref):
         assert r.values["status"] == "ok" and r.values["finite"] == "1"
     assert fine.values["steps"] == "2000000"
-    for key in ("tr", "theta_max", "theta_res", "e_max", "F_max"):
-        a, b = fine.real(key), ref.real(key)
-        assert abs(a - b) <= 0.01 * abs(b), f"{key}: h=1e-5 {a}, h=1e-3 {b}"
+    rel = {key: abs(fine.real(key) - ref.real(key)) / abs(ref.real(key))
+           for key in ("tr", "theta_max", "theta_res", "e_max", "F_max")}
+    lines.append("relative difference: " + "  ".join(f"{k} {v:.3%}" for k, v in rel.items()))
+    for key, v in rel.items():
+        assert v <= 0.002, f"{key}: h=1e-5 {fine.real(key)}, h=1e-3 {ref.real(key)}"
     assert fine.real("phi_err_max") < ref.real("phi_err_max")
 
 
