@@ -1254,44 +1254,27 @@ mod tests {
             .unwrap();
         let snapshot = state;
         let limit = c.params().theta_limit;
+        let with = |set: fn(&mut Measurement)| {
+            let mut m = good;
+            set(&mut m);
+            m
+        };
+        let non_finite = |name| InputError::NonFinite { name };
+        let at_limit = Measurement {
+            theta: limit,
+            ..good
+        };
         let cases = [
+            (with(|m| m.x = f64::NAN), 1e-3, non_finite("x")),
+            (with(|m| m.x_dot = f64::INFINITY), 1e-3, non_finite("x_dot")),
             (
-                Measurement {
-                    x: f64::NAN,
-                    ..good
-                },
+                with(|m| m.theta_dot = f64::NAN),
                 1e-3,
-                InputError::NonFinite { name: "x" },
+                non_finite("theta_dot"),
             ),
+            (with(|m| m.p_d = f64::NAN), 1e-3, non_finite("p_d")),
             (
-                Measurement {
-                    x_dot: f64::INFINITY,
-                    ..good
-                },
-                1e-3,
-                InputError::NonFinite { name: "x_dot" },
-            ),
-            (
-                Measurement {
-                    theta_dot: f64::NAN,
-                    ..good
-                },
-                1e-3,
-                InputError::NonFinite { name: "theta_dot" },
-            ),
-            (
-                Measurement {
-                    p_d: f64::NAN,
-                    ..good
-                },
-                1e-3,
-                InputError::NonFinite { name: "p_d" },
-            ),
-            (
-                Measurement {
-                    theta: limit,
-                    ..good
-                },
+                at_limit,
                 1e-3,
                 InputError::ThetaLimit {
                     theta: limit,
@@ -1299,10 +1282,7 @@ mod tests {
                 },
             ),
             (
-                Measurement {
-                    theta: -1.5,
-                    ..good
-                },
+                with(|m| m.theta = -1.5),
                 1e-3,
                 InputError::ThetaLimit { theta: -1.5, limit },
             ),
