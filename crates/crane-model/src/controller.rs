@@ -162,17 +162,14 @@ fn routh_violation(
     k3: f64,
     k4: f64,
 ) -> Option<(&'static str, &'static str, f64)> {
-    let positive = [
+    let gains = [
         ("k1", "k1 > 0", k1),
         ("k2", "k2 > 0", k2),
         ("k3", "k3 > 0", k3),
         ("k4", "k4 > 0", k4),
     ];
-    for (name, rule, k) in positive {
-        let positive = k > 0.0; // false for NaN too
-        if !positive {
-            return Some((name, rule, k));
-        }
+    if let Some(violation) = first_non_positive(&gains) {
+        return Some(violation);
     }
     let second_row_positive = k4 * k3 > k2;
     if !second_row_positive {
@@ -185,6 +182,16 @@ fn routh_violation(
         return Some(("k1", RULE_K4_K3_K2_K1, k1));
     }
     None
+}
+
+/// The first of `values`, as (parameter, rule, value), that is not > 0 (NaN is not).
+fn first_non_positive(
+    values: &[(&'static str, &'static str, f64)],
+) -> Option<(&'static str, &'static str, f64)> {
+    values.iter().copied().find(|&(_, _, v)| {
+        let positive = v > 0.0;
+        !positive
+    })
 }
 
 /// Routh test for `s⁴ + k4 s³ + k3 s² + k2 s + k1` being Hurwitz; `Err` names the first
@@ -266,8 +273,22 @@ impl ControllerParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         require_all_finite(&self.named_values())?;
         self.crane().validate()?;
-        if let Some((parameter, rule, value)) = routh_violation(self.k1, self.k2, self.k3, self.k4)
-        {
+        let gains = [
+            ("kappa", "kappa > 0", self.kappa),
+            ("rho_d", "rho_d > 0", self.rho_d),
+            ("k_d", "k_d > 0", self.k_d),
+            ("c1d", "c1d > 0", self.c1d),
+            ("c2d", "c2d > 0", self.c2d),
+            ("edc_kp", "edc_kp > 0", self.edc_kp),
+            ("edc_kd", "edc_kd > 0", self.edc_kd),
+            ("edc_kE", "edc_kE > 0", self.edc_ke),
+            ("edc_lambda", "edc_lambda > 0", self.edc_lambda),
+            ("pscdc_kp", "pscdc_kp > 0", self.pscdc_kp),
+            ("pscdc_kd", "pscdc_kd > 0", self.pscdc_kd),
+        ];
+        let violation = routh_violation(self.k1, self.k2, self.k3, self.k4)
+            .or_else(|| first_non_positive(&gains));
+        if let Some((parameter, rule, value)) = violation {
             return Err(ParamError {
                 parameter,
                 rule,
@@ -280,11 +301,6 @@ impl ControllerParams {
             "0 < alpha < 1",
             self.alpha,
         )?;
-        require(self.kappa > 0.0, "kappa", "kappa > 0", self.kappa)?;
-        require(self.rho_d > 0.0, "rho_d", "rho_d > 0", self.rho_d)?;
-        require(self.k_d > 0.0, "k_d", "k_d > 0", self.k_d)?;
-        require(self.c1d > 0.0, "c1d", "c1d > 0", self.c1d)?;
-        require(self.c2d > 0.0, "c2d", "c2d > 0", self.c2d)?;
         require(self.a1d >= 1.0, "a1d", "a1d >= 1", self.a1d)?;
         require(
             self.a2d > 0.0 && self.a2d < 1.0,
@@ -309,27 +325,6 @@ impl ControllerParams {
             "soft_start_time",
             "soft_start_time = 0 (off) or >= 1e-6 s",
             self.soft_start_time,
-        )?;
-        require(self.edc_kp > 0.0, "edc_kp", "edc_kp > 0", self.edc_kp)?;
-        require(self.edc_kd > 0.0, "edc_kd", "edc_kd > 0", self.edc_kd)?;
-        require(self.edc_ke > 0.0, "edc_kE", "edc_kE > 0", self.edc_ke)?;
-        require(
-            self.edc_lambda > 0.0,
-            "edc_lambda",
-            "edc_lambda > 0",
-            self.edc_lambda,
-        )?;
-        require(
-            self.pscdc_kp > 0.0,
-            "pscdc_kp",
-            "pscdc_kp > 0",
-            self.pscdc_kp,
-        )?;
-        require(
-            self.pscdc_kd > 0.0,
-            "pscdc_kd",
-            "pscdc_kd > 0",
-            self.pscdc_kd,
         )
     }
 }
