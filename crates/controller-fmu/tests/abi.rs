@@ -6,8 +6,8 @@ use crane_model::controller::{
     Controller, ControllerParams, ControllerState, Discretization, ExponentRule, Measurement,
 };
 use fmi_export::State;
-use fmi_export::testing::Driver;
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::Driver;
 
 type Ctrl = Driver<CraneController>;
 

@@ -1,7 +1,7 @@
 //! No heap allocation in the controller's hot path: after initialization, 10 000 rounds of
 //! fmi2SetReal (inputs) + fmi2DoStep + fmi2GetReal (outputs) allocate nothing.
 //!
-//! A counting global allocator (`fmi_export::testing::alloc`) counts, on the test's own thread and
+//! A counting global allocator (`fmi_export_testkit::alloc`) counts, on the test's own thread and
 //! only while an FMI call of the loop runs, every alloc/realloc. The inputs come from the G1 closed
 //! loop: the plant is integrated in the test (crane-model, outside the counted calls) with the
 //! FMU's force.
@@ -11,9 +11,9 @@ use crane_controller_fmu::md::vr;
 use crane_model::disturbance::Profile;
 use crane_model::integrator::{Dopri5, advance_plant};
 use crane_model::plant::PlantParams;
-use fmi_export::testing::Driver;
-use fmi_export::testing::alloc::{Counting, allocations, counted};
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::Driver;
+use fmi_export_testkit::alloc::{Counting, allocations, counted};
 
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;

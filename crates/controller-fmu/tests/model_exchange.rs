@@ -6,10 +6,10 @@
 
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
-use fmi_export::testing::Driver;
-use fmi_export::testing::hardening::model_bytes;
 use fmi_export::types::*;
 use fmi_export::{Call, State};
+use fmi_export_testkit::Driver;
+use fmi_export_testkit::hardening::model_bytes;
 
 type Ctrl = Driver<CraneController>;
 

@@ -10,11 +10,9 @@ use crane_controller_fmu::md::vr;
 use crane_model::disturbance::Profile;
 use crane_model::integrator::{Dopri5, advance_plant};
 use crane_model::plant::PlantParams;
-use fmi_export::testing::Driver;
-use fmi_export::testing::threads::{
-    assert_parallel_runs_equal_serial, assert_same_on_many_threads,
-};
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::Driver;
+use fmi_export_testkit::threads::{assert_parallel_runs_equal_serial, assert_same_on_many_threads};
 
 type Ctrl = Driver<CraneController>;
 

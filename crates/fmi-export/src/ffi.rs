@@ -38,6 +38,7 @@ pub unsafe fn guarded<M: Model>(
     }
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         inst.check_state(call)?;
+        refuse_unsupported(inst, call)?;
         f(inst)
     }));
     match outcome {
@@ -59,6 +60,18 @@ pub unsafe fn guarded<M: Model>(
             inst.enter_failure(Fmi2Status::Error);
             Fmi2Status::Error
         }
+    }
+}
+
+/// Refuses a call that the model description's capability flags say this FMU does not support
+/// ([`ModelInfo::unsupported`](crate::ModelInfo::unsupported)), naming the flag and its value.
+fn refuse_unsupported<M: Model>(inst: &mut Instance<M>, call: Call) -> Result<(), Reject> {
+    match M::info().unsupported(inst.interface, call) {
+        None => Ok(()),
+        Some(flag) => Err(inst.logger.error(format_args!(
+            "{}: not supported ({flag} in the model description)",
+            call.name()
+        ))),
     }
 }
 
@@ -134,12 +147,12 @@ pub unsafe fn instantiate<M: Model>(
         }
         let info = M::info();
         let interface = match fmu_type {
-            FMI2_MODEL_EXCHANGE if info.model_exchange => Interface::ModelExchange,
-            FMI2_CO_SIMULATION if info.co_simulation => Interface::CoSimulation,
+            FMI2_MODEL_EXCHANGE if info.model_exchange.is_some() => Interface::ModelExchange,
+            FMI2_CO_SIMULATION if info.co_simulation.is_some() => Interface::CoSimulation,
             _ => {
                 let _ = logger.error(format_args!(
                     "fmi2Instantiate ({id}): fmuType {fmu_type} requested, but this FMU supports {}",
-                    match (info.model_exchange, info.co_simulation) {
+                    match (info.model_exchange.is_some(), info.co_simulation.is_some()) {
                         (true, true) => "Model Exchange (0) and Co-Simulation (1)",
                         (true, false) => "only Model Exchange (0)",
                         _ => "only Co-Simulation (1)",
@@ -711,23 +724,41 @@ pub unsafe fn get_real_array<M: Model>(
     }
 }
 
-/// A call this FMU's capability flags say it does not support; logged and refused.
+/// A function the layer does not implement (directional derivatives, input and output
+/// derivatives, asynchronous steps). [`guarded`] refuses it first with the capability flag that
+/// says so, and `fmi-md` refuses a model description whose flag claims it; a hand-written
+/// [`ModelInfo`](crate::ModelInfo) that claims it is refused here.
 ///
 /// # Safety
 /// See [`guarded`].
-pub unsafe fn unsupported<M: Model>(
-    c: Fmi2Component,
-    call: Call,
-    flag: &'static str,
-) -> Fmi2Status {
+pub unsafe fn not_implemented<M: Model>(c: Fmi2Component, call: Call) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, call, |inst| {
-            Err(inst
-                .logger
-                .error(format_args!("{}: not supported ({flag})", call.name())))
+            Err(inst.logger.error(format_args!(
+                "{}: not implemented by this export layer, although the capability flags claim it",
+                call.name()
+            )))
         })
     }
+}
+
+/// The status queries and the one kind each has a value for, if any. Every other kind is
+/// `fmi2Discard`, as FMI 2.0 §4.2.3 asks: a synchronous FMU has no do-step or pending status,
+/// and no Integer or String status at all.
+pub const STATUS_KINDS: [(Call, Option<c_int>); 5] = [
+    (Call::GetStatus, None),
+    (Call::GetRealStatus, Some(FMI2_LAST_SUCCESSFUL_TIME)),
+    (Call::GetIntegerStatus, None),
+    (Call::GetBooleanStatus, Some(FMI2_TERMINATED)),
+    (Call::GetStringStatus, None),
+];
+
+/// Whether status query `call` has a value for `kind` ([`STATUS_KINDS`]).
+pub fn status_available(call: Call, kind: c_int) -> bool {
+    STATUS_KINDS
+        .iter()
+        .any(|(c, k)| *c == call && *k == Some(kind))
 }
 
 /// `fmi2GetStatus`, `fmi2GetIntegerStatus`, `fmi2GetStringStatus` and the unsupported kinds of
@@ -759,7 +790,7 @@ pub unsafe fn get_real_status<M: Model>(
                     "value",
                 ));
             };
-            if kind == FMI2_LAST_SUCCESSFUL_TIME {
+            if status_available(Call::GetRealStatus, kind) {
                 *out = inst.last_successful_time();
                 Ok(())
             } else {
@@ -786,7 +817,7 @@ pub unsafe fn get_boolean_status<M: Model>(
                     "value",
                 ));
             };
-            if kind == FMI2_TERMINATED {
+            if status_available(Call::GetBooleanStatus, kind) {
                 // The FMU never asks the master to stop.
                 *out = FMI2_FALSE;
                 Ok(())
@@ -829,16 +860,6 @@ macro_rules! export_fmi2 {
                 ffi::VERSION.as_ptr()
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(
-                c: Fmi2Component,
-                on: Fmi2Boolean,
-                n: usize,
-                cats: *const Fmi2String,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_debug_logging::<Model>(c, on, n, cats) }
-            }
-            #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Instantiate(
                 name: Fmi2String,
                 ty: c_int,
@@ -856,379 +877,98 @@ macro_rules! export_fmi2 {
                 // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
                 unsafe { ffi::free_instance::<Model>(c) }
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetupExperiment(
-                c: Fmi2Component,
-                tol_def: Fmi2Boolean,
-                tol: f64,
-                start: f64,
-                stop_def: Fmi2Boolean,
-                stop: f64,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::setup_experiment::<Model>(c, tol_def, tol, start, stop_def, stop) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::enter_initialization_mode::<Model>(c) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::exit_initialization_mode::<Model>(c) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::terminate::<Model>(c) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::reset::<Model>(c) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetReal(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetInteger(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2Integer,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_integer::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBoolean(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_boolean::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetString(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2String,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_string::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetReal(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_real::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetInteger(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2Integer,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_integer::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetBoolean(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_boolean::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetString(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2String,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_string::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetFMUstate(
-                c: Fmi2Component,
-                s: *mut Fmi2FmuState,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_fmu_state::<Model>(c, s) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetFMUstate(
-                c: Fmi2Component,
-                s: Fmi2FmuState,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_fmu_state::<Model>(c, s) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2FreeFMUstate(
-                c: Fmi2Component,
-                s: *mut Fmi2FmuState,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::free_fmu_state::<Model>(c, s) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
-                c: Fmi2Component,
-                s: Fmi2FmuState,
-                size: *mut usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::serialized_fmu_state_size::<Model>(c, s, size) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(
-                c: Fmi2Component,
-                s: Fmi2FmuState,
-                b: *mut Fmi2Byte,
-                size: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::serialize_fmu_state::<Model>(c, s, b, size) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
-                c: Fmi2Component,
-                b: *const Fmi2Byte,
-                size: usize,
-                s: *mut Fmi2FmuState,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::deserialize_fmu_state::<Model>(c, b, size, s) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
-                c: Fmi2Component,
-                _u: *const Fmi2ValueReference,
-                _nu: usize,
-                _z: *const Fmi2ValueReference,
-                _nz: usize,
-                _dv: *const Fmi2Real,
-                _dz: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::unsupported::<Model>(
-                        c,
-                        Call::GetDirectionalDerivative,
-                        "providesDirectionalDerivative=false",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-                c: Fmi2Component,
-                _vr: *const Fmi2ValueReference,
-                _n: usize,
-                _order: *const Fmi2Integer,
-                _v: *const Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::unsupported::<Model>(
-                        c,
-                        Call::SetRealInputDerivatives,
-                        "canInterpolateInputs=false",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-                c: Fmi2Component,
-                _vr: *const Fmi2ValueReference,
-                _n: usize,
-                _order: *const Fmi2Integer,
-                _v: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::unsupported::<Model>(
-                        c,
-                        Call::GetRealOutputDerivatives,
-                        "maxOutputDerivativeOrder=0",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DoStep(
-                c: Fmi2Component,
-                t: f64,
-                h: f64,
-                no_prior: Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::do_step::<Model>(c, t, h, no_prior) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::unsupported::<Model>(c, Call::CancelStep, "canRunAsynchronuously=false")
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                _v: *mut Fmi2Status,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_other_status::<Model>(c, Call::GetStatus, kind) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                v: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real_status::<Model>(c, kind, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetIntegerStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                _v: *mut Fmi2Integer,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_other_status::<Model>(c, Call::GetIntegerStatus, kind) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBooleanStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                v: *mut Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_boolean_status::<Model>(c, kind, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStringStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                _v: *mut Fmi2String,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_other_status::<Model>(c, Call::GetStringStatus, kind) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::enter_mode::<Model>(c, Call::EnterEventMode) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2NewDiscreteStates(
-                c: Fmi2Component,
-                info: *mut Fmi2EventInfo,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::new_discrete_states::<Model>(c, info) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::enter_mode::<Model>(c, Call::EnterContinuousTimeMode) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
-                c: Fmi2Component,
-                no_prior: Fmi2Boolean,
-                enter_event_mode: *mut Fmi2Boolean,
-                terminate: *mut Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::completed_integrator_step::<Model>(
-                        c,
-                        no_prior,
-                        enter_event_mode,
-                        terminate,
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetTime(c: Fmi2Component, time: f64) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_time::<Model>(c, time) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetContinuousStates(
-                c: Fmi2Component,
-                x: *const Fmi2Real,
-                nx: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_continuous_states::<Model>(c, x, nx) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetDerivatives(
-                c: Fmi2Component,
-                dx: *mut Fmi2Real,
-                nx: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real_array::<Model>(c, Call::GetDerivatives, dx, nx) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetEventIndicators(
-                c: Fmi2Component,
-                z: *mut Fmi2Real,
-                ni: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real_array::<Model>(c, Call::GetEventIndicators, z, ni) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetContinuousStates(
-                c: Fmi2Component,
-                x: *mut Fmi2Real,
-                nx: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real_array::<Model>(c, Call::GetContinuousStates, x, nx) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
-                c: Fmi2Component,
-                x_nominal: *mut Fmi2Real,
-                nx: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::get_real_array::<Model>(
-                        c,
-                        Call::GetNominalsOfContinuousStates,
-                        x_nominal,
-                        nx,
-                    )
-                }
+
+            $crate::__fmi2_forward! {
+                fmi2SetDebugLogging(c: Fmi2Component, on: Fmi2Boolean, n: usize, cats: *const Fmi2String)
+                    = ffi::set_debug_logging::<Model>(c, on, n, cats);
+                fmi2SetupExperiment(c: Fmi2Component, tol_def: Fmi2Boolean, tol: f64, start: f64, stop_def: Fmi2Boolean, stop: f64)
+                    = ffi::setup_experiment::<Model>(c, tol_def, tol, start, stop_def, stop);
+                fmi2EnterInitializationMode(c: Fmi2Component) = ffi::enter_initialization_mode::<Model>(c);
+                fmi2ExitInitializationMode(c: Fmi2Component) = ffi::exit_initialization_mode::<Model>(c);
+                fmi2Terminate(c: Fmi2Component) = ffi::terminate::<Model>(c);
+                fmi2Reset(c: Fmi2Component) = ffi::reset::<Model>(c);
+                fmi2GetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut Fmi2Real)
+                    = ffi::get_real::<Model>(c, vr, n, v);
+                fmi2GetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut Fmi2Integer)
+                    = ffi::get_integer::<Model>(c, vr, n, v);
+                fmi2GetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut Fmi2Boolean)
+                    = ffi::get_boolean::<Model>(c, vr, n, v);
+                fmi2GetString(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut Fmi2String)
+                    = ffi::get_string::<Model>(c, vr, n, v);
+                fmi2SetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const Fmi2Real)
+                    = ffi::set_real::<Model>(c, vr, n, v);
+                fmi2SetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const Fmi2Integer)
+                    = ffi::set_integer::<Model>(c, vr, n, v);
+                fmi2SetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const Fmi2Boolean)
+                    = ffi::set_boolean::<Model>(c, vr, n, v);
+                fmi2SetString(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const Fmi2String)
+                    = ffi::set_string::<Model>(c, vr, n, v);
+                fmi2GetFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) = ffi::get_fmu_state::<Model>(c, s);
+                fmi2SetFMUstate(c: Fmi2Component, s: Fmi2FmuState) = ffi::set_fmu_state::<Model>(c, s);
+                fmi2FreeFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) = ffi::free_fmu_state::<Model>(c, s);
+                fmi2SerializedFMUstateSize(c: Fmi2Component, s: Fmi2FmuState, size: *mut usize)
+                    = ffi::serialized_fmu_state_size::<Model>(c, s, size);
+                fmi2SerializeFMUstate(c: Fmi2Component, s: Fmi2FmuState, b: *mut Fmi2Byte, size: usize)
+                    = ffi::serialize_fmu_state::<Model>(c, s, b, size);
+                fmi2DeSerializeFMUstate(c: Fmi2Component, b: *const Fmi2Byte, size: usize, s: *mut Fmi2FmuState)
+                    = ffi::deserialize_fmu_state::<Model>(c, b, size, s);
+                fmi2GetDirectionalDerivative(
+                    c: Fmi2Component,
+                    _u: *const Fmi2ValueReference,
+                    _nu: usize,
+                    _z: *const Fmi2ValueReference,
+                    _nz: usize,
+                    _dv: *const Fmi2Real,
+                    _dz: *mut Fmi2Real
+                ) = ffi::not_implemented::<Model>(c, Call::GetDirectionalDerivative);
+                fmi2SetRealInputDerivatives(c: Fmi2Component, _vr: *const Fmi2ValueReference, _n: usize, _order: *const Fmi2Integer, _v: *const Fmi2Real)
+                    = ffi::not_implemented::<Model>(c, Call::SetRealInputDerivatives);
+                fmi2GetRealOutputDerivatives(c: Fmi2Component, _vr: *const Fmi2ValueReference, _n: usize, _order: *const Fmi2Integer, _v: *mut Fmi2Real)
+                    = ffi::not_implemented::<Model>(c, Call::GetRealOutputDerivatives);
+                fmi2DoStep(c: Fmi2Component, t: f64, h: f64, no_prior: Fmi2Boolean) = ffi::do_step::<Model>(c, t, h, no_prior);
+                fmi2CancelStep(c: Fmi2Component) = ffi::not_implemented::<Model>(c, Call::CancelStep);
+                fmi2GetStatus(c: Fmi2Component, kind: c_int, _v: *mut Fmi2Status)
+                    = ffi::get_other_status::<Model>(c, Call::GetStatus, kind);
+                fmi2GetRealStatus(c: Fmi2Component, kind: c_int, v: *mut Fmi2Real) = ffi::get_real_status::<Model>(c, kind, v);
+                fmi2GetIntegerStatus(c: Fmi2Component, kind: c_int, _v: *mut Fmi2Integer)
+                    = ffi::get_other_status::<Model>(c, Call::GetIntegerStatus, kind);
+                fmi2GetBooleanStatus(c: Fmi2Component, kind: c_int, v: *mut Fmi2Boolean)
+                    = ffi::get_boolean_status::<Model>(c, kind, v);
+                fmi2GetStringStatus(c: Fmi2Component, kind: c_int, _v: *mut Fmi2String)
+                    = ffi::get_other_status::<Model>(c, Call::GetStringStatus, kind);
+                fmi2EnterEventMode(c: Fmi2Component) = ffi::enter_mode::<Model>(c, Call::EnterEventMode);
+                fmi2NewDiscreteStates(c: Fmi2Component, info: *mut Fmi2EventInfo) = ffi::new_discrete_states::<Model>(c, info);
+                fmi2EnterContinuousTimeMode(c: Fmi2Component) = ffi::enter_mode::<Model>(c, Call::EnterContinuousTimeMode);
+                fmi2CompletedIntegratorStep(c: Fmi2Component, no_prior: Fmi2Boolean, enter: *mut Fmi2Boolean, terminate: *mut Fmi2Boolean)
+                    = ffi::completed_integrator_step::<Model>(c, no_prior, enter, terminate);
+                fmi2SetTime(c: Fmi2Component, time: f64) = ffi::set_time::<Model>(c, time);
+                fmi2SetContinuousStates(c: Fmi2Component, x: *const Fmi2Real, nx: usize) = ffi::set_continuous_states::<Model>(c, x, nx);
+                fmi2GetDerivatives(c: Fmi2Component, dx: *mut Fmi2Real, nx: usize)
+                    = ffi::get_real_array::<Model>(c, Call::GetDerivatives, dx, nx);
+                fmi2GetEventIndicators(c: Fmi2Component, z: *mut Fmi2Real, ni: usize)
+                    = ffi::get_real_array::<Model>(c, Call::GetEventIndicators, z, ni);
+                fmi2GetContinuousStates(c: Fmi2Component, x: *mut Fmi2Real, nx: usize)
+                    = ffi::get_real_array::<Model>(c, Call::GetContinuousStates, x, nx);
+                fmi2GetNominalsOfContinuousStates(c: Fmi2Component, x_nominal: *mut Fmi2Real, nx: usize)
+                    = ffi::get_real_array::<Model>(c, Call::GetNominalsOfContinuousStates, x_nominal, nx);
             }
         }
         pub use fmi2_exports::*;
+    };
+}
+
+/// One exported function per entry, `name(params) = body;`, each returning `fmi2Status` and
+/// forwarding to its generic function in [`crate::ffi`]. Used by [`export_fmi2!`] only.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __fmi2_forward {
+    ($($name:ident($($arg:ident: $ty:ty),* $(,)?) = $body:expr;)*) => {
+        $(
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn $name($($arg: $ty),*) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { $body }
+            }
+        )*
     };
 }

@@ -1,5 +1,9 @@
 //! The static description of an FMU that the code generator (`fmi-md`) emits from the XML.
 
+use std::fmt;
+
+use crate::state::{Call, Interface};
+
 /// FMI 2.0 causality of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
@@ -56,9 +60,10 @@ pub struct ContinuousState {
 pub struct ModelInfo {
     pub model_identifier: &'static str,
     pub guid: &'static str,
-    /// Which interfaces the model description declares (`<ModelExchange>`, `<CoSimulation>`).
-    pub model_exchange: bool,
-    pub co_simulation: bool,
+    /// The capability flags of `<ModelExchange>`, if the model description declares it.
+    pub model_exchange: Option<Capabilities>,
+    /// The capability flags of `<CoSimulation>`, if the model description declares it.
+    pub co_simulation: Option<Capabilities>,
     pub reals: &'static [VariableInfo<f64>],
     pub integers: &'static [VariableInfo<i32>],
     pub booleans: &'static [VariableInfo<bool>],
@@ -73,6 +78,139 @@ impl ModelInfo {
     /// Position of a declared log category, if declared.
     pub fn log_category(&self, name: &str) -> Option<usize> {
         self.log_categories.iter().position(|c| *c == name)
+    }
+
+    /// The capability flags of one interface, if the model description declares it.
+    pub fn capabilities(&self, interface: Interface) -> Option<&Capabilities> {
+        match interface {
+            Interface::ModelExchange => self.model_exchange.as_ref(),
+            Interface::CoSimulation => self.co_simulation.as_ref(),
+        }
+    }
+
+    /// The flag (with its XML value) that says an instance of `interface` does not support
+    /// `call`, or `None` if the call is supported. The layer refuses such a call wherever the
+    /// state table would allow it; this is the one table of unsupported calls.
+    pub fn unsupported(&self, interface: Interface, call: Call) -> Option<Flag> {
+        // Another interface's function is refused by the state table, not by a flag.
+        if call.interface().is_some_and(|i| i != interface) {
+            return None;
+        }
+        let caps = self.capabilities(interface)?;
+        let flag = |name, on: bool| (!on).then_some(Flag::Bool(name, on));
+        match call {
+            Call::GetFmuState | Call::SetFmuState | Call::FreeFmuState => {
+                flag("canGetAndSetFMUstate", caps.can_get_and_set_fmu_state)
+            }
+            Call::SerializedFmuStateSize | Call::SerializeFmuState | Call::DeSerializeFmuState => {
+                flag("canSerializeFMUstate", caps.can_serialize_fmu_state)
+            }
+            Call::GetDirectionalDerivative => flag(
+                "providesDirectionalDerivative",
+                caps.provides_directional_derivative,
+            ),
+            Call::SetRealInputDerivatives => {
+                flag("canInterpolateInputs", caps.can_interpolate_inputs)
+            }
+            Call::GetRealOutputDerivatives => (caps.max_output_derivative_order == 0)
+                .then_some(Flag::Order("maxOutputDerivativeOrder", 0)),
+            Call::CancelStep => flag("canRunAsynchronuously", caps.can_run_asynchronuously),
+            _ => None,
+        }
+    }
+}
+
+/// The capability flags of one interface element (`<CoSimulation>` or `<ModelExchange>`) of the
+/// model description. A flag the element cannot carry (a Co-Simulation one in
+/// `<ModelExchange>`, or the reverse) is false (or 0), as the standard's default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Capabilities {
+    pub needs_execution_tool: bool,
+    pub can_be_instantiated_only_once_per_process: bool,
+    pub can_not_use_memory_management_functions: bool,
+    pub can_get_and_set_fmu_state: bool,
+    pub can_serialize_fmu_state: bool,
+    pub provides_directional_derivative: bool,
+    /// Co-Simulation only.
+    pub can_handle_variable_communication_step_size: bool,
+    /// Co-Simulation only: `fmi2SetRealInputDerivatives`.
+    pub can_interpolate_inputs: bool,
+    /// Co-Simulation only: `fmi2GetRealOutputDerivatives` up to this order.
+    pub max_output_derivative_order: u32,
+    /// Co-Simulation only (the standard's spelling): `fmi2CancelStep`.
+    pub can_run_asynchronuously: bool,
+    /// Model Exchange only.
+    pub completed_integrator_step_not_needed: bool,
+}
+
+impl Capabilities {
+    /// Refuses flags this layer cannot honour, with the reason: `fmi-md` runs this at build
+    /// time, so a model description never promises what the binary does not do.
+    pub fn check(&self) -> Result<(), &'static str> {
+        let refusals = [
+            (
+                !self.can_not_use_memory_management_functions,
+                "canNotUseMemoryManagementFunctions must be true: Rust allocates with its own allocator",
+            ),
+            (
+                self.can_serialize_fmu_state && !self.can_get_and_set_fmu_state,
+                "canSerializeFMUstate requires canGetAndSetFMUstate",
+            ),
+            (
+                self.can_be_instantiated_only_once_per_process,
+                "canBeInstantiatedOnlyOncePerProcess must be false: instances share no state",
+            ),
+            (
+                self.provides_directional_derivative,
+                "providesDirectionalDerivative must be false: the export layer does not provide it",
+            ),
+            (
+                self.needs_execution_tool,
+                "needsExecutionTool must be false: the binary is the whole model",
+            ),
+            (
+                self.can_interpolate_inputs,
+                "canInterpolateInputs must be false: the export layer does not implement fmi2SetRealInputDerivatives",
+            ),
+            (
+                self.max_output_derivative_order != 0,
+                "maxOutputDerivativeOrder must be 0: the export layer does not implement fmi2GetRealOutputDerivatives",
+            ),
+            (
+                self.can_run_asynchronuously,
+                "canRunAsynchronuously must be false: the export layer steps synchronously and has no fmi2CancelStep",
+            ),
+        ];
+        match refusals.into_iter().find(|(refused, _)| *refused) {
+            Some((_, why)) => Err(why),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A capability flag as the model description writes it, for messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flag {
+    Bool(&'static str, bool),
+    Order(&'static str, u32),
+}
+
+impl Flag {
+    /// The XML attribute name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Flag::Bool(n, _) | Flag::Order(n, _) => n,
+        }
+    }
+}
+
+impl fmt::Display for Flag {
+    /// `name="value"`, as in the XML.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Flag::Bool(n, v) => write!(f, "{n}=\"{v}\""),
+            Flag::Order(n, v) => write!(f, "{n}=\"{v}\""),
+        }
     }
 }
 

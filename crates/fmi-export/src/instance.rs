@@ -877,8 +877,9 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// 64-bit FNV-1a: detects a cut or altered blob; not a security measure.
-fn fnv1a(data: &[u8]) -> u64 {
+/// 64-bit FNV-1a, the checksum that ends a serialized FMU state: detects a cut or altered blob;
+/// not a security measure. Public so that a test can alter a blob and fix the checksum up.
+pub fn fnv1a(data: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in data {
         h ^= u64::from(*b);

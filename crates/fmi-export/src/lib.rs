@@ -9,20 +9,20 @@
 
 pub mod ffi;
 pub mod info;
+#[cfg(feature = "inspect")]
+pub mod inspect;
 pub mod instance;
 pub mod logger;
 pub mod state;
-#[cfg(feature = "testing")]
-pub mod testing;
 pub mod types;
 pub mod uri;
 pub mod variables;
 
 pub use info::{
-    BooleanRef, Causality, ContinuousState, Initial, IntegerRef, ModelInfo, RealRef, Variability,
-    VariableInfo,
+    BooleanRef, Capabilities, Causality, ContinuousState, Flag, Initial, IntegerRef, ModelInfo,
+    RealRef, Variability, VariableInfo,
 };
-pub use instance::{Clock, Core, EventUpdate, Instance, Model, Snapshot};
+pub use instance::{Clock, Core, EventUpdate, Instance, Model, Snapshot, fnv1a};
 pub use logger::{Category, Discard, EvalError, Logger, Reject};
 pub use state::{Call, Interface, State};
 pub use types::Fmi2Status;

@@ -1,16 +1,16 @@
-//! The layer's hardening checks on a small test model (`testing::hardening`, which the FMU crates
+//! The layer's hardening checks on a small test model (`fmi_export_testkit::hardening`, which the FMU crates
 //! run on the real controller and plant): the state table as transcribed from the spec, every
 //! (state, call) pair, and seeded random call sequences with hostile arguments. The model is
-//! `testing::toy`, whose forced panic and fatal failure the fuzzer reaches too.
+//! `fmi_export_testkit::toy`, whose forced panic and fatal failure the fuzzer reaches too.
 //!
 //! `FUZZ_SEQUENCES=10000000 cargo test --release -p fmi-export --test fuzz` runs a long fuzz;
 //! `FUZZ_SEED` changes the seed, `FUZZ_FIRST=i FUZZ_SEQUENCES=1` replays sequence i.
 
-use fmi_export::testing::Driver;
-use fmi_export::testing::hardening::{Fixture, FuzzConfig, assert_whole_state_table, fuzz};
-use fmi_export::testing::toy::{self, K, U, Y};
 use fmi_export::types::Fmi2Status;
 use fmi_export::{Call, Interface, State};
+use fmi_export_testkit::Driver;
+use fmi_export_testkit::hardening::{Fixture, FuzzConfig, assert_whole_state_table, fuzz};
+use fmi_export_testkit::toy::{self, K, U, Y};
 
 /// k tunable, so that the fuzzer also changes it while stepping.
 type Integrator = toy::Toy<true>;

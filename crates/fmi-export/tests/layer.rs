@@ -1,13 +1,13 @@
-//! The export layer through its C functions, with its small test model `testing::toy` (k fixed).
+//! The export layer through its C functions, with its small test model `fmi_export_testkit::toy` (k fixed).
 
 use std::ffi::{CString, c_int};
 use std::ptr::{null, null_mut};
 
-use fmi_export::testing::hardening::{discards, unsupported};
-use fmi_export::testing::toy::{self, FORCED, K, STEPS, U, Y};
-use fmi_export::testing::{Recorder, callbacks};
+use fmi_export::inspect;
 use fmi_export::types::*;
-use fmi_export::{Call, Interface, Snapshot, State};
+use fmi_export::{Call, Capabilities, Interface, Model, Snapshot, State};
+use fmi_export_testkit::toy::{self, FORCED, K, STEPS, U, Y};
+use fmi_export_testkit::{Recorder, callbacks};
 
 /// k fixed, so that the rules for setting a fixed parameter are tested too.
 type Toy = toy::Toy<false>;
@@ -257,6 +257,15 @@ fn make_call(f: &Fmu, call: Call) -> Fmi2Status {
     }
 }
 
+/// The status queries `make_call` makes with a kind a synchronous FMU has no value for
+/// (FMI 2.0 §4.2.3: fmi2Discard): do-step status, and no Integer or String status at all.
+fn asks_for_a_missing_status(call: Call) -> bool {
+    matches!(
+        call,
+        Call::GetStatus | Call::GetIntegerStatus | Call::GetStringStatus
+    )
+}
+
 #[test]
 fn every_state_and_call_of_the_table() {
     let mut checked = 0;
@@ -284,13 +293,11 @@ fn every_state_and_call_of_the_table() {
                         "{call:?} in {state:?}: no 'illegal call sequence' logged: {msgs:?}"
                     );
                 }
-            } else if unsupported(call) {
+            } else if let Some(flag) = Toy::info().unsupported(Interface::CoSimulation, call) {
                 assert_eq!(status, Fmi2Status::Error, "{call:?} in {state:?}");
-                assert!(
-                    msgs.iter().any(|m| m.text.contains("not supported")),
-                    "{msgs:?}"
-                );
-            } else if discards(call) {
+                let reason = format!("not supported ({flag} in the model description)");
+                assert!(msgs.iter().any(|m| m.text.contains(&reason)), "{msgs:?}");
+            } else if asks_for_a_missing_status(call) {
                 assert_eq!(status, Fmi2Status::Discard, "{call:?} in {state:?}");
                 assert!(!msgs.is_empty(), "Discard without a logged reason");
             } else {
@@ -518,10 +525,10 @@ fn refused_set_writes_nothing() {
     assert!(f.log.any("cannot set \"k\""));
     let after = f.snapshot();
     // SAFETY: both are snapshots this model made and are still allocated.
-    let (b, a) = unsafe {
+    let (b, a): (&Snapshot<Toy>, &Snapshot<Toy>) = unsafe {
         (
-            &*(before as *const Snapshot<Toy>),
-            &*(after as *const Snapshot<Toy>),
+            inspect::snapshot(before).expect("a live state"),
+            inspect::snapshot(after).expect("a live state"),
         )
     };
     assert_eq!(b.core().vars, a.core().vars, "u must not have been written");
@@ -685,4 +692,124 @@ fn instances_are_independent() {
     assert_eq!(b.step(0.0, 1.0), Fmi2Status::Ok);
     assert_eq!(a.get(Y.0).1, 1.0);
     assert_eq!(b.get(Y.0).1, -1.0);
+}
+
+/// FMI 2.0 (sections 2.1.8, 2.1.9, 4.2.1, 4.3.1, 3.3.1): the functions each capability flag
+/// governs, written from the standard and not from the layer's table. A boolean flag that is
+/// false, or an order of 0, makes its functions unsupported.
+fn governed_by(call: Call) -> Option<&'static str> {
+    Some(match call {
+        Call::GetFmuState | Call::SetFmuState | Call::FreeFmuState => "canGetAndSetFMUstate",
+        Call::SerializedFmuStateSize | Call::SerializeFmuState | Call::DeSerializeFmuState => {
+            "canSerializeFMUstate"
+        }
+        Call::GetDirectionalDerivative => "providesDirectionalDerivative",
+        Call::SetRealInputDerivatives => "canInterpolateInputs",
+        Call::GetRealOutputDerivatives => "maxOutputDerivativeOrder",
+        Call::CancelStep => "canRunAsynchronuously",
+        _ => return None,
+    })
+}
+
+/// The XML value of `flag` in `caps`.
+fn value_of(caps: &Capabilities, flag: &str) -> String {
+    match flag {
+        "canGetAndSetFMUstate" => caps.can_get_and_set_fmu_state.to_string(),
+        "canSerializeFMUstate" => caps.can_serialize_fmu_state.to_string(),
+        "providesDirectionalDerivative" => caps.provides_directional_derivative.to_string(),
+        "canInterpolateInputs" => caps.can_interpolate_inputs.to_string(),
+        "maxOutputDerivativeOrder" => caps.max_output_derivative_order.to_string(),
+        "canRunAsynchronuously" => caps.can_run_asynchronuously.to_string(),
+        _ => unreachable!("{flag} governs no call"),
+    }
+}
+
+/// What `caps` imply for an instance of `interface`: for each call of that interface (or common)
+/// whose governing flag is false or 0, `flag="value"`.
+fn implied_refusals(caps: &Capabilities, interface: Interface) -> Vec<(Call, String)> {
+    Call::ALL
+        .into_iter()
+        .filter(|c| c.interface().is_none_or(|i| i == interface))
+        .filter_map(|c| governed_by(c).map(|flag| (c, flag)))
+        .map(|(c, flag)| (c, flag, value_of(caps, flag)))
+        .filter(|(_, _, v)| v == "false" || v == "0")
+        .map(|(c, flag, v)| (c, format!("{flag}=\"{v}\"")))
+        .collect()
+}
+
+/// The layer's table of unsupported calls for one model.
+fn table(info: &fmi_export::ModelInfo, interface: Interface) -> Vec<(Call, String)> {
+    Call::ALL
+        .into_iter()
+        .filter_map(|c| info.unsupported(interface, c).map(|f| (c, f.to_string())))
+        .collect()
+}
+
+#[test]
+fn unsupported_table_is_what_the_capability_flags_imply() {
+    // The toy's flags, in both interfaces its tunable flavour declares.
+    let info = toy::Toy::<true>::info();
+    for interface in [Interface::CoSimulation, Interface::ModelExchange] {
+        let caps = info.capabilities(interface).expect("declared");
+        assert_eq!(table(info, interface), implied_refusals(caps, interface));
+    }
+    // The four functions the layer does not implement, and nothing else.
+    let cs = table(info, Interface::CoSimulation);
+    let calls: Vec<Call> = cs.iter().map(|(c, _)| *c).collect();
+    assert_eq!(
+        calls,
+        [
+            Call::GetDirectionalDerivative,
+            Call::SetRealInputDerivatives,
+            Call::GetRealOutputDerivatives,
+            Call::CancelStep
+        ]
+    );
+    // Flags the toy does not vary: FMU state without serialization, and none at all.
+    for (get_set, serialize) in [(true, false), (false, false)] {
+        let caps = Capabilities {
+            can_get_and_set_fmu_state: get_set,
+            can_serialize_fmu_state: serialize,
+            ..toy::CAPABILITIES
+        };
+        let varied = fmi_export::ModelInfo {
+            co_simulation: Some(caps),
+            model_exchange: Some(caps),
+            ..*toy::Toy::<true>::info()
+        };
+        for interface in [Interface::CoSimulation, Interface::ModelExchange] {
+            let got = table(&varied, interface);
+            assert_eq!(got, implied_refusals(&caps, interface));
+            let refused = |c| got.iter().any(|(g, _)| *g == c);
+            assert_eq!(refused(Call::GetFmuState), !get_set);
+            assert!(refused(Call::SerializeFmuState));
+        }
+    }
+}
+
+#[test]
+fn unsupported_calls_are_refused_naming_the_flag_and_its_xml_value() {
+    // One fresh instance per call: a refusal leaves the instance in the error state.
+    let refuse = |call: fn(Fmi2Component) -> Fmi2Status| {
+        let f = in_state(State::StepComplete);
+        assert_eq!(call(f.c), Fmi2Status::Error);
+        let texts: Vec<String> = f.log.take().into_iter().map(|m| m.text).collect();
+        texts.join("; ")
+    };
+    // SAFETY (each closure): a live instance; the argument arrays are empty, and the call is
+    // refused before they are read.
+    assert_eq!(
+        refuse(|c| unsafe {
+            fmi2GetDirectionalDerivative(c, null(), 0, null(), 0, null(), null_mut())
+        }),
+        "fmi2GetDirectionalDerivative: not supported (providesDirectionalDerivative=\"false\" in the model description)"
+    );
+    assert_eq!(
+        refuse(|c| unsafe { fmi2SetRealInputDerivatives(c, null(), 0, null(), null()) }),
+        "fmi2SetRealInputDerivatives: not supported (canInterpolateInputs=\"false\" in the model description)"
+    );
+    assert_eq!(
+        refuse(|c| unsafe { fmi2GetRealOutputDerivatives(c, null(), 0, null(), null_mut()) }),
+        "fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder=\"0\" in the model description)"
+    );
 }

@@ -31,12 +31,10 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
     );
     let _ = writeln!(s, "    model_identifier: {:?},", md.model_identifier);
     let _ = writeln!(s, "    guid: {:?},", md.raw.guid);
-    let _ = writeln!(
-        s,
-        "    model_exchange: {},",
-        md.raw.model_exchange.is_some()
-    );
-    let _ = writeln!(s, "    co_simulation: {},", md.raw.co_simulation.is_some());
+    let me = md.raw.model_exchange.as_ref().map(|me| me.capabilities());
+    let _ = writeln!(s, "    model_exchange: {},", capabilities(me));
+    let cs = md.raw.co_simulation.as_ref().map(|cs| cs.capabilities());
+    let _ = writeln!(s, "    co_simulation: {},", capabilities(cs));
     let _ = writeln!(s, "    continuous_states: &[");
     for (state, derivative) in &md.continuous_states {
         let (sv, dv) = (&md.variables[state - 1], &md.variables[derivative - 1]);
@@ -93,6 +91,40 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
     }
     let _ = writeln!(s, "}}");
     s
+}
+
+/// `None` or `Some(::fmi_export::Capabilities { .. })`, every flag written out.
+fn capabilities(caps: Option<fmi_export::Capabilities>) -> String {
+    let Some(c) = caps else {
+        return "None".to_string();
+    };
+    // Destructured so that a flag added to the struct cannot be forgotten here.
+    let fmi_export::Capabilities {
+        needs_execution_tool,
+        can_be_instantiated_only_once_per_process,
+        can_not_use_memory_management_functions,
+        can_get_and_set_fmu_state,
+        can_serialize_fmu_state,
+        provides_directional_derivative,
+        can_handle_variable_communication_step_size,
+        can_interpolate_inputs,
+        max_output_derivative_order,
+        can_run_asynchronuously,
+        completed_integrator_step_not_needed,
+    } = c;
+    format!(
+        "Some(::fmi_export::Capabilities {{ needs_execution_tool: {needs_execution_tool}, \
+         can_be_instantiated_only_once_per_process: {can_be_instantiated_only_once_per_process}, \
+         can_not_use_memory_management_functions: {can_not_use_memory_management_functions}, \
+         can_get_and_set_fmu_state: {can_get_and_set_fmu_state}, \
+         can_serialize_fmu_state: {can_serialize_fmu_state}, \
+         provides_directional_derivative: {provides_directional_derivative}, \
+         can_handle_variable_communication_step_size: {can_handle_variable_communication_step_size}, \
+         can_interpolate_inputs: {can_interpolate_inputs}, \
+         max_output_derivative_order: {max_output_derivative_order}, \
+         can_run_asynchronuously: {can_run_asynchronuously}, \
+         completed_integrator_step_not_needed: {completed_integrator_step_not_needed} }})"
+    )
 }
 
 fn variable_info(v: &Variable) -> String {

@@ -169,47 +169,14 @@ fn check(raw: ModelDescription) -> Result<CheckedDescription, Error> {
     if !is_c_identifier(&model_identifier) {
         bail!("modelIdentifier {model_identifier:?} is not a C identifier");
     }
-    // (element, canNotUseMemoryManagementFunctions, canGetAndSetFMUstate, canSerializeFMUstate,
-    // canBeInstantiatedOnlyOncePerProcess, providesDirectionalDerivative)
-    let mut flags = Vec::new();
-    if let Some(me) = me {
-        flags.push((
-            "ModelExchange",
-            me.can_not_use_memory_management_functions,
-            me.can_get_and_set_fmu_state,
-            me.can_serialize_fmu_state,
-            me.can_be_instantiated_only_once_per_process,
-            me.provides_directional_derivative,
-        ));
-    }
-    if let Some(cs) = cs {
-        flags.push((
-            "CoSimulation",
-            cs.can_not_use_memory_management_functions,
-            cs.can_get_and_set_fmu_state,
-            cs.can_serialize_fmu_state,
-            cs.can_be_instantiated_only_once_per_process,
-            cs.provides_directional_derivative,
-        ));
-    }
-    for (element, no_mm, get_set, serialize, once, directional) in flags {
-        if !no_mm {
-            bail!(
-                "{element}: canNotUseMemoryManagementFunctions must be true: Rust allocates with its own allocator"
-            );
-        }
-        if serialize && !get_set {
-            bail!("{element}: canSerializeFMUstate requires canGetAndSetFMUstate");
-        }
-        if once {
-            bail!(
-                "{element}: canBeInstantiatedOnlyOncePerProcess must be false: instances share no state"
-            );
-        }
-        if directional {
-            bail!(
-                "{element}: providesDirectionalDerivative must be false: the export layer does not provide it"
-            );
+    // What the export layer cannot honour is the layer's to say.
+    let elements = [
+        ("ModelExchange", me.map(|me| me.capabilities())),
+        ("CoSimulation", cs.map(|cs| cs.capabilities())),
+    ];
+    for (element, caps) in elements {
+        if let Some(Err(why)) = caps.map(|c| c.check()) {
+            bail!("{element}: {why}");
         }
     }
     if me.is_none() && raw.number_of_event_indicators.unwrap_or(0) != 0 {

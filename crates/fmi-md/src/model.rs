@@ -37,13 +37,22 @@ pub struct ModelDescription {
     pub model_structure: ModelStructure,
 }
 
-/// `CoSimulation` capability flags.
+/// `CoSimulation` capability flags (all of FMI 2.0's; absent ones take the standard's default).
 #[derive(Debug, Clone, Deserialize)]
 pub struct CoSimulation {
     #[serde(rename = "@modelIdentifier")]
     pub model_identifier: String,
+    #[serde(rename = "@needsExecutionTool", default)]
+    pub needs_execution_tool: bool,
     #[serde(rename = "@canHandleVariableCommunicationStepSize", default)]
     pub can_handle_variable_communication_step_size: bool,
+    #[serde(rename = "@canInterpolateInputs", default)]
+    pub can_interpolate_inputs: bool,
+    #[serde(rename = "@maxOutputDerivativeOrder", default)]
+    pub max_output_derivative_order: u32,
+    /// The standard's spelling.
+    #[serde(rename = "@canRunAsynchronuously", default)]
+    pub can_run_asynchronuously: bool,
     #[serde(rename = "@canGetAndSetFMUstate", default)]
     pub can_get_and_set_fmu_state: bool,
     #[serde(rename = "@canSerializeFMUstate", default)]
@@ -56,11 +65,15 @@ pub struct CoSimulation {
     pub provides_directional_derivative: bool,
 }
 
-/// `ModelExchange` capability flags.
+/// `ModelExchange` capability flags (all of FMI 2.0's; absent ones take the standard's default).
 #[derive(Debug, Clone, Deserialize)]
 pub struct ModelExchange {
     #[serde(rename = "@modelIdentifier")]
     pub model_identifier: String,
+    #[serde(rename = "@needsExecutionTool", default)]
+    pub needs_execution_tool: bool,
+    #[serde(rename = "@completedIntegratorStepNotNeeded", default)]
+    pub completed_integrator_step_not_needed: bool,
     #[serde(rename = "@canGetAndSetFMUstate", default)]
     pub can_get_and_set_fmu_state: bool,
     #[serde(rename = "@canSerializeFMUstate", default)]
@@ -71,8 +84,44 @@ pub struct ModelExchange {
     pub can_be_instantiated_only_once_per_process: bool,
     #[serde(rename = "@providesDirectionalDerivative", default)]
     pub provides_directional_derivative: bool,
-    #[serde(rename = "@completedIntegratorStepNotNeeded", default)]
-    pub completed_integrator_step_not_needed: bool,
+}
+
+impl CoSimulation {
+    /// The flags as the export layer holds them.
+    pub fn capabilities(&self) -> fmi_export::Capabilities {
+        fmi_export::Capabilities {
+            needs_execution_tool: self.needs_execution_tool,
+            can_be_instantiated_only_once_per_process: self
+                .can_be_instantiated_only_once_per_process,
+            can_not_use_memory_management_functions: self.can_not_use_memory_management_functions,
+            can_get_and_set_fmu_state: self.can_get_and_set_fmu_state,
+            can_serialize_fmu_state: self.can_serialize_fmu_state,
+            provides_directional_derivative: self.provides_directional_derivative,
+            can_handle_variable_communication_step_size: self
+                .can_handle_variable_communication_step_size,
+            can_interpolate_inputs: self.can_interpolate_inputs,
+            max_output_derivative_order: self.max_output_derivative_order,
+            can_run_asynchronuously: self.can_run_asynchronuously,
+            completed_integrator_step_not_needed: false,
+        }
+    }
+}
+
+impl ModelExchange {
+    /// The flags as the export layer holds them (the Co-Simulation ones false or 0).
+    pub fn capabilities(&self) -> fmi_export::Capabilities {
+        fmi_export::Capabilities {
+            needs_execution_tool: self.needs_execution_tool,
+            can_be_instantiated_only_once_per_process: self
+                .can_be_instantiated_only_once_per_process,
+            can_not_use_memory_management_functions: self.can_not_use_memory_management_functions,
+            can_get_and_set_fmu_state: self.can_get_and_set_fmu_state,
+            can_serialize_fmu_state: self.can_serialize_fmu_state,
+            provides_directional_derivative: self.provides_directional_derivative,
+            completed_integrator_step_not_needed: self.completed_integrator_step_not_needed,
+            ..fmi_export::Capabilities::default()
+        }
+    }
 }
 
 /// `UnitDefinitions`.

@@ -181,7 +181,10 @@ fn model_exchange_states_are_read_and_generated() {
     let md = parse(&with_model_exchange(STATE_VARS, STATE_STRUCTURE, "T")).unwrap();
     assert_eq!(md.continuous_states, vec![(2, 3)]);
     let code = codegen::generate_rust(&md);
-    assert!(code.contains("model_exchange: true"), "{code}");
+    assert!(
+        code.contains("model_exchange: Some(::fmi_export::Capabilities {"),
+        "{code}"
+    );
     assert!(
         code.contains("state: ::fmi_export::RealRef(1), derivative: ::fmi_export::RealRef(2), nominal: 10.0_f64"),
         "{code}"
@@ -246,4 +249,117 @@ fn model_exchange_structure_rules_are_enforced() {
         ),
         "unknown dependenciesKind",
     );
+}
+
+/// The minimal description with these attributes added to `<CoSimulation>`.
+fn with_cs_flags(flags: &str) -> String {
+    minimal(GOOD_VARS, GOOD_STRUCTURE).replace(
+        "<CoSimulation modelIdentifier=\"T\"",
+        &format!("<CoSimulation modelIdentifier=\"T\" {flags}"),
+    )
+}
+
+#[test]
+fn every_capability_flag_is_read_and_generated() {
+    let md = parse(&with_cs_flags(
+        r#"needsExecutionTool="false" canHandleVariableCommunicationStepSize="true"
+           canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
+           canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUstate="true"
+           canSerializeFMUstate="false" providesDirectionalDerivative="false""#,
+    ))
+    .unwrap();
+    let cs = md.raw.co_simulation.as_ref().unwrap().capabilities();
+    assert!(cs.can_handle_variable_communication_step_size);
+    assert!(cs.can_get_and_set_fmu_state && !cs.can_serialize_fmu_state);
+    assert!(cs.can_not_use_memory_management_functions);
+    let code = codegen::generate_rust(&md);
+    for field in [
+        "can_handle_variable_communication_step_size: true",
+        "can_get_and_set_fmu_state: true",
+        "can_serialize_fmu_state: false",
+        "max_output_derivative_order: 0",
+        "can_run_asynchronuously: false",
+    ] {
+        assert!(code.contains(field), "{field} missing in {code}");
+    }
+    assert!(code.contains("model_exchange: None"), "{code}");
+    // The project's FMUs: what their XML says, in their generated table.
+    for name in ["CraneController", "CranePlant"] {
+        let md = load(&std::path::Path::new(ROOT).join(format!("{name}.xml"))).unwrap();
+        let code = codegen::generate_rust(&md);
+        assert_eq!(
+            code.matches("can_serialize_fmu_state: true").count(),
+            2,
+            "{name}: both interfaces declare canSerializeFMUstate=\"true\""
+        );
+    }
+}
+
+#[test]
+fn a_flag_the_layer_cannot_honour_fails_the_build_check() {
+    for (flags, needle) in [
+        (
+            r#"canRunAsynchronuously="true""#,
+            "canRunAsynchronuously must be false",
+        ),
+        (
+            r#"canInterpolateInputs="true""#,
+            "canInterpolateInputs must be false",
+        ),
+        (
+            r#"maxOutputDerivativeOrder="1""#,
+            "maxOutputDerivativeOrder must be 0",
+        ),
+        (
+            r#"needsExecutionTool="true""#,
+            "needsExecutionTool must be false",
+        ),
+        (
+            r#"providesDirectionalDerivative="true""#,
+            "providesDirectionalDerivative must be false",
+        ),
+        (
+            r#"canBeInstantiatedOnlyOncePerProcess="true""#,
+            "canBeInstantiatedOnlyOncePerProcess must be false",
+        ),
+        (
+            r#"canSerializeFMUstate="true""#,
+            "canSerializeFMUstate requires canGetAndSetFMUstate",
+        ),
+    ] {
+        match parse(&with_cs_flags(flags)) {
+            Ok(_) => panic!("{flags} accepted, expected {needle:?}"),
+            Err(e) => assert!(
+                e.0.contains(&format!("CoSimulation: {needle}")),
+                "{flags}: {:?} lacks {needle:?}",
+                e.0
+            ),
+        }
+    }
+    // The same check for Model Exchange.
+    let me = with_model_exchange(STATE_VARS, STATE_STRUCTURE, "T").replace(
+        "<ModelExchange modelIdentifier=\"T\"",
+        "<ModelExchange modelIdentifier=\"T\" needsExecutionTool=\"true\"",
+    );
+    match parse(&me) {
+        Ok(_) => panic!("needsExecutionTool=\"true\" accepted in ModelExchange"),
+        Err(e) => assert!(
+            e.0.contains("ModelExchange: needsExecutionTool must be false"),
+            "{:?}",
+            e.0
+        ),
+    }
+    // And canNotUseMemoryManagementFunctions, which the minimal description sets.
+    let text = minimal(GOOD_VARS, GOOD_STRUCTURE).replace(
+        "canNotUseMemoryManagementFunctions=\"true\"",
+        "canNotUseMemoryManagementFunctions=\"false\"",
+    );
+    match parse(&text) {
+        Ok(_) => panic!("canNotUseMemoryManagementFunctions=\"false\" accepted"),
+        Err(e) => assert!(
+            e.0.contains("CoSimulation: canNotUseMemoryManagementFunctions must be true"),
+            "{:?}",
+            e.0
+        ),
+    }
 }

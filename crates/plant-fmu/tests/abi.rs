@@ -3,8 +3,8 @@
 use crane_model::plant::{PlantParams, energy};
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
-use fmi_export::testing::Driver;
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::Driver;
 
 type Plant = Driver<CranePlant>;
 

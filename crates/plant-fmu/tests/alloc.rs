@@ -2,7 +2,7 @@
 //! fmi2SetReal (F) + fmi2DoStep + fmi2GetReal (outputs) allocate nothing, with the disturbance
 //! followed continuously and held.
 //!
-//! A counting global allocator (`fmi_export::testing::alloc`) counts, on the test's own thread and
+//! A counting global allocator (`fmi_export_testkit::alloc`) counts, on the test's own thread and
 //! only while an FMI call of the loop runs, every alloc/realloc. The force comes from the G1 closed
 //! loop: the DOBC law of crane-model runs in the test, outside the counted calls, on the FMU's
 //! outputs.
@@ -12,9 +12,9 @@ use crane_model::controller::{
 };
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
-use fmi_export::testing::Driver;
-use fmi_export::testing::alloc::{Counting, allocations, counted};
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::Driver;
+use fmi_export_testkit::alloc::{Counting, allocations, counted};
 
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;

@@ -1,5 +1,5 @@
 //! Hardening of the plant FMU through its FMI functions, in process (shared checks in
-//! `fmi_export::testing::hardening`): every (state, call) pair of the Co-Simulation and Model Exchange state tables,
+//! `fmi_export_testkit::hardening`): every (state, call) pair of the Co-Simulation and Model Exchange state tables,
 //! seeded random call sequences with hostile arguments, and refused calls that must change
 //! nothing and leave the instance recoverable bit for bit.
 //!
@@ -13,11 +13,11 @@ use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
 use fmi_export::Interface;
 use fmi_export::ffi;
-use fmi_export::testing::Driver;
-use fmi_export::testing::hardening::{
+use fmi_export::types::*;
+use fmi_export_testkit::Driver;
+use fmi_export_testkit::hardening::{
     Fixture, assert_fuzz_clean, assert_whole_state_table, check_rejected_call,
 };
-use fmi_export::types::*;
 
 type Plant = Driver<CranePlant>;
 
@@ -169,7 +169,7 @@ fn refused_sets_gets_and_sequence_errors_change_nothing() {
     check_rejected_call(&fx, "CancelStep", nothing, |p| {
         // SAFETY: live instance; the pointers are NULL or to locals of
         // the length passed (NULL with a count is what is tested).
-        unsafe { ffi::unsupported::<CranePlant>(p.c, fmi_export::Call::CancelStep, "no async") }
+        unsafe { ffi::not_implemented::<CranePlant>(p.c, fmi_export::Call::CancelStep) }
     });
 }
 

@@ -5,10 +5,10 @@
 
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
-use fmi_export::testing::Driver;
-use fmi_export::testing::hardening::model_bytes;
 use fmi_export::types::*;
 use fmi_export::{Call, State};
+use fmi_export_testkit::Driver;
+use fmi_export_testkit::hardening::model_bytes;
 
 type Plant = Driver<CranePlant>;
 

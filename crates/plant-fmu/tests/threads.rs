@@ -6,11 +6,9 @@ use std::sync::Barrier;
 
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
-use fmi_export::testing::Driver;
-use fmi_export::testing::threads::{
-    assert_parallel_runs_equal_serial, assert_same_on_many_threads,
-};
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::Driver;
+use fmi_export_testkit::threads::{assert_parallel_runs_equal_serial, assert_same_on_many_threads};
 
 type Plant = Driver<CranePlant>;
 

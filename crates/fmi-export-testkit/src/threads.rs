@@ -1,0 +1,62 @@
+//! Checks that instances share nothing across threads, for any model: each FMU crate supplies
+//! its own runs.
+
+use std::fmt::Debug;
+use std::sync::Barrier;
+use std::thread;
+
+/// Runs `run(i, start)` for `i` in `0..threads` one after the other, then all at once on
+/// their own threads (released together through `start`), and asserts that the runs differ
+/// from each other (or the comparison would mean nothing) and that each parallel run equals
+/// its serial one.
+pub fn assert_parallel_runs_equal_serial<T: PartialEq + Debug + Send>(
+    threads: usize,
+    run: impl Fn(usize, Option<&Barrier>) -> T + Sync,
+) {
+    let serial: Vec<T> = (0..threads).map(|i| run(i, None)).collect();
+    for i in 1..threads {
+        assert_ne!(
+            serial[i], serial[0],
+            "the runs must differ for the comparison to mean anything"
+        );
+    }
+    let start = Barrier::new(threads);
+    let parallel: Vec<T> = thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|i| {
+                let (start, run) = (&start, &run);
+                s.spawn(move || run(i, Some(start)))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("no panic"))
+            .collect()
+    });
+    for i in 0..threads {
+        assert!(
+            parallel[i] == serial[i],
+            "run {i} differs on its own thread"
+        );
+    }
+}
+
+/// Calls `once` (which makes, uses and frees an instance) `rounds` times on each of
+/// `threads` threads at once, and asserts that every call gives what one call on this
+/// thread gave first.
+pub fn assert_same_on_many_threads<T: PartialEq + Debug + Sync>(
+    threads: usize,
+    rounds: usize,
+    once: impl Fn() -> T + Sync,
+) {
+    let clean = once();
+    thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| {
+                for _ in 0..rounds {
+                    assert_eq!(once(), clean);
+                }
+            });
+        }
+    });
+}
