@@ -126,26 +126,7 @@ fn outputs_follow_the_model_crate_step_by_step() {
 
 #[test]
 fn outputs_after_initialization_reflect_init_mode_inputs() {
-    let c = Ctrl::new();
-    let st = c.initialize(|c| {
-        assert_eq!(
-            c.set_reals(&[vr::theta.0, vr::x.0, vr::p_d.0], &[0.1, 1.0, 5.0]),
-            Fmi2Status::Ok
-        );
-        // Reading in Initialization Mode computes from what was set so far.
-        let law = Controller::new(ControllerParams::default()).unwrap();
-        let m = Measurement {
-            x: 1.0,
-            theta: 0.1,
-            p_d: 5.0,
-            ..Measurement::default()
-        };
-        assert_eq!(
-            c.real(vr::F.0),
-            law.output(&ControllerState::default(), &m).unwrap().force
-        );
-    });
-    assert_eq!(st, Fmi2Status::Ok);
+    // What the law of crane-model computes from the inputs set in Initialization Mode.
     let law = Controller::new(ControllerParams::default()).unwrap();
     let m = Measurement {
         x: 1.0,
@@ -154,6 +135,16 @@ fn outputs_after_initialization_reflect_init_mode_inputs() {
         ..Measurement::default()
     };
     let want = law.output(&ControllerState::default(), &m).unwrap();
+    let c = Ctrl::new();
+    let st = c.initialize(|c| {
+        assert_eq!(
+            c.set_reals(&[vr::theta.0, vr::x.0, vr::p_d.0], &[0.1, 1.0, 5.0]),
+            Fmi2Status::Ok
+        );
+        // Reading in Initialization Mode computes from what was set so far.
+        assert_eq!(c.real(vr::F.0), want.force);
+    });
+    assert_eq!(st, Fmi2Status::Ok);
     assert_eq!(c.real(vr::F.0), want.force);
     assert!(want.force.abs() > 1.0, "a non-trivial initial force");
 }

@@ -6,75 +6,60 @@
 //! loop: the plant is integrated in the test (crane-model, outside the counted calls) with the
 //! FMU's force.
 
-use crane_controller_fmu::CraneController;
+mod common;
+
+use common::{Ctrl, H, INPUTS, crane_step, published};
 use crane_controller_fmu::md::vr;
 use crane_model::disturbance::Profile;
-use crane_model::integrator::{Dopri5, advance_plant};
+use crane_model::integrator::Dopri5;
 use crane_model::plant::PlantParams;
+use fmi_export::Interface;
 use fmi_export::types::Fmi2Status;
-use fmi_export_testkit::Driver;
-use fmi_export_testkit::alloc::{Counting, allocations, counted};
+use fmi_export_testkit::alloc::{Counting, allocations, assert_counting_installed, counted};
 
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
 
-const INPUTS: [u32; 5] = [
-    vr::x.0,
-    vr::x_dot.0,
-    vr::theta.0,
-    vr::theta_dot.0,
-    vr::p_d.0,
-];
+const STEPS: usize = 10_000;
 const OUTPUTS: [u32; 3] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0];
 
-/// Published exponents, p_d = 15 m, through Initialization Mode (which may allocate).
-fn initialize_published(c: &Driver<CraneController>) {
-    let st = c.initialize(|c| {
-        assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
+/// The controller of `interface` closing the G1 loop with the native crane (outside the counted
+/// calls) for [`STEPS`] steps; `calls` makes one step's FMI calls, counted. The allocations
+/// counted, and the crane's final state.
+fn closed_loop<const N: usize>(
+    interface: Interface,
+    calls: impl Fn(&Ctrl, f64, &[f64; 5], &mut [f64; 3]) -> [Fmi2Status; N],
+) -> (u64, [f64; 4]) {
+    let c = Ctrl::initialized(interface, |c| {
+        published(c);
         assert_eq!(c.set_reals(&[vr::p_d.0], &[15.0]), Fmi2Status::Ok);
     });
-    assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
-}
-
-#[test]
-fn set_step_get_allocate_nothing_after_initialization() {
-    const STEPS: usize = 10_000;
-    let h = 1e-3;
-    let c = Driver::<CraneController>::new();
-    initialize_published(&c);
-    let (inputs, outputs) = (INPUTS, OUTPUTS);
+    assert_counting_installed();
     let plant = PlantParams::default();
     let mut integrator = Dopri5::new(1e-10, 1e-12);
     let mut state = [0.0f64; 4];
     let mut out = [0.0f64; 3];
     let before = allocations();
     for k in 0..STEPS {
-        let t = k as f64 * h;
+        let t = k as f64 * H;
         let u = [state[0], state[1], state[2], state[3], 15.0];
-        let (s1, s2, s3) = counted(|| {
-            (
-                c.set_reals(&inputs, &u),
-                c.step(t, h),
-                c.get_reals(&outputs, &mut out),
-            )
-        });
+        let statuses = counted(|| calls(&c, t, &u, &mut out));
         assert_eq!(
-            (s1, s2, s3),
-            (Fmi2Status::Ok, Fmi2Status::Ok, Fmi2Status::Ok)
+            statuses,
+            [Fmi2Status::Ok; N],
+            "step {k}: {:?}",
+            c.log.take()
         );
-        state = advance_plant(
-            &plant,
-            Profile::G1,
-            0.0,
-            out[0],
-            &mut integrator,
-            t,
-            state,
-            t + h,
-        )
-        .expect("plant step");
+        state = crane_step(&plant, Profile::G1, &mut integrator, out[0], t, state);
     }
-    let n = allocations() - before;
+    (allocations() - before, state)
+}
+
+#[test]
+fn set_step_get_allocate_nothing_after_initialization() {
+    let (n, state) = closed_loop(Interface::CoSimulation, |c, t, u, out| {
+        c.set_step_get((&INPUTS, u), (t, H), (&OUTPUTS, out))
+    });
     println!(
         "controller: {n} heap allocations in {STEPS} x (fmi2SetReal + fmi2DoStep + fmi2GetReal)"
     );
@@ -83,56 +68,21 @@ fn set_step_get_allocate_nothing_after_initialization() {
     assert_eq!(n, 0, "allocations in the controller's step loop");
 }
 
-#[test]
-fn the_counter_sees_allocations() {
-    let before = allocations();
-    let v = counted(|| vec![1u8; 100]);
-    assert_eq!(v.len(), 100);
-    assert_eq!(allocations() - before, 1);
-}
-
 /// The Model Exchange loop of a closed loop, per sample: inputs set, fmi2NewDiscreteStates,
 /// outputs read, Continuous-Time Mode, fmi2SetTime, fmi2CompletedIntegratorStep, Event Mode.
 #[test]
 fn model_exchange_event_loop_allocates_nothing_after_initialization() {
-    const STEPS: usize = 10_000;
-    let h = 1e-3;
-    let c = Driver::<CraneController>::new_me();
-    initialize_published(&c);
-    let (inputs, outputs) = (INPUTS, OUTPUTS);
-    let plant = PlantParams::default();
-    let mut integrator = Dopri5::new(1e-10, 1e-12);
-    let mut state = [0.0f64; 4];
-    let mut out = [0.0f64; 3];
-    let before = allocations();
-    for k in 0..STEPS {
-        let t = k as f64 * h;
-        let u = [state[0], state[1], state[2], state[3], 15.0];
-        let statuses = counted(|| {
-            [
-                c.set_reals(&inputs, &u),
-                c.new_discrete_states().0,
-                c.get_reals(&outputs, &mut out),
-                c.enter_continuous_time_mode(),
-                c.set_time(t + h),
-                c.completed_integrator_step().0,
-                c.enter_event_mode(),
-            ]
-        });
-        assert_eq!(statuses, [Fmi2Status::Ok; 7], "{:?}", c.log.take());
-        state = advance_plant(
-            &plant,
-            Profile::G1,
-            0.0,
-            out[0],
-            &mut integrator,
-            t,
-            state,
-            t + h,
-        )
-        .expect("plant step");
-    }
-    let n = allocations() - before;
+    let (n, state) = closed_loop(Interface::ModelExchange, |c, t, u, out| {
+        [
+            c.set_reals(&INPUTS, u),
+            c.new_discrete_states().0,
+            c.get_reals(&OUTPUTS, out),
+            c.enter_continuous_time_mode(),
+            c.set_time(t + H),
+            c.completed_integrator_step().0,
+            c.enter_event_mode(),
+        ]
+    });
     println!("controller (Model Exchange): {n} heap allocations in {STEPS} sample events");
     assert!(state[0] > 14.0, "x(10 s) = {}", state[0]);
     assert_eq!(n, 0, "allocations in the controller's ME event loop");

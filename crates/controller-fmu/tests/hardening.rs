@@ -1,7 +1,7 @@
 //! Hardening of the controller FMU through its FMI functions, in process (shared checks in
-//! `fmi_export_testkit::hardening`): every (state, call) pair of the Co-Simulation and Model Exchange state tables,
-//! seeded random call sequences with hostile arguments, and refused calls that must change
-//! nothing and leave the instance recoverable bit for bit.
+//! `fmi_export_testkit::hardening`): every (state, call) pair of the Co-Simulation and Model
+//! Exchange state tables, seeded random call sequences with hostile arguments, and refused calls
+//! that must change nothing and leave the instance recoverable bit for bit.
 //!
 //! `FUZZ_SEQUENCES=10000000 cargo test --release -p crane-controller-fmu --test hardening`
 //! runs a long fuzz; `FUZZ_SEED` changes the seed, `FUZZ_FIRST=i FUZZ_SEQUENCES=1` replays
@@ -9,48 +9,22 @@
 
 use std::ptr::{null, null_mut};
 
+mod common;
+
+use common::{Ctrl, H, INPUTS, OUTPUTS, measured, published};
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
 use fmi_export::Interface;
 use fmi_export::ffi;
 use fmi_export::types::*;
-use fmi_export_testkit::Driver;
-use fmi_export_testkit::hardening::{
-    Fixture, assert_fuzz_clean, assert_whole_state_table, check_rejected_call,
-};
-
-type Ctrl = Driver<CraneController>;
-
-const INPUTS: [u32; 5] = [
-    vr::x.0,
-    vr::x_dot.0,
-    vr::theta.0,
-    vr::theta_dot.0,
-    vr::p_d.0,
-];
-const OUTPUTS: [u32; 5] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0, vr::w.0, vr::e.0];
-const H: f64 = 1e-3;
-
-/// A smooth, swinging measurement at clean step k (varied inputs, not a closed loop).
-fn measured(k: usize) -> Vec<f64> {
-    let t = k as f64 * H;
-    vec![
-        2.0 * t + 0.3 * t.sin(),
-        2.0 + 0.3 * t.cos(),
-        0.12 * (1.7 * t).sin(),
-        0.204 * (1.7 * t).cos(),
-        15.0,
-    ]
-}
+use fmi_export_testkit::hardening::{Fixture, check_rejected_call};
 
 fn fixture() -> Fixture<CraneController> {
     Fixture {
         interface: Interface::CoSimulation,
-        configure: |c: &Ctrl| {
-            assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
-        },
+        configure: published,
         inputs: &INPUTS,
-        input_values: measured,
+        input_values: |k| measured(k as f64 * H).to_vec(),
         outputs: &OUTPUTS,
         h: H,
         may_panic: false,
@@ -59,26 +33,12 @@ fn fixture() -> Fixture<CraneController> {
     }
 }
 
-#[test]
-fn every_state_and_call_of_the_table() {
-    assert_whole_state_table(&fixture());
-}
-
-#[test]
-fn every_state_and_call_of_the_model_exchange_table() {
-    assert_whole_state_table(&fixture().for_interface(Interface::ModelExchange));
-}
-
-#[test]
-fn random_model_exchange_call_sequences() {
-    let fx = fixture().for_interface(Interface::ModelExchange);
-    assert_fuzz_clean("CraneController (Model Exchange)", &fx, 0xc0de_0002);
-}
-
-#[test]
-fn random_call_sequences() {
-    assert_fuzz_clean("CraneController", &fixture(), 0xc0de_0001);
-}
+fmi_export_testkit::hardening_tests!(
+    fixture,
+    "CraneController",
+    cs_seed = 0xc0de_0001,
+    me_seed = 0xc0de_0002
+);
 
 fn set(c: &Ctrl, vrs: &[u32], values: &[f64]) -> Fmi2Status {
     c.set_reals(vrs, values)

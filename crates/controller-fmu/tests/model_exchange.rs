@@ -4,42 +4,26 @@
 //! and extra Event Mode entries, repeated fmi2NewDiscreteStates and inputs set between events
 //! must change nothing.
 
-use crane_controller_fmu::CraneController;
+mod common;
+
+use common::{Ctrl, INPUTS, OUTPUTS, published};
 use crane_controller_fmu::md::vr;
 use fmi_export::types::*;
 use fmi_export::{Call, State};
-use fmi_export_testkit::Driver;
 use fmi_export_testkit::hardening::model_bytes;
 
-type Ctrl = Driver<CraneController>;
-
-const INPUTS: [u32; 5] = [
-    vr::x.0,
-    vr::x_dot.0,
-    vr::theta.0,
-    vr::theta_dot.0,
-    vr::p_d.0,
-];
-const OUTPUTS: [u32; 5] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0, vr::w.0, vr::e.0];
 const START: f64 = 0.25;
 const N: usize = 3000;
 
-/// A swinging, moving measurement at sample k (not a closed loop: any inputs will do).
+/// [`common::measured`] at sample k.
 fn measured(k: usize, period: f64) -> [f64; 5] {
-    let t = k as f64 * period;
-    [
-        1.5 * t + 0.3 * t.sin(),
-        1.5 + 0.3 * t.cos(),
-        0.12 * (1.7 * t).sin(),
-        0.204 * (1.7 * t).cos(),
-        15.0,
-    ]
+    common::measured(k as f64 * period)
 }
 
 fn init(c: &Ctrl, period: f64) {
     assert_eq!(c.setup(START, None), Fmi2Status::Ok);
     assert_eq!(c.enter_init(), Fmi2Status::Ok);
-    assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
+    published(c);
     assert_eq!(
         c.set_reals(&[vr::sample_period.0], &[period]),
         Fmi2Status::Ok

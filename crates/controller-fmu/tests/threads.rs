@@ -5,35 +5,28 @@
 
 use std::sync::Barrier;
 
+mod common;
+
+use common::{Ctrl, H, INPUTS, OUTPUTS, crane_step};
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
 use crane_model::disturbance::Profile;
-use crane_model::integrator::{Dopri5, advance_plant};
+use crane_model::integrator::Dopri5;
 use crane_model::plant::PlantParams;
+use fmi_export::Interface;
 use fmi_export::types::Fmi2Status;
-use fmi_export_testkit::Driver;
-use fmi_export_testkit::threads::{assert_parallel_runs_equal_serial, assert_same_on_many_threads};
-
-type Ctrl = Driver<CraneController>;
+use fmi_export_testkit::threads::{
+    assert_fresh_instances_agree, assert_parallel_runs_equal_serial,
+};
 
 const THREADS: usize = 8;
 const STEPS: usize = 20_000;
-const H: f64 = 1e-3;
-const INPUTS: [u32; 5] = [
-    vr::x.0,
-    vr::x_dot.0,
-    vr::theta.0,
-    vr::theta_dot.0,
-    vr::p_d.0,
-];
-const OUTPUTS: [u32; 5] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0, vr::w.0, vr::e.0];
 
 /// Run `i`: its own payload, target, disturbance profile and law settings.
 fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
     let payload = 10.0 + i as f64;
     let target = 5.0 + i as f64;
-    let c = Ctrl::new();
-    let st = c.initialize(|c| {
+    let c = Ctrl::initialized(Interface::CoSimulation, |c| {
         let rule = 1 + (i % 2) as i32;
         assert_eq!(
             c.set_integers(&[vr::exponent_rule.0], &[rule]),
@@ -44,7 +37,6 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
             Fmi2Status::Ok
         );
     });
-    assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
     let params = PlantParams {
         payload_mass: payload,
         ..PlantParams::default()
@@ -60,26 +52,15 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
     for k in 0..STEPS {
         let t = k as f64 * H;
         let u = [plant[0], plant[1], plant[2], plant[3], target];
-        assert_eq!(c.set_reals(&INPUTS, &u), Fmi2Status::Ok);
+        let st = c.set_step_get((&INPUTS, &u), (t, H), (&OUTPUTS, &mut y));
         assert_eq!(
-            c.step(t, H),
-            Fmi2Status::Ok,
+            st,
+            [Fmi2Status::Ok; 3],
             "run {i} step {k}: {:?}",
             c.log.take()
         );
-        assert_eq!(c.get_reals(&OUTPUTS, &mut y), Fmi2Status::Ok);
         out.extend(y.map(f64::to_bits));
-        plant = advance_plant(
-            &params,
-            profile,
-            0.0,
-            y[0],
-            &mut integrator,
-            t,
-            plant,
-            t + H,
-        )
-        .expect("the crane moves");
+        plant = crane_step(&params, profile, &mut integrator, y[0], t, plant);
         if k % 5_000 == 4_999 {
             // A round trip through a serialized FMU state changes nothing.
             c.round_trip_state();
@@ -99,10 +80,6 @@ fn eight_instances_on_eight_threads_equal_serial_runs() {
 
 #[test]
 fn instances_made_and_freed_on_many_threads_at_once() {
-    assert_same_on_many_threads(THREADS, 500, || {
-        let c = Ctrl::new();
-        assert_eq!(c.initialize(|_| {}), Fmi2Status::Ok);
-        assert_eq!(c.step(0.0, H), Fmi2Status::Ok);
-        c.real(vr::F.0).to_bits()
-    });
+    let measured = [0.0, 0.0, 0.0, 0.0, 15.0];
+    assert_fresh_instances_agree::<CraneController>(THREADS, 500, (&INPUTS, &measured), H, vr::F.0);
 }

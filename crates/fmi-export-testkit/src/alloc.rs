@@ -58,3 +58,16 @@ pub fn counted<R>(f: impl FnOnce() -> R) -> R {
 pub fn allocations() -> u64 {
     COUNT.with(Cell::get)
 }
+
+/// Panics unless this binary's global allocator is [`Counting`]: without it every count is 0,
+/// and a test that asserts 0 allocations could not fail. Call it in each such test.
+pub fn assert_counting_installed() {
+    let before = allocations();
+    let v = counted(|| std::hint::black_box(vec![1u8; 100]));
+    assert_eq!(v.len(), 100);
+    assert_eq!(
+        allocations() - before,
+        1,
+        "install the counter: #[global_allocator] static ALLOCATOR: Counting = Counting;"
+    );
+}

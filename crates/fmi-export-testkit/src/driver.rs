@@ -13,6 +13,17 @@ use fmi_export::types::*;
 
 use crate::recorder::{Recorder, callbacks};
 
+/// An event info no FMU would write (every flag -1, the time NaN): what a call that should fill
+/// it starts from, so that a field it forgot shows.
+pub const UNSET_EVENT_INFO: Fmi2EventInfo = Fmi2EventInfo {
+    new_discrete_states_needed: -1,
+    terminate_simulation: -1,
+    nominals_of_continuous_states_changed: -1,
+    values_of_continuous_states_changed: -1,
+    next_event_time_defined: -1,
+    next_event_time: f64::NAN,
+};
+
 /// An FMU state made by a [`Driver`]; only the driver's own calls make one, so every handle
 /// passed back to the FMU is a real state of this model.
 #[derive(Debug, PartialEq, Eq)]
@@ -103,14 +114,7 @@ impl<M: Model> Driver<M> {
 
     /// fmi2NewDiscreteStates once: the status and the event info.
     pub fn new_discrete_states(&self) -> (Fmi2Status, Fmi2EventInfo) {
-        let mut info = Fmi2EventInfo {
-            new_discrete_states_needed: -1,
-            terminate_simulation: -1,
-            nominals_of_continuous_states_changed: -1,
-            values_of_continuous_states_changed: -1,
-            next_event_time_defined: -1,
-            next_event_time: f64::NAN,
-        };
+        let mut info = UNSET_EVENT_INFO;
         // SAFETY: live instance; a writable event info.
         let st = unsafe { ffi::new_discrete_states::<M>(self.c, &mut info) };
         (st, info)
@@ -203,6 +207,31 @@ impl<M: Model> Driver<M> {
     pub fn exit_init(&self) -> Fmi2Status {
         // SAFETY: live instance.
         unsafe { ffi::exit_initialization_mode::<M>(self.c) }
+    }
+
+    /// A fresh instance of `interface`, set up at t = 0 without stop time and initialized with
+    /// `configure` run in Initialization Mode; panics with the log if that fails.
+    pub fn initialized(interface: Interface, configure: impl FnOnce(&Self)) -> Self {
+        let d = Self::for_interface(interface);
+        let st = d.initialize(configure);
+        assert_eq!(st, Fmi2Status::Ok, "initialization: {:?}", d.log.take());
+        d
+    }
+
+    /// One Co-Simulation communication step as a master makes it: fmi2SetReal of `inputs`,
+    /// fmi2DoStep(t, h), fmi2GetReal of `outputs` into `out`. The three statuses; allocates
+    /// nothing itself, so that allocation tests can count it.
+    pub fn set_step_get(
+        &self,
+        (inputs, values): (&[u32], &[f64]),
+        (t, h): (f64, f64),
+        (outputs, out): (&[u32], &mut [f64]),
+    ) -> [Fmi2Status; 3] {
+        [
+            self.set_reals(inputs, values),
+            self.step(t, h),
+            self.get_reals(outputs, out),
+        ]
     }
 
     /// Setup at t = 0 without stop time, enter and exit initialization, with `configure` run in

@@ -14,3 +14,7 @@ pub mod toy;
 
 pub use driver::{Driver, FmuState};
 pub use recorder::{Message, Recorder, callbacks};
+
+/// The layer, for the kit's macros.
+#[doc(hidden)]
+pub use fmi_export as __layer;

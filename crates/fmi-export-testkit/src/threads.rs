@@ -2,6 +2,12 @@
 //! its own runs.
 
 use std::fmt::Debug;
+
+use fmi_export::instance::Model;
+use fmi_export::state::Interface;
+use fmi_export::types::Fmi2Status;
+
+use crate::driver::Driver;
 use std::sync::Barrier;
 use std::thread;
 
@@ -58,5 +64,24 @@ pub fn assert_same_on_many_threads<T: PartialEq + Debug + Sync>(
                 }
             });
         }
+    });
+}
+
+/// [`assert_same_on_many_threads`] for the simplest life of an instance: instantiated and
+/// initialized at its start values, one step of `h` with `inputs` set to `values`, the bits of
+/// the `output` read, freed.
+pub fn assert_fresh_instances_agree<M: Model>(
+    threads: usize,
+    rounds: usize,
+    (inputs, values): (&[u32], &[f64]),
+    h: f64,
+    output: u32,
+) {
+    assert_same_on_many_threads(threads, rounds, || {
+        let d = Driver::<M>::initialized(Interface::CoSimulation, |_| {});
+        let mut y = [f64::NAN];
+        let st = d.set_step_get((inputs, values), (0.0, h), (&[output], &mut y));
+        assert_eq!(st, [Fmi2Status::Ok; 3], "{:?}", d.log.take());
+        y[0].to_bits()
     });
 }

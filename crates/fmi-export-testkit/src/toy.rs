@@ -116,14 +116,8 @@ const fn info(
         booleans: BOOLEANS,
         continuous_states: &[],
         event_indicators: 0,
-        log_categories: &[
-            "logEvents",
-            "logStatusWarning",
-            "logStatusDiscard",
-            "logStatusError",
-            "logStatusFatal",
-            "logAll",
-        ],
+        // Exactly what the layer writes to, as fmi-md requires of every FMU.
+        log_categories: fmi_md::REQUIRED_LOG_CATEGORIES,
     }
 }
 
@@ -147,6 +141,9 @@ impl<const TUNABLE_K: bool> Toy<TUNABLE_K> {
     }
 }
 
+/// What the toy's hooks return.
+type Outcome = Result<(), Reject>;
+
 impl<const TUNABLE_K: bool> Model for Toy<TUNABLE_K> {
     fn info() -> &'static ModelInfo {
         if TUNABLE_K {
@@ -158,21 +155,11 @@ impl<const TUNABLE_K: bool> Model for Toy<TUNABLE_K> {
     fn new() -> Self {
         Toy { y: 0.0, steps: 0 }
     }
-    fn calculate_outputs(
-        &mut self,
-        vars: &mut Variables,
-        _: f64,
-        _: &mut Logger,
-    ) -> Result<(), Reject> {
+    fn calculate_outputs(&mut self, vars: &mut Variables, _: f64, _: &mut Logger) -> Outcome {
         self.publish(vars);
         Ok(())
     }
-    fn exit_initialization(
-        &mut self,
-        vars: &mut Variables,
-        _: f64,
-        log: &mut Logger,
-    ) -> Result<(), Reject> {
+    fn exit_initialization(&mut self, vars: &mut Variables, _: f64, log: &mut Logger) -> Outcome {
         let k = vars.real(K);
         if TUNABLE_K && (!k.is_finite() || vars.boolean(FLAG)) {
             return Err(log.error(format_args!("k = {k} must be finite and flag false")));
@@ -183,13 +170,7 @@ impl<const TUNABLE_K: bool> Model for Toy<TUNABLE_K> {
         self.publish(vars);
         Ok(())
     }
-    fn do_step(
-        &mut self,
-        vars: &mut Variables,
-        t: f64,
-        h: f64,
-        log: &mut Logger,
-    ) -> Result<(), Reject> {
+    fn do_step(&mut self, vars: &mut Variables, t: f64, h: f64, log: &mut Logger) -> Outcome {
         let u = vars.real(U);
         if u == FORCED {
             panic!("forced panic at t = {t}");

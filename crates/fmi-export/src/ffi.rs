@@ -106,8 +106,9 @@ unsafe fn slice_out<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }
 
-fn null_argument(log: &mut Logger, call: Call, what: &str) -> Reject {
-    log.error(format_args!("{}: {what} is NULL", call.name()))
+fn null_argument<M: Model>(inst: &mut Instance<M>, call: Call, what: &str) -> Reject {
+    inst.logger
+        .error(format_args!("{}: {what} is NULL", call.name()))
 }
 
 /// # Safety
@@ -227,33 +228,25 @@ pub unsafe fn set_debug_logging<M: Model>(
     unsafe {
         guarded::<M>(c, Call::SetDebugLogging, |inst| {
             let Some(names) = slice_in(categories, n) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::SetDebugLogging,
-                    "categories",
-                ));
+                return Err(null_argument(inst, Call::SetDebugLogging, "categories"));
             };
+            // Parsed into a fixed array: no allocation, and at most 32 names.
             let mut parsed: [&CStr; 32] = [c""; 32];
-            if names.len() > parsed.len() {
+            let Some(slots) = parsed.get_mut(..names.len()) else {
+                let declared = M::info().log_categories.len();
                 return Err(inst.logger.error(format_args!(
-                    "fmi2SetDebugLogging: {} categories given; this FMU declares {}",
-                    names.len(),
-                    M::info().log_categories.len()
+                    "fmi2SetDebugLogging: {} categories given; this FMU declares {declared}",
+                    names.len()
                 )));
+            };
+            for (slot, p) in slots.iter_mut().zip(names) {
+                let Some(name) = c_str(*p) else {
+                    let what = "a category name";
+                    return Err(null_argument(inst, Call::SetDebugLogging, what));
+                };
+                *slot = name;
             }
-            for (slot, p) in parsed.iter_mut().zip(names) {
-                match c_str(*p) {
-                    Some(s) => *slot = s,
-                    None => {
-                        return Err(null_argument(
-                            &mut inst.logger,
-                            Call::SetDebugLogging,
-                            "a category name",
-                        ));
-                    }
-                }
-            }
-            inst.set_debug_logging(logging_on != 0, &parsed[..names.len()])
+            inst.set_debug_logging(logging_on != 0, slots)
         })
     }
 }
@@ -331,7 +324,7 @@ macro_rules! getter {
             unsafe {
                 guarded::<M>(c, $call, |inst| {
                     let (Some(vrs), Some(out)) = (slice_in(vr, nvr), slice_out(value, nvr)) else {
-                        return Err(null_argument(&mut inst.logger, $call, "vr or value"));
+                        return Err(null_argument(inst, $call, "vr or value"));
                     };
                     inst.$method(vrs, out)
                 })
@@ -355,7 +348,7 @@ macro_rules! setter {
                 guarded::<M>(c, $call, |inst| {
                     let (Some(vrs), Some(values)) = (slice_in(vr, nvr), slice_in(value, nvr))
                     else {
-                        return Err(null_argument(&mut inst.logger, $call, "vr or value"));
+                        return Err(null_argument(inst, $call, "vr or value"));
                     };
                     inst.$method(vrs, values)
                 })
@@ -371,8 +364,30 @@ setter!(set_real, Call::SetReal, Fmi2Real, set_real);
 setter!(set_integer, Call::SetInteger, Fmi2Integer, set_integer);
 setter!(set_boolean, Call::SetBoolean, Fmi2Boolean, set_boolean);
 
+/// `fmi2GetString` and `fmi2SetString`: the arguments checked, then every reference refused
+/// (the layer has no String variables).
+///
 /// # Safety
-/// See [`guarded`]; `vr` must hold `nvr` elements.
+/// See [`guarded`]; `vr` and `value` must hold `nvr` elements.
+unsafe fn string_variables<M: Model, P>(
+    c: Fmi2Component,
+    call: Call,
+    (vr, nvr): (*const Fmi2ValueReference, usize),
+    value: *const P,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, call, |inst| {
+            let (Some(vrs), Some(_)) = (slice_in(vr, nvr), slice_in(value, nvr)) else {
+                return Err(null_argument(inst, call, "vr or value"));
+            };
+            inst.string_variable(call, vrs)
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `vr` and `value` must hold `nvr` elements.
 pub unsafe fn get_string<M: Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -380,22 +395,11 @@ pub unsafe fn get_string<M: Model>(
     value: *mut Fmi2String,
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
-    unsafe {
-        guarded::<M>(c, Call::GetString, |inst| {
-            let (Some(vrs), Some(_)) = (slice_in(vr, nvr), slice_out(value, nvr)) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::GetString,
-                    "vr or value",
-                ));
-            };
-            inst.string_variable(Call::GetString, vrs)
-        })
-    }
+    unsafe { string_variables::<M, _>(c, Call::GetString, (vr, nvr), value.cast_const()) }
 }
 
 /// # Safety
-/// See [`guarded`]; `vr` must hold `nvr` elements.
+/// See [`guarded`]; `vr` and `value` must hold `nvr` elements.
 pub unsafe fn set_string<M: Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -403,18 +407,7 @@ pub unsafe fn set_string<M: Model>(
     value: *const Fmi2String,
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
-    unsafe {
-        guarded::<M>(c, Call::SetString, |inst| {
-            let (Some(vrs), Some(_)) = (slice_in(vr, nvr), slice_in(value, nvr)) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::SetString,
-                    "vr or value",
-                ));
-            };
-            inst.string_variable(Call::SetString, vrs)
-        })
-    }
+    unsafe { string_variables::<M, _>(c, Call::SetString, (vr, nvr), value) }
 }
 
 /// # Safety
@@ -424,11 +417,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState
     unsafe {
         guarded::<M>(c, Call::GetFmuState, |inst| {
             if state.is_null() {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::GetFmuState,
-                    "FMUstate",
-                ));
+                return Err(null_argument(inst, Call::GetFmuState, "FMUstate"));
             }
             let existing = *state as *mut Snapshot<M>;
             // SAFETY: `*state` is null or a snapshot this model made (caller contract).
@@ -450,11 +439,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> 
             // SAFETY: null or a snapshot this model made (caller contract).
             match (state as *const Snapshot<M>).as_ref() {
                 Some(s) => inst.set_state(s),
-                None => Err(null_argument(
-                    &mut inst.logger,
-                    Call::SetFmuState,
-                    "FMUstate",
-                )),
+                None => Err(null_argument(inst, Call::SetFmuState, "FMUstate")),
             }
         })
     }
@@ -467,11 +452,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
     unsafe {
         guarded::<M>(c, Call::FreeFmuState, |inst| {
             if state.is_null() {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::FreeFmuState,
-                    "FMUstate",
-                ));
+                return Err(null_argument(inst, Call::FreeFmuState, "FMUstate"));
             }
             let p = *state as *mut Snapshot<M>;
             // SAFETY: null or a snapshot made by Box::into_raw in this module (caller contract).
@@ -503,7 +484,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
             let (Some(s), Some(size)) = ((state as *const Snapshot<M>).as_ref(), size.as_mut())
             else {
                 return Err(null_argument(
-                    &mut inst.logger,
+                    inst,
                     Call::SerializedFmuStateSize,
                     "FMUstate or size",
                 ));
@@ -530,7 +511,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
                 slice_out(bytes as *mut u8, size),
             ) else {
                 return Err(null_argument(
-                    &mut inst.logger,
+                    inst,
                     Call::SerializeFmuState,
                     "FMUstate or buffer",
                 ));
@@ -562,7 +543,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
         guarded::<M>(c, Call::DeSerializeFmuState, |inst| {
             let (Some(blob), false) = (slice_in(bytes as *const u8, size), state.is_null()) else {
                 return Err(null_argument(
-                    &mut inst.logger,
+                    inst,
                     Call::DeSerializeFmuState,
                     "buffer or FMUstate",
                 ));
@@ -621,7 +602,7 @@ pub unsafe fn new_discrete_states<M: Model>(
         guarded::<M>(c, Call::NewDiscreteStates, |inst| {
             let Some(out) = info.as_mut() else {
                 return Err(null_argument(
-                    &mut inst.logger,
+                    inst,
                     Call::NewDiscreteStates,
                     "fmi2EventInfo",
                 ));
@@ -655,7 +636,7 @@ pub unsafe fn completed_integrator_step<M: Model>(
                 (enter_event_mode.as_mut(), terminate_simulation.as_mut())
             else {
                 return Err(null_argument(
-                    &mut inst.logger,
+                    inst,
                     Call::CompletedIntegratorStep,
                     "enterEventMode or terminateSimulation",
                 ));
@@ -686,11 +667,7 @@ pub unsafe fn set_continuous_states<M: Model>(
     unsafe {
         guarded::<M>(c, Call::SetContinuousStates, |inst| {
             let Some(x) = slice_in(x, nx) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::SetContinuousStates,
-                    "x",
-                ));
+                return Err(null_argument(inst, Call::SetContinuousStates, "x"));
             };
             inst.set_continuous_states(x)
         })
@@ -712,7 +689,7 @@ pub unsafe fn get_real_array<M: Model>(
     unsafe {
         guarded::<M>(c, call, |inst| {
             let Some(out) = slice_out(out, n) else {
-                return Err(null_argument(&mut inst.logger, call, "the array"));
+                return Err(null_argument(inst, call, "the array"));
             };
             match call {
                 Call::GetDerivatives => inst.get_derivatives(out),
@@ -773,6 +750,33 @@ fn status_not_available(inst: &mut Instance<impl Model>, call: Call, kind: c_int
     )
 }
 
+/// A status query with a value: `answer` written to `value` if this FMU has a value of `kind`
+/// ([`STATUS_KINDS`]), otherwise fmi2Discard.
+///
+/// # Safety
+/// See [`guarded`]; `value` must be null or writable.
+unsafe fn status_query<M: Model, T>(
+    c: Fmi2Component,
+    call: Call,
+    kind: c_int,
+    value: *mut T,
+    answer: impl FnOnce(&Instance<M>) -> T,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, call, |inst| {
+            let Some(out) = value.as_mut() else {
+                return Err(null_argument(inst, call, "value"));
+            };
+            if !status_available(call, kind) {
+                return Err(status_not_available(inst, call, kind));
+            }
+            *out = answer(inst);
+            Ok(())
+        })
+    }
+}
+
 /// # Safety
 /// See [`guarded`]; `value` must be writable.
 pub unsafe fn get_real_status<M: Model>(
@@ -782,20 +786,8 @@ pub unsafe fn get_real_status<M: Model>(
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
-        guarded::<M>(c, Call::GetRealStatus, |inst| {
-            let Some(out) = value.as_mut() else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::GetRealStatus,
-                    "value",
-                ));
-            };
-            if status_available(Call::GetRealStatus, kind) {
-                *out = inst.last_successful_time();
-                Ok(())
-            } else {
-                Err(status_not_available(inst, Call::GetRealStatus, kind))
-            }
+        status_query::<M, _>(c, Call::GetRealStatus, kind, value, |inst| {
+            inst.last_successful_time()
         })
     }
 }
@@ -807,25 +799,9 @@ pub unsafe fn get_boolean_status<M: Model>(
     kind: c_int,
     value: *mut Fmi2Boolean,
 ) -> Fmi2Status {
+    // The FMU never asks the master to stop.
     // SAFETY: contract of this function.
-    unsafe {
-        guarded::<M>(c, Call::GetBooleanStatus, |inst| {
-            let Some(out) = value.as_mut() else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::GetBooleanStatus,
-                    "value",
-                ));
-            };
-            if status_available(Call::GetBooleanStatus, kind) {
-                // The FMU never asks the master to stop.
-                *out = FMI2_FALSE;
-                Ok(())
-            } else {
-                Err(status_not_available(inst, Call::GetBooleanStatus, kind))
-            }
-        })
-    }
+    unsafe { status_query::<M, _>(c, Call::GetBooleanStatus, kind, value, |_| FMI2_FALSE) }
 }
 
 /// `fmi2GetStatus`, `fmi2GetIntegerStatus` and `fmi2GetStringStatus`.
@@ -878,31 +854,23 @@ macro_rules! export_fmi2 {
                 unsafe { ffi::free_instance::<Model>(c) }
             }
 
+            // The functions of one instance and nothing else.
+            $crate::__fmi2_forward! { @instance
+                fmi2EnterInitializationMode = enter_initialization_mode; fmi2Terminate = terminate;
+                fmi2ExitInitializationMode = exit_initialization_mode; fmi2Reset = reset;
+            }
+            // The get and set functions: (instance, value references, count, values).
+            $crate::__fmi2_forward! { @values
+                fmi2GetReal(*mut Fmi2Real) = get_real; fmi2SetReal(*const Fmi2Real) = set_real;
+                fmi2GetInteger(*mut Fmi2Integer) = get_integer; fmi2SetInteger(*const Fmi2Integer) = set_integer;
+                fmi2GetBoolean(*mut Fmi2Boolean) = get_boolean; fmi2SetBoolean(*const Fmi2Boolean) = set_boolean;
+                fmi2GetString(*mut Fmi2String) = get_string; fmi2SetString(*const Fmi2String) = set_string;
+            }
             $crate::__fmi2_forward! {
                 fmi2SetDebugLogging(c: Fmi2Component, on: Fmi2Boolean, n: usize, cats: *const Fmi2String)
                     = ffi::set_debug_logging::<Model>(c, on, n, cats);
                 fmi2SetupExperiment(c: Fmi2Component, tol_def: Fmi2Boolean, tol: f64, start: f64, stop_def: Fmi2Boolean, stop: f64)
                     = ffi::setup_experiment::<Model>(c, tol_def, tol, start, stop_def, stop);
-                fmi2EnterInitializationMode(c: Fmi2Component) = ffi::enter_initialization_mode::<Model>(c);
-                fmi2ExitInitializationMode(c: Fmi2Component) = ffi::exit_initialization_mode::<Model>(c);
-                fmi2Terminate(c: Fmi2Component) = ffi::terminate::<Model>(c);
-                fmi2Reset(c: Fmi2Component) = ffi::reset::<Model>(c);
-                fmi2GetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut Fmi2Real)
-                    = ffi::get_real::<Model>(c, vr, n, v);
-                fmi2GetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut Fmi2Integer)
-                    = ffi::get_integer::<Model>(c, vr, n, v);
-                fmi2GetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut Fmi2Boolean)
-                    = ffi::get_boolean::<Model>(c, vr, n, v);
-                fmi2GetString(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *mut Fmi2String)
-                    = ffi::get_string::<Model>(c, vr, n, v);
-                fmi2SetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const Fmi2Real)
-                    = ffi::set_real::<Model>(c, vr, n, v);
-                fmi2SetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const Fmi2Integer)
-                    = ffi::set_integer::<Model>(c, vr, n, v);
-                fmi2SetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const Fmi2Boolean)
-                    = ffi::set_boolean::<Model>(c, vr, n, v);
-                fmi2SetString(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: *const Fmi2String)
-                    = ffi::set_string::<Model>(c, vr, n, v);
                 fmi2GetFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) = ffi::get_fmu_state::<Model>(c, s);
                 fmi2SetFMUstate(c: Fmi2Component, s: Fmi2FmuState) = ffi::set_fmu_state::<Model>(c, s);
                 fmi2FreeFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) = ffi::free_fmu_state::<Model>(c, s);
@@ -957,11 +925,22 @@ macro_rules! export_fmi2 {
     };
 }
 
-/// One exported function per entry, `name(params) = body;`, each returning `fmi2Status` and
-/// forwarding to its generic function in [`crate::ffi`]. Used by [`export_fmi2!`] only.
+/// One exported function per entry, each returning `fmi2Status` and forwarding to its generic
+/// function in [`crate::ffi`]: `name(params) = body;`, or after `@instance` `name = target;`
+/// for a function of the instance alone, or after `@values` `name(value pointer) = target;` for
+/// a get or set function. Used by [`export_fmi2!`] only.
 #[doc(hidden)]
 #[macro_export]
 macro_rules! __fmi2_forward {
+    (@instance $($name:ident = $target:ident;)*) => {
+        $crate::__fmi2_forward! { $($name(c: Fmi2Component) = ffi::$target::<Model>(c);)* }
+    };
+    (@values $($name:ident($ptr:ty) = $target:ident;)*) => {
+        $crate::__fmi2_forward! {
+            $($name(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: $ptr)
+                = ffi::$target::<Model>(c, vr, n, v);)*
+        }
+    };
     ($($name:ident($($arg:ident: $ty:ty),* $(,)?) = $body:expr;)*) => {
         $(
             #[unsafe(no_mangle)]

@@ -1,6 +1,6 @@
-//! The layer's hardening checks on a small test model (`fmi_export_testkit::hardening`, which the FMU crates
-//! run on the real controller and plant): the state table as transcribed from the spec, every
-//! (state, call) pair, and seeded random call sequences with hostile arguments. The model is
+//! The layer's hardening checks on a small test model (`fmi_export_testkit::hardening`, which the
+//! FMU crates run on the real controller and plant): the state table as transcribed from the spec,
+//! every (state, call) pair, and seeded random call sequences with hostile arguments. The model is
 //! `fmi_export_testkit::toy`, whose forced panic and fatal failure the fuzzer reaches too.
 //!
 //! `FUZZ_SEQUENCES=10000000 cargo test --release -p fmi-export --test fuzz` runs a long fuzz;
@@ -54,61 +54,23 @@ fn fixture() -> Fixture<Integrator> {
 /// (stepFailed, stepCanceled and stepInProgress cannot be entered): instantiated,
 /// initializationMode, stepComplete, terminated, error. In the fatal state only
 /// fmi2FreeInstance remains.
+#[rustfmt::skip]
 const B2: &[(&[Call], &str)] = &[
-    (
-        &[Call::SetDebugLogging, Call::FreeInstance, Call::Reset],
-        "xxxxx",
-    ),
-    (
-        &[Call::SetupExperiment, Call::EnterInitializationMode],
-        "x....",
-    ),
+    (&[Call::SetDebugLogging, Call::FreeInstance, Call::Reset], "xxxxx"),
+    (&[Call::SetupExperiment, Call::EnterInitializationMode], "x...."),
     (&[Call::ExitInitializationMode], ".x..."),
     (&[Call::Terminate], "..x.."),
-    (
-        &[
-            Call::GetReal,
-            Call::GetInteger,
-            Call::GetBoolean,
-            Call::GetString,
-        ],
-        ".xxxx",
-    ),
-    (
-        &[
-            Call::SetReal,
-            Call::SetInteger,
-            Call::SetBoolean,
-            Call::SetString,
-        ],
-        "xxx..",
-    ),
-    (
-        &[
-            Call::GetFmuState,
-            Call::SetFmuState,
-            Call::FreeFmuState,
-            Call::SerializedFmuStateSize,
-            Call::SerializeFmuState,
-            Call::DeSerializeFmuState,
-        ],
-        "xxxxx",
-    ),
+    (&[Call::GetReal, Call::GetInteger, Call::GetBoolean, Call::GetString], ".xxxx"),
+    (&[Call::SetReal, Call::SetInteger, Call::SetBoolean, Call::SetString], "xxx.."),
+    (&[Call::GetFmuState, Call::SetFmuState, Call::FreeFmuState], "xxxxx"),
+    (&[Call::SerializedFmuStateSize, Call::SerializeFmuState, Call::DeSerializeFmuState], "xxxxx"),
     (&[Call::GetDirectionalDerivative], ".xxxx"),
     (&[Call::SetRealInputDerivatives], "xxx.."),
     (&[Call::GetRealOutputDerivatives], "..xxx"),
     (&[Call::DoStep], "..x.."),
     (&[Call::CancelStep], "....."),
-    (
-        &[
-            Call::GetStatus,
-            Call::GetRealStatus,
-            Call::GetIntegerStatus,
-            Call::GetBooleanStatus,
-            Call::GetStringStatus,
-        ],
-        "..xx.",
-    ),
+    (&[Call::GetStatus, Call::GetRealStatus, Call::GetIntegerStatus], "..xx."),
+    (&[Call::GetBooleanStatus, Call::GetStringStatus], "..xx."),
 ];
 
 #[test]
@@ -165,29 +127,18 @@ fn random_call_sequences_on_the_test_model() {
 /// The FMI 2.0 Model Exchange table (section 3.2.3, as in `shared/spec/fmi2-me.md`),
 /// transcribed by hand for the ME functions over instantiated, initializationMode, eventMode,
 /// continuousTimeMode, terminated, error; and the common functions that differ from CS.
+#[rustfmt::skip]
 const ME: &[(&[Call], &str)] = &[
     (&[Call::EnterEventMode, Call::SetTime], "..xx.."),
-    (
-        &[Call::NewDiscreteStates, Call::EnterContinuousTimeMode],
-        "..x...",
-    ),
-    (
-        &[Call::CompletedIntegratorStep, Call::SetContinuousStates],
-        "...x..",
-    ),
-    (
-        &[Call::GetEventIndicators, Call::GetContinuousStates],
-        ".xxxxx",
-    ),
+    (&[Call::NewDiscreteStates, Call::EnterContinuousTimeMode], "..x..."),
+    (&[Call::CompletedIntegratorStep, Call::SetContinuousStates], "...x.."),
+    (&[Call::GetEventIndicators, Call::GetContinuousStates], ".xxxxx"),
     (&[Call::GetDerivatives], "..xxxx"),
     (&[Call::GetNominalsOfContinuousStates], "x.xxxx"),
     (&[Call::Terminate], "..xx.."),
     (&[Call::GetReal, Call::GetDirectionalDerivative], ".xxxxx"),
     (&[Call::SetReal], "xxxx.."),
-    (
-        &[Call::DoStep, Call::GetStatus, Call::SetRealInputDerivatives],
-        "......",
-    ),
+    (&[Call::DoStep, Call::GetStatus, Call::SetRealInputDerivatives], "......"),
 ];
 
 #[test]

@@ -1,6 +1,7 @@
-//! The export layer through its C functions, with its small test model `fmi_export_testkit::toy` (k fixed).
+//! The export layer through its C functions, with its small test model `fmi_export_testkit::toy` (k
+//! fixed).
 
-use std::ffi::{CString, c_int};
+use std::ffi::{CStr, CString, c_int};
 use std::ptr::{null, null_mut};
 
 use fmi_export::inspect;
@@ -335,90 +336,31 @@ fn instantiate_refuses_wrong_guid_type_name_and_callbacks() {
     assert!(Fmu::with_guid("{another}").is_none());
     let log = Recorder::default();
     let f = callbacks(&log);
-    // SAFETY: valid or null pointers only.
-    unsafe {
-        assert!(
-            fmi2Instantiate(
-                c"x".as_ptr(),
-                FMI2_CO_SIMULATION,
-                c"{wrong}".as_ptr(),
-                null(),
-                &f,
-                0,
-                0
-            )
-            .is_null()
-        );
-        assert!(log.any("wrong GUID"), "GUID mismatch must be logged");
-        assert!(
-            fmi2Instantiate(
-                c"x".as_ptr(),
-                FMI2_MODEL_EXCHANGE,
-                c"{toy-guid}".as_ptr(),
-                null(),
-                &f,
-                0,
-                0
-            )
-            .is_null()
-        );
-        assert!(log.any("only Co-Simulation"));
-        assert!(
-            fmi2Instantiate(
-                null(),
-                FMI2_CO_SIMULATION,
-                c"{toy-guid}".as_ptr(),
-                null(),
-                &f,
-                0,
-                0
-            )
-            .is_null()
-        );
-        assert!(
-            fmi2Instantiate(
-                c"".as_ptr(),
-                FMI2_CO_SIMULATION,
-                c"{toy-guid}".as_ptr(),
-                null(),
-                &f,
-                0,
-                0
-            )
-            .is_null()
-        );
-        assert!(
-            fmi2Instantiate(c"x".as_ptr(), FMI2_CO_SIMULATION, null(), null(), &f, 0, 0).is_null()
-        );
-        assert!(
-            fmi2Instantiate(
-                c"x".as_ptr(),
-                FMI2_CO_SIMULATION,
-                c"{toy-guid}".as_ptr(),
-                null(),
-                null(),
-                0,
-                0
-            )
-            .is_null()
-        );
-        // A null resource location is fine: this model reads no resources.
-        let c = fmi2Instantiate(
-            c"x".as_ptr(),
-            FMI2_CO_SIMULATION,
-            c"{toy-guid}".as_ptr(),
-            null(),
-            &f,
-            0,
-            0,
-        );
-        assert!(!c.is_null());
-        fmi2FreeInstance(c);
-    }
+    let guid = Some(c"{toy-guid}");
+    let name = Some(c"x");
+    // fmi2Instantiate(name, fmuType, GUID, no resource location, callbacks).
+    let made = |name: Option<&CStr>, ty, guid: Option<&CStr>, f: Option<&_>| {
+        let p = |s: Option<&CStr>| s.map_or(null(), CStr::as_ptr);
+        let f: *const Fmi2CallbackFunctions = f.map_or(null(), |f| f);
+        // SAFETY: valid or null pointers only.
+        let c = unsafe { fmi2Instantiate(p(name), ty, p(guid), null(), f, 0, 0) };
+        // SAFETY: a live instance, freed once.
+        (!c.is_null()).then(|| unsafe { fmi2FreeInstance(c) })
+    };
+    assert!(made(name, FMI2_CO_SIMULATION, Some(c"{wrong}"), Some(&f)).is_none());
+    assert!(log.any("wrong GUID"), "GUID mismatch must be logged");
+    assert!(made(name, FMI2_MODEL_EXCHANGE, guid, Some(&f)).is_none());
+    assert!(log.any("only Co-Simulation"));
+    assert!(made(None, FMI2_CO_SIMULATION, guid, Some(&f)).is_none());
+    assert!(made(Some(c""), FMI2_CO_SIMULATION, guid, Some(&f)).is_none());
+    assert!(made(name, FMI2_CO_SIMULATION, None, Some(&f)).is_none());
+    assert!(made(name, FMI2_CO_SIMULATION, guid, None).is_none());
+    // A null resource location is fine: this model reads no resources.
+    assert!(made(name, FMI2_CO_SIMULATION, guid, Some(&f)).is_some());
     // SAFETY: both return static NUL-terminated strings.
     unsafe {
-        assert_eq!(std::ffi::CStr::from_ptr(fmi2GetVersion()), c"2.0");
-        assert_eq!(std::ffi::CStr::from_ptr(fmi2GetTypesPlatform()), c"default");
+        assert_eq!(CStr::from_ptr(fmi2GetVersion()), c"2.0");
+        assert_eq!(CStr::from_ptr(fmi2GetTypesPlatform()), c"default");
     }
 }
 

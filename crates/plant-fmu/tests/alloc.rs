@@ -1,54 +1,47 @@
-//! No heap allocation in the plant's hot path: after initialization, 10 000 rounds of
-//! fmi2SetReal (F) + fmi2DoStep + fmi2GetReal (outputs) allocate nothing, with the disturbance
-//! followed continuously and held.
+//! No heap allocation in the plant's hot path: after initialization, 10 000 rounds of fmi2SetReal
+//! (F) + fmi2DoStep + fmi2GetReal (outputs) allocate nothing, with the disturbance followed
+//! continuously and held.
 //!
 //! A counting global allocator (`fmi_export_testkit::alloc`) counts, on the test's own thread and
 //! only while an FMI call of the loop runs, every alloc/realloc. The force comes from the G1 closed
 //! loop: the DOBC law of crane-model runs in the test, outside the counted calls, on the FMU's
 //! outputs.
 
+mod common;
+
+use common::{H, OUTPUTS, Plant};
 use crane_model::controller::{
     Controller, ControllerParams, ControllerState, ExponentRule, Measurement,
 };
-use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
 use fmi_export::types::Fmi2Status;
-use fmi_export_testkit::Driver;
-use fmi_export_testkit::alloc::{Counting, allocations, counted};
+use fmi_export::{Call, Interface};
+use fmi_export_testkit::alloc::{Counting, allocations, assert_counting_installed, counted};
 
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
 
+const STEPS: usize = 10_000;
+
 fn closed_loop_allocations(hold: i32) -> (u64, [f64; 6]) {
-    const STEPS: usize = 10_000;
-    let h = 1e-3;
-    let p = Driver::<CranePlant>::new();
-    let st = p.initialize(|p| {
+    let p = Plant::initialized(Interface::CoSimulation, |p| {
         assert_eq!(
             p.set_integers(&[vr::disturbance.0, vr::disturbance_hold.0], &[1, hold]),
             Fmi2Status::Ok
         );
     });
-    assert_eq!(st, Fmi2Status::Ok, "{:?}", p.log.take());
     let law = Controller::new(ControllerParams {
         exponent_rule: ExponentRule::Published,
         ..ControllerParams::default()
     })
     .unwrap();
+    assert_counting_installed();
     let mut cs = ControllerState::default();
-    let outputs = [
-        vr::x.0,
-        vr::x_dot.0,
-        vr::theta.0,
-        vr::theta_dot.0,
-        vr::d.0,
-        vr::phi_d.0,
-    ];
     let mut y = [0.0f64; 6];
-    assert_eq!(p.get_reals(&outputs, &mut y), Fmi2Status::Ok);
+    assert_eq!(p.get_reals(&OUTPUTS, &mut y), Fmi2Status::Ok);
     let before = allocations();
     for k in 0..STEPS {
-        let t = k as f64 * h;
+        let t = k as f64 * H;
         let m = Measurement {
             x: y[0],
             x_dot: y[1],
@@ -56,20 +49,9 @@ fn closed_loop_allocations(hold: i32) -> (u64, [f64; 6]) {
             theta_dot: y[3],
             p_d: 15.0,
         };
-        let force = law.step(&mut cs, &m, h).expect("controller step").force;
-        let (s1, s2, s3) = counted(|| {
-            (
-                p.set_reals(&[vr::F.0], &[force]),
-                p.step(t, h),
-                p.get_reals(&outputs, &mut y),
-            )
-        });
-        assert_eq!(
-            (s1, s2, s3),
-            (Fmi2Status::Ok, Fmi2Status::Ok, Fmi2Status::Ok),
-            "{:?}",
-            p.log.take()
-        );
+        let force = [law.step(&mut cs, &m, H).expect("controller step").force];
+        let st = counted(|| p.set_step_get((&[vr::F.0], &force), (t, H), (&OUTPUTS, &mut y)));
+        assert_eq!(st, [Fmi2Status::Ok; 3], "step {k}: {:?}", p.log.take());
     }
     (allocations() - before, y)
 }
@@ -79,7 +61,7 @@ fn set_step_get_allocate_nothing_after_initialization() {
     for hold in [0, 1] {
         let (n, y) = closed_loop_allocations(hold);
         println!(
-            "plant (disturbance_hold {hold}): {n} heap allocations in 10000 x \
+            "plant (disturbance_hold {hold}): {n} heap allocations in {STEPS} x \
              (fmi2SetReal + fmi2DoStep + fmi2GetReal)"
         );
         // The loop really moved the crane under the G1 disturbance.
@@ -88,42 +70,31 @@ fn set_step_get_allocate_nothing_after_initialization() {
     }
 }
 
-#[test]
-fn the_counter_sees_allocations() {
-    let before = allocations();
-    let v = counted(|| vec![1u8; 100]);
-    assert_eq!(v.len(), 100);
-    assert_eq!(allocations() - before, 1);
-}
-
 /// The Model Exchange calls of an explicit Euler importer, per 1 ms step: F set,
 /// fmi2NewDiscreteStates, Continuous-Time Mode, fmi2GetContinuousStates, fmi2GetDerivatives,
 /// fmi2SetTime, fmi2SetContinuousStates, fmi2CompletedIntegratorStep, Event Mode, outputs read.
 #[test]
 fn model_exchange_calls_allocate_nothing_after_initialization() {
-    const STEPS: usize = 10_000;
-    let h = 1e-3;
-    let p = Driver::<CranePlant>::new_me();
-    let st = p.initialize(|p| {
+    let p = Plant::initialized(Interface::ModelExchange, |p| {
         assert_eq!(p.set_integers(&[vr::disturbance.0], &[1]), Fmi2Status::Ok);
     });
-    assert_eq!(st, Fmi2Status::Ok, "{:?}", p.log.take());
+    assert_counting_installed();
     let outputs = [vr::x.0, vr::theta.0, vr::d.0, vr::phi_d.0];
     let (mut x, mut dx, mut y) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
     let before = allocations();
     for k in 0..STEPS {
-        let t = k as f64 * h;
+        let t = k as f64 * H;
         let statuses = counted(|| {
             let a = [
                 p.set_reals(&[vr::F.0], &[20.0]),
                 p.new_discrete_states().0,
                 p.enter_continuous_time_mode(),
-                p.get_array(fmi_export::Call::GetContinuousStates, &mut x),
-                p.get_array(fmi_export::Call::GetDerivatives, &mut dx),
-                p.set_time(t + h),
+                p.get_array(Call::GetContinuousStates, &mut x),
+                p.get_array(Call::GetDerivatives, &mut dx),
+                p.set_time(t + H),
             ];
             for (x, dx) in x.iter_mut().zip(&dx) {
-                *x += h * dx;
+                *x += H * dx;
             }
             let b = [
                 p.set_continuous_states(&x),

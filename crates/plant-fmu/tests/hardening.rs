@@ -1,7 +1,7 @@
 //! Hardening of the plant FMU through its FMI functions, in process (shared checks in
-//! `fmi_export_testkit::hardening`): every (state, call) pair of the Co-Simulation and Model Exchange state tables,
-//! seeded random call sequences with hostile arguments, and refused calls that must change
-//! nothing and leave the instance recoverable bit for bit.
+//! `fmi_export_testkit::hardening`): every (state, call) pair of the Co-Simulation and Model
+//! Exchange state tables, seeded random call sequences with hostile arguments, and refused calls
+//! that must change nothing and leave the instance recoverable bit for bit.
 //!
 //! `FUZZ_SEQUENCES=10000000 cargo test --release -p crane-plant-fmu --test hardening` runs a
 //! long fuzz; `FUZZ_SEED` changes the seed, `FUZZ_FIRST=i FUZZ_SEQUENCES=1` replays sequence i
@@ -9,28 +9,17 @@
 
 use std::ptr::{null, null_mut};
 
+mod common;
+
+use common::{H, OUTPUTS, Plant};
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
 use fmi_export::Interface;
 use fmi_export::ffi;
 use fmi_export::types::*;
-use fmi_export_testkit::Driver;
-use fmi_export_testkit::hardening::{
-    Fixture, assert_fuzz_clean, assert_whole_state_table, check_rejected_call,
-};
-
-type Plant = Driver<CranePlant>;
+use fmi_export_testkit::hardening::{Fixture, check_rejected_call};
 
 const INPUTS: [u32; 2] = [vr::F.0, vr::d_ext.0];
-const OUTPUTS: [u32; 6] = [
-    vr::x.0,
-    vr::x_dot.0,
-    vr::theta.0,
-    vr::theta_dot.0,
-    vr::d.0,
-    vr::phi_d.0,
-];
-const H: f64 = 1e-3;
 
 /// A force that pushes the trolley back and forth, and a small extra disturbance.
 fn force(k: usize) -> Vec<f64> {
@@ -56,26 +45,12 @@ fn fixture() -> Fixture<CranePlant> {
     }
 }
 
-#[test]
-fn every_state_and_call_of_the_table() {
-    assert_whole_state_table(&fixture());
-}
-
-#[test]
-fn every_state_and_call_of_the_model_exchange_table() {
-    assert_whole_state_table(&fixture().for_interface(Interface::ModelExchange));
-}
-
-#[test]
-fn random_model_exchange_call_sequences() {
-    let fx = fixture().for_interface(Interface::ModelExchange);
-    assert_fuzz_clean("CranePlant (Model Exchange)", &fx, 0x91a7_0002);
-}
-
-#[test]
-fn random_call_sequences() {
-    assert_fuzz_clean("CranePlant", &fixture(), 0x91a7_0001);
-}
+fmi_export_testkit::hardening_tests!(
+    fixture,
+    "CranePlant",
+    cs_seed = 0x91a7_0001,
+    me_seed = 0x91a7_0002
+);
 
 #[test]
 fn refused_steps_change_nothing_and_the_run_recovers_bit_for_bit() {

@@ -4,30 +4,23 @@
 
 use std::sync::Barrier;
 
+mod common;
+
+use common::{H, OUTPUTS, Plant};
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
+use fmi_export::Interface;
 use fmi_export::types::Fmi2Status;
-use fmi_export_testkit::Driver;
-use fmi_export_testkit::threads::{assert_parallel_runs_equal_serial, assert_same_on_many_threads};
-
-type Plant = Driver<CranePlant>;
+use fmi_export_testkit::threads::{
+    assert_fresh_instances_agree, assert_parallel_runs_equal_serial,
+};
 
 const THREADS: usize = 8;
 const STEPS: usize = 20_000;
-const H: f64 = 1e-3;
-const OUTPUTS: [u32; 6] = [
-    vr::x.0,
-    vr::x_dot.0,
-    vr::theta.0,
-    vr::theta_dot.0,
-    vr::d.0,
-    vr::phi_d.0,
-];
 
 /// Run `i`: its own disturbance profile, initial swing and force history.
 fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
-    let p = Plant::new();
-    let st = p.initialize(|p| {
+    let p = Plant::initialized(Interface::CoSimulation, |p| {
         let profile = (i % 4) as i32;
         assert_eq!(
             p.set_integers(&[vr::disturbance.0], &[profile]),
@@ -38,7 +31,6 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
             Fmi2Status::Ok
         );
     });
-    assert_eq!(st, Fmi2Status::Ok, "{:?}", p.log.take());
     if let Some(b) = start {
         b.wait();
     }
@@ -46,15 +38,14 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
     let mut y = [0.0; 6];
     for k in 0..STEPS {
         let t = k as f64 * H;
-        let force = (10.0 + i as f64) * (0.7 * t + i as f64).sin();
-        assert_eq!(p.set_reals(&[vr::F.0], &[force]), Fmi2Status::Ok);
+        let force = [(10.0 + i as f64) * (0.7 * t + i as f64).sin()];
+        let st = p.set_step_get((&[vr::F.0], &force), (t, H), (&OUTPUTS, &mut y));
         assert_eq!(
-            p.step(t, H),
-            Fmi2Status::Ok,
+            st,
+            [Fmi2Status::Ok; 3],
             "run {i} step {k}: {:?}",
             p.log.take()
         );
-        assert_eq!(p.get_reals(&OUTPUTS, &mut y), Fmi2Status::Ok);
         out.extend(y.map(f64::to_bits));
         if k % 5_000 == 4_999 {
             // A round trip through a serialized FMU state changes nothing (the integrator's
@@ -72,11 +63,5 @@ fn eight_instances_on_eight_threads_equal_serial_runs() {
 
 #[test]
 fn instances_made_and_freed_on_many_threads_at_once() {
-    assert_same_on_many_threads(THREADS, 500, || {
-        let p = Plant::new();
-        assert_eq!(p.initialize(|_| {}), Fmi2Status::Ok);
-        assert_eq!(p.set_reals(&[vr::F.0], &[3.0]), Fmi2Status::Ok);
-        assert_eq!(p.step(0.0, H), Fmi2Status::Ok);
-        p.real(vr::x_dot.0).to_bits()
-    });
+    assert_fresh_instances_agree::<CranePlant>(THREADS, 500, (&[vr::F.0], &[3.0]), H, vr::x_dot.0);
 }

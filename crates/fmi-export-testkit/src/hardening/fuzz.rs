@@ -14,7 +14,7 @@ use fmi_export::variables::check_set;
 use fmi_export::{BooleanRef, IntegerRef, RealRef, fnv1a};
 
 use super::{Fixture, category_of, message_problem};
-use crate::driver::{Driver, model_bytes};
+use crate::driver::{Driver, UNSET_EVENT_INFO, model_bytes};
 use crate::recorder::{Recorder, callbacks};
 use crate::rng::Rng;
 
@@ -933,14 +933,7 @@ impl<'a, M: Model> Fuzzer<'a, M> {
                 st
             }
             Call::NewDiscreteStates => {
-                let mut ev = Fmi2EventInfo {
-                    new_discrete_states_needed: -1,
-                    terminate_simulation: -1,
-                    nominals_of_continuous_states_changed: -1,
-                    values_of_continuous_states_changed: -1,
-                    next_event_time_defined: -1,
-                    next_event_time: f64::NAN,
-                };
+                let mut ev = UNSET_EVENT_INFO;
                 let p: *mut Fmi2EventInfo = if no_ptr { null_mut() } else { &mut ev };
                 let pre = self.before();
                 // SAFETY: live instance; `p` null or a writable event info.

@@ -602,3 +602,33 @@ pub fn assert_whole_state_table<M: Model>(fx: &Fixture<M>) {
     let n = walk_state_table(fx);
     assert_eq!(n, fx.interface.states().len() * Call::ALL.len());
 }
+
+/// The four hardening tests of an FMU crate's model, on its [`Fixture`] (a `fn() -> Fixture`):
+/// the whole state table and 100 000 fuzz sequences, each for Co-Simulation and for Model
+/// Exchange (the fixture made for it with [`Fixture::for_interface`]).
+#[macro_export]
+macro_rules! hardening_tests {
+    ($fixture:ident, $name:literal, cs_seed = $cs:expr, me_seed = $me:expr) => {
+        #[test]
+        fn every_state_and_call_of_the_table() {
+            $crate::hardening::assert_whole_state_table(&$fixture());
+        }
+
+        #[test]
+        fn every_state_and_call_of_the_model_exchange_table() {
+            let fx = $fixture().for_interface($crate::__layer::Interface::ModelExchange);
+            $crate::hardening::assert_whole_state_table(&fx);
+        }
+
+        #[test]
+        fn random_call_sequences() {
+            $crate::hardening::assert_fuzz_clean($name, &$fixture(), $cs);
+        }
+
+        #[test]
+        fn random_model_exchange_call_sequences() {
+            let fx = $fixture().for_interface($crate::__layer::Interface::ModelExchange);
+            $crate::hardening::assert_fuzz_clean(concat!($name, " (Model Exchange)"), &fx, $me);
+        }
+    };
+}

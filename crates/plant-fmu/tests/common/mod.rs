@@ -1,0 +1,22 @@
+//! What the plant's test binaries share: its outputs and the communication step.
+
+#![allow(dead_code)] // each test binary uses a part
+
+use crane_plant_fmu::CranePlant;
+use crane_plant_fmu::md::vr;
+use fmi_export_testkit::Driver;
+
+pub type Plant = Driver<CranePlant>;
+
+/// Communication step (s).
+pub const H: f64 = 1e-3;
+
+/// The trolley and rope states and the two disturbances.
+pub const OUTPUTS: [u32; 6] = [
+    vr::x.0,
+    vr::x_dot.0,
+    vr::theta.0,
+    vr::theta_dot.0,
+    vr::d.0,
+    vr::phi_d.0,
+];
