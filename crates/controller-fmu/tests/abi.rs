@@ -127,13 +127,9 @@ fn outputs_follow_the_model_crate_step_by_step() {
 #[test]
 fn outputs_after_initialization_reflect_init_mode_inputs() {
     // What the law of crane-model computes from the inputs set in Initialization Mode.
+    let mut m = Measurement::default();
+    (m.x, m.theta, m.p_d) = (1.0, 0.1, 5.0);
     let law = Controller::new(ControllerParams::default()).unwrap();
-    let m = Measurement {
-        x: 1.0,
-        theta: 0.1,
-        p_d: 5.0,
-        ..Measurement::default()
-    };
     let want = law.output(&ControllerState::default(), &m).unwrap();
     let c = Ctrl::new();
     let st = c.initialize(|c| {

@@ -17,7 +17,7 @@ use crane_controller_fmu::md::vr;
 use fmi_export::Interface;
 use fmi_export::ffi;
 use fmi_export::types::*;
-use fmi_export_testkit::hardening::{Fixture, check_rejected_call};
+use fmi_export_testkit::hardening::{Fixture, check_rejected_call, check_rejected_steps};
 
 fn fixture() -> Fixture<CraneController> {
     Fixture {
@@ -44,49 +44,28 @@ fn set(c: &Ctrl, vrs: &[u32], values: &[f64]) -> Fmi2Status {
     c.set_reals(vrs, values)
 }
 
-fn step(c: &Ctrl, h: f64) -> Fmi2Status {
-    c.step(c.clock().now, h)
-}
-
 #[test]
 fn refused_steps_change_nothing_and_the_run_recovers_bit_for_bit() {
-    let fx = fixture();
-    let nothing = |_: &Ctrl| {};
-    for (what, bad_inputs) in [
-        ("x NaN", [f64::NAN, 0.0, 0.0, 0.0, 15.0]),
-        ("x_dot +Inf", [0.0, f64::INFINITY, 0.0, 0.0, 15.0]),
-        ("theta -Inf", [0.0, 0.0, f64::NEG_INFINITY, 0.0, 15.0]),
-        ("theta_dot NaN", [0.0, 0.0, 0.0, f64::NAN, 15.0]),
-        ("p_d NaN", [0.0, 0.0, 0.0, 0.0, f64::NAN]),
-        ("theta beyond theta_limit", [0.0, 0.0, 1.45, 0.0, 15.0]),
-        (
-            "theta at -theta_limit",
-            [0.0, 0.0, -80f64.to_radians(), 0.0, 15.0],
-        ),
-        (
-            "theta_dot 1e200 (F overflows)",
-            [0.0, 0.0, 0.0, 1e200, 15.0],
-        ),
-    ] {
-        check_rejected_call(
-            &fx,
-            what,
-            |c| assert_eq!(set(c, &INPUTS, &bad_inputs), Fmi2Status::Ok),
-            |c| step(c, H),
-        );
-    }
-    for (what, h) in [
-        ("h = 0", 0.0),
-        ("h = -0", -0.0),
-        ("h < 0", -H),
-        ("h NaN", f64::NAN),
-        ("h +Inf", f64::INFINITY),
-    ] {
-        check_rejected_call(&fx, what, nothing, |c| step(c, h));
-    }
-    for (what, dt) in [("t ahead", 1.0), ("t behind", -H), ("t NaN", f64::NAN)] {
-        check_rejected_call(&fx, what, nothing, |c| c.step(c.clock().now + dt, H));
-    }
+    check_rejected_steps(
+        &fixture(),
+        &[
+            ("x NaN", &[f64::NAN, 0.0, 0.0, 0.0, 15.0]),
+            ("x_dot +Inf", &[0.0, f64::INFINITY, 0.0, 0.0, 15.0]),
+            ("theta -Inf", &[0.0, 0.0, f64::NEG_INFINITY, 0.0, 15.0]),
+            ("theta_dot NaN", &[0.0, 0.0, 0.0, f64::NAN, 15.0]),
+            ("p_d NaN", &[0.0, 0.0, 0.0, 0.0, f64::NAN]),
+            ("theta beyond theta_limit", &[0.0, 0.0, 1.45, 0.0, 15.0]),
+            (
+                "theta at -theta_limit",
+                &[0.0, 0.0, -80f64.to_radians(), 0.0, 15.0],
+            ),
+            (
+                "theta_dot 1e200 (F overflows)",
+                &[0.0, 0.0, 0.0, 1e200, 15.0],
+            ),
+        ],
+        &[],
+    );
 }
 
 #[test]

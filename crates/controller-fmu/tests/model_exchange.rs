@@ -52,6 +52,15 @@ fn co_simulation(period: f64) -> Vec<Vec<u64>> {
         .collect()
 }
 
+/// The Co-Simulation reference run ([`co_simulation`]) and a Model Exchange instance initialized
+/// for the same sample period.
+fn with_reference(period: f64) -> (Vec<Vec<u64>>, Ctrl) {
+    let cs = co_simulation(period);
+    let c = Ctrl::new_me();
+    init(&c, period);
+    (cs, c)
+}
+
 /// One event at `t`: fmi2SetTime, Event Mode, fmi2NewDiscreteStates `repeat` times; back to
 /// Continuous-Time Mode. The next event time it announced.
 fn event(c: &Ctrl, t: f64, repeat: usize) -> f64 {
@@ -76,9 +85,7 @@ fn event(c: &Ctrl, t: f64, repeat: usize) -> f64 {
 fn each_sample_event_is_one_co_simulation_step_bit_for_bit() {
     // (Open loop the explicit observer diverges at 0.01 s on these inputs, as CS does.)
     for period in [1e-3, 2.5e-3] {
-        let cs = co_simulation(period);
-        let c = Ctrl::new_me();
-        init(&c, period);
+        let (cs, c) = with_reference(period);
         let mut t = START;
         for (k, want) in cs.iter().enumerate() {
             // The inputs set before the event are the ones sampled.
@@ -94,9 +101,7 @@ fn each_sample_event_is_one_co_simulation_step_bit_for_bit() {
 #[test]
 fn extra_event_mode_entries_and_repeated_updates_change_nothing() {
     let period = 1e-3;
-    let cs = co_simulation(period);
-    let c = Ctrl::new_me();
-    init(&c, period);
+    let (cs, c) = with_reference(period);
     for (k, want) in cs.iter().enumerate() {
         let t = START + k as f64 * period;
         assert_eq!(c.set_reals(&INPUTS, &measured(k, period)), Fmi2Status::Ok);
@@ -131,9 +136,7 @@ fn extra_event_mode_entries_and_repeated_updates_change_nothing() {
 #[test]
 fn the_next_sample_is_part_of_the_fmu_state() {
     let period = 1e-3;
-    let cs = co_simulation(period);
-    let c = Ctrl::new_me();
-    init(&c, period);
+    let (cs, c) = with_reference(period);
     let half = N / 2;
     for k in 0..half {
         assert_eq!(c.set_reals(&INPUTS, &measured(k, period)), Fmi2Status::Ok);

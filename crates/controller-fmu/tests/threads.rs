@@ -15,11 +15,8 @@ use crane_model::integrator::Dopri5;
 use crane_model::plant::PlantParams;
 use fmi_export::Interface;
 use fmi_export::types::Fmi2Status;
-use fmi_export_testkit::threads::{
-    assert_fresh_instances_agree, assert_parallel_runs_equal_serial,
-};
+use fmi_export_testkit::threads::recorded_run;
 
-const THREADS: usize = 8;
 const STEPS: usize = 20_000;
 
 /// Run `i`: its own payload, target, disturbance profile and law settings.
@@ -44,28 +41,14 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
     let profile = Profile::try_from((i % 4) as i32).expect("a profile");
     let mut integrator = Dopri5::new(1e-9, 1e-9);
     let mut plant = [0.0, 0.0, 0.01 * i as f64, 0.0];
-    if let Some(b) = start {
-        b.wait();
-    }
-    let mut out = Vec::with_capacity(STEPS * OUTPUTS.len());
-    let mut y = [0.0; 5];
-    for k in 0..STEPS {
-        let t = k as f64 * H;
-        let u = [plant[0], plant[1], plant[2], plant[3], target];
-        let st = c.set_step_get((&INPUTS, &u), (t, H), (&OUTPUTS, &mut y));
-        assert_eq!(
-            st,
-            [Fmi2Status::Ok; 3],
-            "run {i} step {k}: {:?}",
-            c.log.take()
-        );
-        out.extend(y.map(f64::to_bits));
-        plant = crane_step(&params, profile, &mut integrator, y[0], t, plant);
-        if k % 5_000 == 4_999 {
-            // A round trip through a serialized FMU state changes nothing.
-            c.round_trip_state();
+    let io = (&INPUTS[..], &OUTPUTS[..]);
+    let out = recorded_run(&c, start, (STEPS, H), io, |k, t, y| {
+        if k > 0 {
+            // The crane moved over the last step under the force the controller gave.
+            plant = crane_step(&params, profile, &mut integrator, y[0], t - H, plant);
         }
-    }
+        vec![plant[0], plant[1], plant[2], plant[3], target]
+    });
     assert!(
         (plant[0] - target).abs() < 0.1,
         "run {i} reached {plant:?}, target {target}"
@@ -73,13 +56,8 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
     out
 }
 
-#[test]
-fn eight_instances_on_eight_threads_equal_serial_runs() {
-    assert_parallel_runs_equal_serial(THREADS, run);
-}
-
-#[test]
-fn instances_made_and_freed_on_many_threads_at_once() {
-    let measured = [0.0, 0.0, 0.0, 0.0, 15.0];
-    assert_fresh_instances_agree::<CraneController>(THREADS, 500, (&INPUTS, &measured), H, vr::F.0);
-}
+fmi_export_testkit::thread_tests!(
+    CraneController,
+    run,
+    fresh = (&INPUTS, &[0.0, 0.0, 0.0, 0.0, 15.0], H, vr::F.0)
+);

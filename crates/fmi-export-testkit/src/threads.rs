@@ -67,6 +67,36 @@ pub fn assert_same_on_many_threads<T: PartialEq + Debug + Sync>(
     });
 }
 
+/// One run of a thread test on `d`: waits at `start` (if given, so that all runs step at once),
+/// then `steps` communication steps of `h` from t = 0, each fmi2SetReal of `inputs` to what
+/// `next(k, t, y)` gives (`y`: the previous step's outputs, NaN before the first), fmi2DoStep and
+/// fmi2GetReal of `outputs`; every 5 000 steps an FMU state round trip, which must change
+/// nothing. The output bits of every step.
+pub fn recorded_run<M: Model>(
+    d: &Driver<M>,
+    start: Option<&Barrier>,
+    (steps, h): (usize, f64),
+    (inputs, outputs): (&[u32], &[u32]),
+    mut next: impl FnMut(usize, f64, &[f64]) -> Vec<f64>,
+) -> Vec<u64> {
+    if let Some(b) = start {
+        b.wait();
+    }
+    let mut bits = Vec::with_capacity(steps * outputs.len());
+    let mut y = vec![f64::NAN; outputs.len()];
+    for k in 0..steps {
+        let t = k as f64 * h;
+        let u = next(k, t, &y);
+        let st = d.set_step_get((inputs, &u), (t, h), (outputs, &mut y));
+        assert_eq!(st, [Fmi2Status::Ok; 3], "step {k}: {:?}", d.log.take());
+        bits.extend(y.iter().map(|v| v.to_bits()));
+        if k % 5_000 == 4_999 {
+            d.round_trip_state();
+        }
+    }
+    bits
+}
+
 /// [`assert_same_on_many_threads`] for the simplest life of an instance: instantiated and
 /// initialized at its start values, one step of `h` with `inputs` set to `values`, the bits of
 /// the `output` read, freed.
@@ -84,4 +114,30 @@ pub fn assert_fresh_instances_agree<M: Model>(
         assert_eq!(st, [Fmi2Status::Ok; 3], "{:?}", d.log.take());
         y[0].to_bits()
     });
+}
+
+/// The two thread tests of an FMU crate: `run` (a `fn(usize, Option<&Barrier>) -> T`, see
+/// [`assert_parallel_runs_equal_serial`]) on eight threads at once equals the serial runs, and
+/// fresh instances made, stepped once over `h` with `inputs` set to `values`, and freed on eight
+/// threads at once agree on `output` ([`assert_fresh_instances_agree`]).
+#[macro_export]
+macro_rules! thread_tests {
+    ($model:ty, $run:ident, fresh = ($inputs:expr, $values:expr, $h:expr, $output:expr)) => {
+        #[test]
+        fn eight_instances_on_eight_threads_equal_serial_runs() {
+            $crate::threads::assert_parallel_runs_equal_serial(8, $run);
+        }
+
+        #[test]
+        fn instances_made_and_freed_on_many_threads_at_once() {
+            let (inputs, values): (&[u32], &[f64]) = ($inputs, $values);
+            $crate::threads::assert_fresh_instances_agree::<$model>(
+                8,
+                500,
+                (inputs, values),
+                $h,
+                $output,
+            );
+        }
+    };
 }

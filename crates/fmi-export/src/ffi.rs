@@ -410,18 +410,44 @@ pub unsafe fn set_string<M: Model>(
     unsafe { string_variables::<M, _>(c, Call::SetString, (vr, nvr), value) }
 }
 
+/// The snapshot an `fmi2FMUstate*` argument points to: `None` if it points to NULL, refused if
+/// the argument itself is NULL.
+///
+/// # Safety
+/// `state` must be null or point to null or to a live state of this model.
+unsafe fn state_slot<'a, M: Model>(
+    inst: &mut Instance<M>,
+    call: Call,
+    state: *mut Fmi2FmuState,
+) -> Result<Option<&'a mut Snapshot<M>>, Reject> {
+    if state.is_null() {
+        return Err(null_argument(inst, call, "FMUstate"));
+    }
+    // SAFETY: `*state` is null or a snapshot this model made (caller contract).
+    Ok(unsafe { (*state as *mut Snapshot<M>).as_mut() })
+}
+
+/// The snapshot an `fmi2FMUstate` argument is; refused if it is NULL.
+///
+/// # Safety
+/// `state` must be null or a live state of this model.
+unsafe fn state_arg<'a, M: Model>(
+    inst: &mut Instance<M>,
+    call: Call,
+    state: Fmi2FmuState,
+) -> Result<&'a Snapshot<M>, Reject> {
+    // SAFETY: null or a snapshot this model made (caller contract).
+    let s = unsafe { (state as *const Snapshot<M>).as_ref() };
+    s.ok_or_else(|| null_argument(inst, call, "FMUstate"))
+}
+
 /// # Safety
 /// See [`guarded`]; `state` must be null or point to null or to a state of this model.
 pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::GetFmuState, |inst| {
-            if state.is_null() {
-                return Err(null_argument(inst, Call::GetFmuState, "FMUstate"));
-            }
-            let existing = *state as *mut Snapshot<M>;
-            // SAFETY: `*state` is null or a snapshot this model made (caller contract).
-            let reuse = existing.as_mut();
+            let reuse = state_slot(inst, Call::GetFmuState, state)?;
             if let Some(new) = inst.get_state(reuse)? {
                 *state = Box::into_raw(new) as Fmi2FmuState;
             }
@@ -436,11 +462,8 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> 
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::SetFmuState, |inst| {
-            // SAFETY: null or a snapshot this model made (caller contract).
-            match (state as *const Snapshot<M>).as_ref() {
-                Some(s) => inst.set_state(s),
-                None => Err(null_argument(inst, Call::SetFmuState, "FMUstate")),
-            }
+            let s = state_arg(inst, Call::SetFmuState, state)?;
+            inst.set_state(s)
         })
     }
 }
@@ -451,19 +474,16 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::FreeFmuState, |inst| {
-            if state.is_null() {
-                return Err(null_argument(inst, Call::FreeFmuState, "FMUstate"));
-            }
-            let p = *state as *mut Snapshot<M>;
-            // SAFETY: null or a snapshot made by Box::into_raw in this module (caller contract).
-            if let Some(s) = p.as_mut() {
+            if let Some(s) = state_slot(inst, Call::FreeFmuState, state)? {
                 if !s.is_valid() {
                     return Err(inst.logger.error(format_args!(
                         "fmi2FreeFMUstate: the state was not made by this FMU or was freed already"
                     )));
                 }
                 s.invalidate();
-                drop(Box::from_raw(p));
+                // SAFETY: made by Box::into_raw in this module (caller contract) and freed only
+                // here; the reference is not used again.
+                drop(Box::from_raw(s as *mut Snapshot<M>));
             }
             *state = std::ptr::null_mut();
             Ok(())
@@ -481,13 +501,9 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::SerializedFmuStateSize, |inst| {
-            let (Some(s), Some(size)) = ((state as *const Snapshot<M>).as_ref(), size.as_mut())
-            else {
-                return Err(null_argument(
-                    inst,
-                    Call::SerializedFmuStateSize,
-                    "FMUstate or size",
-                ));
+            let s = state_arg(inst, Call::SerializedFmuStateSize, state)?;
+            let Some(size) = size.as_mut() else {
+                return Err(null_argument(inst, Call::SerializedFmuStateSize, "size"));
             };
             *size = inst.serialize_state(s)?.len();
             Ok(())
@@ -506,15 +522,9 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::SerializeFmuState, |inst| {
-            let (Some(s), Some(out)) = (
-                (state as *const Snapshot<M>).as_ref(),
-                slice_out(bytes as *mut u8, size),
-            ) else {
-                return Err(null_argument(
-                    inst,
-                    Call::SerializeFmuState,
-                    "FMUstate or buffer",
-                ));
+            let s = state_arg(inst, Call::SerializeFmuState, state)?;
+            let Some(out) = slice_out(bytes as *mut u8, size) else {
+                return Err(null_argument(inst, Call::SerializeFmuState, "buffer"));
             };
             let blob = inst.serialize_state(s)?;
             if out.len() < blob.len() {
@@ -541,17 +551,12 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::DeSerializeFmuState, |inst| {
-            let (Some(blob), false) = (slice_in(bytes as *const u8, size), state.is_null()) else {
-                return Err(null_argument(
-                    inst,
-                    Call::DeSerializeFmuState,
-                    "buffer or FMUstate",
-                ));
+            let Some(blob) = slice_in(bytes as *const u8, size) else {
+                return Err(null_argument(inst, Call::DeSerializeFmuState, "buffer"));
             };
+            let reuse = state_slot(inst, Call::DeSerializeFmuState, state)?;
             let core = inst.deserialize_state(blob)?;
-            let existing = *state as *mut Snapshot<M>;
-            // SAFETY: `*state` is null or a snapshot this model made (caller contract).
-            if let Some(new) = inst.snapshot_from(core, existing.as_mut())? {
+            if let Some(new) = inst.snapshot_from(core, reuse)? {
                 *state = Box::into_raw(new) as Fmi2FmuState;
             }
             Ok(())

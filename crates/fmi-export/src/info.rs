@@ -36,11 +36,15 @@ pub enum Initial {
 /// One variable of one base type; its value reference is its position in the type's table.
 #[derive(Debug, Clone, Copy)]
 pub struct VariableInfo<T: 'static> {
+    /// The XML name, as log messages quote it.
     pub name: &'static str,
     pub causality: Causality,
     pub variability: Variability,
+    /// `None` where the XML gives none and FMI 2.0 defines no default (inputs, independent).
     pub initial: Option<Initial>,
+    /// The value at instantiation and after fmi2Reset, if the XML gives one.
     pub start: Option<T>,
+    /// The declared range, for documentation and checks (the XML's `min` and `max`).
     pub min: Option<T>,
     pub max: Option<T>,
 }

@@ -17,7 +17,7 @@ use crane_plant_fmu::md::vr;
 use fmi_export::Interface;
 use fmi_export::ffi;
 use fmi_export::types::*;
-use fmi_export_testkit::hardening::{Fixture, check_rejected_call};
+use fmi_export_testkit::hardening::{Fixture, check_rejected_call, check_rejected_steps};
 
 const INPUTS: [u32; 2] = [vr::F.0, vr::d_ext.0];
 
@@ -54,38 +54,17 @@ fmi_export_testkit::hardening_tests!(
 
 #[test]
 fn refused_steps_change_nothing_and_the_run_recovers_bit_for_bit() {
-    let fx = fixture();
-    let nothing = |_: &Plant| {};
-    for (what, bad) in [
-        ("F NaN", [f64::NAN, 0.0]),
-        ("F +Inf", [f64::INFINITY, 0.0]),
-        ("d_ext -Inf", [0.0, f64::NEG_INFINITY]),
-        ("d_ext NaN", [0.0, f64::NAN]),
-        ("F 1e300 (swing beyond 90 degrees)", [1e300, 0.0]),
-    ] {
-        check_rejected_call(
-            &fx,
-            what,
-            |p| assert_eq!(p.set_reals(&INPUTS, &bad), Fmi2Status::Ok),
-            |p| p.step(p.clock().now, H),
-        );
-    }
-    for (what, h) in [
-        ("h = 0", 0.0),
-        ("h < 0", -H),
-        ("h NaN", f64::NAN),
-        ("h -Inf", f64::NEG_INFINITY),
-        ("h 1e300 (step budget)", 1e300),
-    ] {
-        check_rejected_call(&fx, what, nothing, |p| p.step(p.clock().now, h));
-    }
-    for (what, dt) in [
-        ("t ahead", 0.5),
-        ("t behind", -H),
-        ("t +Inf", f64::INFINITY),
-    ] {
-        check_rejected_call(&fx, what, nothing, |p| p.step(p.clock().now + dt, H));
-    }
+    check_rejected_steps(
+        &fixture(),
+        &[
+            ("F NaN", &[f64::NAN, 0.0]),
+            ("F +Inf", &[f64::INFINITY, 0.0]),
+            ("d_ext -Inf", &[0.0, f64::NEG_INFINITY]),
+            ("d_ext NaN", &[0.0, f64::NAN]),
+            ("F 1e300 (swing beyond 90 degrees)", &[1e300, 0.0]),
+        ],
+        &[("h 1e300 (step budget)", 1e300)],
+    );
 }
 
 #[test]

@@ -149,6 +149,16 @@ impl fmt::Display for FuzzReport {
     }
 }
 
+/// `buf`'s pointer for a call that passes `n` elements, or NULL when the call is to pass none
+/// or `n` is more than `buf` holds.
+fn array_ptr<T>(null: bool, buf: &mut [T], n: usize) -> *mut T {
+    if null || n > buf.len() {
+        null_mut()
+    } else {
+        buf.as_mut_ptr()
+    }
+}
+
 /// A live FMU state the fuzzer made (its pool, its checkpoint, its probe), for comparisons.
 /// Only states this model's fmi2GetFMUstate or fmi2DeSerializeFMUstate made, and not yet
 /// freed, are passed here.
@@ -589,6 +599,21 @@ impl<'a, M: Model> Fuzzer<'a, M> {
         }
     }
 
+    /// Makes one call with the checks every call gets ([`Fuzzer::after`]): if it succeeds, the
+    /// instance must be in `expect` (`None`: where it was). Its status.
+    fn checked(
+        &mut self,
+        call: Call,
+        desc: String,
+        expect: Option<State>,
+        make: impl FnOnce() -> Fmi2Status,
+    ) -> Fmi2Status {
+        let pre = self.before();
+        let st = make();
+        self.after(call, &pre, st, desc, expect.unwrap_or(pre.state));
+        st
+    }
+
     fn real(&mut self) -> f64 {
         match self.rng.below(10) {
             0..=3 => self.rng.pick(NASTY_REALS),
@@ -673,16 +698,11 @@ impl<'a, M: Model> Fuzzer<'a, M> {
                 let mode = self.arrays(vrs.len());
                 let mut out = vec![0.5f64; vrs.len()];
                 let (vp, n, op) = Self::raw(mode, &vrs, out.as_mut_ptr());
-                let pre = self.before();
+                let desc = format!("GetReal {vrs:?} {mode:?}");
                 // SAFETY: live instance; non-null arrays hold `n` elements.
-                let st = unsafe { ffi::get_real::<M>(c, vp, n, op) };
-                self.after(
-                    call,
-                    &pre,
-                    st,
-                    format!("GetReal {vrs:?} {mode:?}"),
-                    pre.state,
-                );
+                let st = self.checked(call, desc, None, || unsafe {
+                    ffi::get_real::<M>(c, vp, n, op)
+                });
                 if st == Fmi2Status::Ok && mode == Arrays::Valid {
                     let want: Vec<u64> = self.d.with_core(|core| {
                         vrs.iter()
@@ -738,22 +758,15 @@ impl<'a, M: Model> Fuzzer<'a, M> {
                 let mut values: Vec<c_int> = (0..vrs.len()).map(|_| self.int()).collect();
                 let mode = self.arrays(vrs.len());
                 let (vp, n, value) = Self::raw(mode, &vrs, values.as_mut_ptr());
-                let pre = self.before();
+                let desc = format!("{call:?} {vrs:?}={values:?} {mode:?}");
                 // SAFETY: live instance; non-null arrays hold `n` elements.
-                let st = unsafe {
+                let st = self.checked(call, desc, None, || unsafe {
                     if call == Call::SetInteger {
                         ffi::set_integer::<M>(c, vp, n, value)
                     } else {
                         ffi::set_boolean::<M>(c, vp, n, value)
                     }
-                };
-                self.after(
-                    call,
-                    &pre,
-                    st,
-                    format!("{call:?} {vrs:?}={values:?} {mode:?}"),
-                    pre.state,
-                );
+                });
                 if st == Fmi2Status::Ok && mode == Arrays::Valid {
                     let stored = self.stored_ints(call == Call::SetInteger, &vrs);
                     for (i, vr) in vrs.iter().enumerate() {
@@ -774,22 +787,15 @@ impl<'a, M: Model> Fuzzer<'a, M> {
                 let mut strings: Vec<Fmi2String> = vec![c"a %s #".as_ptr(); vrs.len()];
                 let mode = self.arrays(vrs.len());
                 let (vp, n, sp) = Self::raw(mode, &vrs, strings.as_mut_ptr());
-                let pre = self.before();
+                let desc = format!("{call:?} {vrs:?} {mode:?}");
                 // SAFETY: live instance; non-null arrays hold `n` elements.
-                let st = unsafe {
+                self.checked(call, desc, None, || unsafe {
                     if call == Call::GetString {
                         ffi::get_string::<M>(c, vp, n, sp)
                     } else {
                         ffi::set_string::<M>(c, vp, n, sp)
                     }
-                };
-                self.after(
-                    call,
-                    &pre,
-                    st,
-                    format!("{call:?} {vrs:?} {mode:?}"),
-                    pre.state,
-                );
+                });
             }
             Call::DoStep => {
                 let now = self.d.clock().now;
@@ -935,16 +941,11 @@ impl<'a, M: Model> Fuzzer<'a, M> {
             Call::NewDiscreteStates => {
                 let mut ev = UNSET_EVENT_INFO;
                 let p: *mut Fmi2EventInfo = if no_ptr { null_mut() } else { &mut ev };
-                let pre = self.before();
+                let desc = format!("NewDiscreteStates null {no_ptr}");
                 // SAFETY: live instance; `p` null or a writable event info.
-                let st = unsafe { ffi::new_discrete_states::<M>(c, p) };
-                self.after(
-                    call,
-                    &pre,
-                    st,
-                    format!("NewDiscreteStates null {no_ptr}"),
-                    expect,
-                );
+                let st = self.checked(call, desc, Some(expect), || unsafe {
+                    ffi::new_discrete_states::<M>(c, p)
+                });
                 if st == Fmi2Status::Ok {
                     self.ensure(
                         ev.new_discrete_states_needed == FMI2_FALSE
@@ -961,16 +962,11 @@ impl<'a, M: Model> Fuzzer<'a, M> {
             Call::CompletedIntegratorStep => {
                 let (mut enter, mut term) = (-1, -1);
                 let pe: *mut Fmi2Boolean = if no_ptr { null_mut() } else { &mut enter };
-                let pre = self.before();
+                let desc = format!("CompletedIntegratorStep null {no_ptr}");
                 // SAFETY: live instance; `pe` null or writable, `term` writable.
-                let st = unsafe { ffi::completed_integrator_step::<M>(c, 1, pe, &mut term) };
-                self.after(
-                    call,
-                    &pre,
-                    st,
-                    format!("CompletedIntegratorStep null {no_ptr}"),
-                    expect,
-                );
+                let st = self.checked(call, desc, Some(expect), || unsafe {
+                    ffi::completed_integrator_step::<M>(c, 1, pe, &mut term)
+                });
                 if st == Fmi2Status::Ok {
                     self.ensure(enter == FMI2_FALSE && term == FMI2_FALSE, || {
                         format!("enterEventMode {enter}, terminateSimulation {term}")
@@ -1015,21 +1011,12 @@ impl<'a, M: Model> Fuzzer<'a, M> {
                 let n = self.me_len(nx, hostile);
                 let mut buf = x.clone();
                 buf.resize(if n <= nx + 1 { n.max(nx) } else { nx }, 0.0);
-                let p = if no_ptr || n > buf.len() {
-                    null()
-                } else {
-                    buf.as_ptr()
-                };
-                let pre = self.before();
+                let p = array_ptr(no_ptr, &mut buf, n).cast_const();
+                let desc = format!("SetContinuousStates {x:?} n {n} null {}", p.is_null());
                 // SAFETY: live instance; `p` null or `n` readable elements.
-                let st = unsafe { ffi::set_continuous_states::<M>(c, p, n) };
-                self.after(
-                    call,
-                    &pre,
-                    st,
-                    format!("SetContinuousStates {x:?} n {n} null {}", p.is_null()),
-                    expect,
-                );
+                let st = self.checked(call, desc, Some(expect), || unsafe {
+                    ffi::set_continuous_states::<M>(c, p, n)
+                });
                 if st == Fmi2Status::Ok {
                     let stored = self.stored_states();
                     let same = stored
@@ -1050,21 +1037,12 @@ impl<'a, M: Model> Fuzzer<'a, M> {
                 };
                 let n = self.me_len(want, hostile);
                 let mut out = vec![0.25f64; if n <= want + 1 { n } else { 0 }];
-                let p = if no_ptr || n > out.len() {
-                    null_mut()
-                } else {
-                    out.as_mut_ptr()
-                };
-                let pre = self.before();
+                let p = array_ptr(no_ptr, &mut out, n);
+                let desc = format!("{call:?} n {n} null {}", p.is_null());
                 // SAFETY: live instance; `p` null or `n` writable elements.
-                let st = unsafe { ffi::get_real_array::<M>(c, call, p, n) };
-                self.after(
-                    call,
-                    &pre,
-                    st,
-                    format!("{call:?} n {n} null {}", p.is_null()),
-                    expect,
-                );
+                let st = self.checked(call, desc, Some(expect), || unsafe {
+                    ffi::get_real_array::<M>(c, call, p, n)
+                });
                 if st == Fmi2Status::Ok {
                     self.ensure(n == want, || {
                         format!("{call:?} accepted n = {n}, expected {want}")
@@ -1091,18 +1069,24 @@ impl<'a, M: Model> Fuzzer<'a, M> {
         }
     }
 
+    /// Sets the inputs of clean step `k`, one of them (one time in ten) replaced by a hostile
+    /// value.
+    fn set_step_inputs(&mut self) {
+        let mut values = (self.fx.input_values)(self.k);
+        if self.rng.chance(10) {
+            let i = self.rng.below(values.len());
+            values[i] = self.rng.pick(NASTY_REALS);
+        }
+        self.set_reals(self.fx.inputs.to_vec(), &mut values);
+    }
+
     /// A clean Model Exchange step as [`Driver::me_step`] makes it, call by call with every
     /// check: from Event Mode through Continuous-Time Mode back to Event Mode at t + h.
     fn me_progress(&mut self) {
         let fx = self.fx;
         match self.d.state() {
             State::EventMode => {
-                let mut values = (fx.input_values)(self.k);
-                if self.rng.chance(10) {
-                    let i = self.rng.below(values.len());
-                    values[i] = self.rng.pick(NASTY_REALS);
-                }
-                self.set_reals(fx.inputs.to_vec(), &mut values);
+                self.set_step_inputs();
                 if self.d.state() == State::EventMode
                     && self.me_call(Call::NewDiscreteStates, false) == Fmi2Status::Ok
                 {
@@ -1755,12 +1739,7 @@ impl<'a, M: Model> Fuzzer<'a, M> {
                 }
             },
             State::StepComplete => {
-                let mut values = (fx.input_values)(self.k);
-                if self.rng.chance(10) {
-                    let i = self.rng.below(values.len());
-                    values[i] = self.rng.pick(NASTY_REALS);
-                }
-                self.set_reals(fx.inputs.to_vec(), &mut values);
+                self.set_step_inputs();
                 if self.d.state() == State::StepComplete {
                     let now = self.d.clock().now;
                     self.step(now, fx.h);

@@ -596,6 +596,42 @@ pub fn check_rejected_call<M: Model>(
     );
 }
 
+/// [`check_rejected_call`] for every step the layer or the model must refuse: a clean step
+/// after each of the model's `bad_inputs` (values of [`Fixture::inputs`]); the step sizes the
+/// layer refuses for any model (zero, negative, NaN, infinite) and the model's own
+/// `bad_step_sizes`; and communication points that are not the current time.
+pub fn check_rejected_steps<M: Model>(
+    fx: &Fixture<M>,
+    bad_inputs: &[(&str, &[f64])],
+    bad_step_sizes: &[(&str, f64)],
+) {
+    let now = |d: &Driver<M>| d.clock().now;
+    for (what, values) in bad_inputs {
+        let set = |d: &Driver<M>| assert_eq!(d.set_reals(fx.inputs, values), Fmi2Status::Ok);
+        check_rejected_call(fx, what, set, |d| d.step(now(d), fx.h));
+    }
+    let layer_refuses = [
+        ("h = 0", 0.0),
+        ("h = -0", -0.0),
+        ("h < 0", -fx.h),
+        ("h NaN", f64::NAN),
+        ("h +Inf", f64::INFINITY),
+        ("h -Inf", f64::NEG_INFINITY),
+    ];
+    for (what, h) in layer_refuses.iter().chain(bad_step_sizes) {
+        check_rejected_call(fx, what, |_| {}, |d| d.step(now(d), *h));
+    }
+    let off_the_clock = [
+        ("t ahead", 0.5),
+        ("t behind", -fx.h),
+        ("t NaN", f64::NAN),
+        ("t +Inf", f64::INFINITY),
+    ];
+    for (what, dt) in off_the_clock {
+        check_rejected_call(fx, what, |_| {}, |d| d.step(now(d) + dt, fx.h));
+    }
+}
+
 /// [`walk_state_table`], asserting that it checked every (state, call) pair of the
 /// fixture's interface.
 pub fn assert_whole_state_table<M: Model>(fx: &Fixture<M>) {

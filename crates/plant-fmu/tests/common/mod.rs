@@ -2,14 +2,7 @@
 
 #![allow(dead_code)] // each test binary uses a part
 
-use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::vr;
-use fmi_export_testkit::Driver;
-
-pub type Plant = Driver<CranePlant>;
-
-/// Communication step (s).
-pub const H: f64 = 1e-3;
 
 /// The trolley and rope states and the two disturbances.
 pub const OUTPUTS: [u32; 6] = [
@@ -20,3 +13,9 @@ pub const OUTPUTS: [u32; 6] = [
     vr::d.0,
     vr::phi_d.0,
 ];
+
+/// Communication step (s).
+pub const H: f64 = 1e-3;
+
+/// A driver of the plant FMU.
+pub type Plant = fmi_export_testkit::Driver<crane_plant_fmu::CranePlant>;
