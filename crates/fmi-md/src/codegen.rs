@@ -93,38 +93,13 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
     s
 }
 
-/// `None` or `Some(::fmi_export::Capabilities { .. })`, every flag written out.
+/// `None` or `Some(::fmi_export::Capabilities { .. })` with every flag: the struct's `Debug`
+/// form is its literal, as all its fields are booleans and integers.
 fn capabilities(caps: Option<fmi_export::Capabilities>) -> String {
-    let Some(c) = caps else {
-        return "None".to_string();
-    };
-    // Destructured so that a flag added to the struct cannot be forgotten here.
-    let fmi_export::Capabilities {
-        needs_execution_tool,
-        can_be_instantiated_only_once_per_process,
-        can_not_use_memory_management_functions,
-        can_get_and_set_fmu_state,
-        can_serialize_fmu_state,
-        provides_directional_derivative,
-        can_handle_variable_communication_step_size,
-        can_interpolate_inputs,
-        max_output_derivative_order,
-        can_run_asynchronuously,
-        completed_integrator_step_not_needed,
-    } = c;
-    format!(
-        "Some(::fmi_export::Capabilities {{ needs_execution_tool: {needs_execution_tool}, \
-         can_be_instantiated_only_once_per_process: {can_be_instantiated_only_once_per_process}, \
-         can_not_use_memory_management_functions: {can_not_use_memory_management_functions}, \
-         can_get_and_set_fmu_state: {can_get_and_set_fmu_state}, \
-         can_serialize_fmu_state: {can_serialize_fmu_state}, \
-         provides_directional_derivative: {provides_directional_derivative}, \
-         can_handle_variable_communication_step_size: {can_handle_variable_communication_step_size}, \
-         can_interpolate_inputs: {can_interpolate_inputs}, \
-         max_output_derivative_order: {max_output_derivative_order}, \
-         can_run_asynchronuously: {can_run_asynchronuously}, \
-         completed_integrator_step_not_needed: {completed_integrator_step_not_needed} }})"
-    )
+    match caps {
+        None => "None".to_string(),
+        Some(c) => format!("Some(::fmi_export::{c:?})"),
+    }
 }
 
 fn variable_info(v: &Variable) -> String {

@@ -89,19 +89,30 @@ pub struct ModelExchange {
 impl CoSimulation {
     /// The flags as the export layer holds them.
     pub fn capabilities(&self) -> fmi_export::Capabilities {
+        let CoSimulation {
+            model_identifier: _,
+            needs_execution_tool,
+            can_handle_variable_communication_step_size,
+            can_interpolate_inputs,
+            max_output_derivative_order,
+            can_run_asynchronuously,
+            can_get_and_set_fmu_state,
+            can_serialize_fmu_state,
+            can_not_use_memory_management_functions,
+            can_be_instantiated_only_once_per_process,
+            provides_directional_derivative,
+        } = *self;
         fmi_export::Capabilities {
-            needs_execution_tool: self.needs_execution_tool,
-            can_be_instantiated_only_once_per_process: self
-                .can_be_instantiated_only_once_per_process,
-            can_not_use_memory_management_functions: self.can_not_use_memory_management_functions,
-            can_get_and_set_fmu_state: self.can_get_and_set_fmu_state,
-            can_serialize_fmu_state: self.can_serialize_fmu_state,
-            provides_directional_derivative: self.provides_directional_derivative,
-            can_handle_variable_communication_step_size: self
-                .can_handle_variable_communication_step_size,
-            can_interpolate_inputs: self.can_interpolate_inputs,
-            max_output_derivative_order: self.max_output_derivative_order,
-            can_run_asynchronuously: self.can_run_asynchronuously,
+            needs_execution_tool,
+            can_be_instantiated_only_once_per_process,
+            can_not_use_memory_management_functions,
+            can_get_and_set_fmu_state,
+            can_serialize_fmu_state,
+            provides_directional_derivative,
+            can_handle_variable_communication_step_size,
+            can_interpolate_inputs,
+            max_output_derivative_order,
+            can_run_asynchronuously,
             completed_integrator_step_not_needed: false,
         }
     }

@@ -336,30 +336,26 @@ fn a_flag_the_layer_cannot_honour_fails_the_build_check() {
             ),
         }
     }
-    // The same check for Model Exchange.
+    // The same check for Model Exchange, and canNotUseMemoryManagementFunctions, which the
+    // minimal description sets.
     let me = with_model_exchange(STATE_VARS, STATE_STRUCTURE, "T").replace(
         "<ModelExchange modelIdentifier=\"T\"",
         "<ModelExchange modelIdentifier=\"T\" needsExecutionTool=\"true\"",
     );
-    match parse(&me) {
-        Ok(_) => panic!("needsExecutionTool=\"true\" accepted in ModelExchange"),
-        Err(e) => assert!(
-            e.0.contains("ModelExchange: needsExecutionTool must be false"),
-            "{:?}",
-            e.0
-        ),
-    }
-    // And canNotUseMemoryManagementFunctions, which the minimal description sets.
-    let text = minimal(GOOD_VARS, GOOD_STRUCTURE).replace(
+    let no_mm = minimal(GOOD_VARS, GOOD_STRUCTURE).replace(
         "canNotUseMemoryManagementFunctions=\"true\"",
         "canNotUseMemoryManagementFunctions=\"false\"",
     );
-    match parse(&text) {
-        Ok(_) => panic!("canNotUseMemoryManagementFunctions=\"false\" accepted"),
-        Err(e) => assert!(
-            e.0.contains("CoSimulation: canNotUseMemoryManagementFunctions must be true"),
-            "{:?}",
-            e.0
+    for (text, needle) in [
+        (me, "ModelExchange: needsExecutionTool must be false"),
+        (
+            no_mm,
+            "CoSimulation: canNotUseMemoryManagementFunctions must be true",
         ),
+    ] {
+        match parse(&text) {
+            Ok(_) => panic!("accepted, expected {needle:?}"),
+            Err(e) => assert!(e.0.contains(needle), "{:?} lacks {needle:?}", e.0),
+        }
     }
 }
