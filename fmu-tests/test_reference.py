@@ -27,9 +27,9 @@ import numpy as np
 import pytest
 
 import reference as R
-from metrics import (CONTINUOUS, EQUATIONS_CELLS, HELD, PAPER_TABLE1, REPORT, SPEC_EDC_G1,
-                     SPEC_EQUATIONS, SPEC_PSCDC_G1, SPEC_THEORY_G1, SPEC_TOL, SPEC_TOL_PHI_G22,
-                     diff_row, metrics, table_header, table_row)
+from metrics import (CONTINUOUS, EQUATIONS_CELLS, HELD, PAPER_TABLE1, PIN_G22_CONTINUOUS,
+                     PIN_THEORY_G1, REPORT, SPEC_EDC_G1, SPEC_EQUATIONS, SPEC_PSCDC_G1, SPEC_TOL,
+                     SPEC_TOL_PHI_G22, diff_row, metrics, table_header, table_row)
 
 H = 1e-3
 HOLD_NAME = {HELD: "d held", CONTINUOUS: "d continuous"}
@@ -50,15 +50,21 @@ RUNS = {
 _cache: dict = {}
 
 
+def section5_loop(scenario: str, hold: int, law=R.LAW_DOBC, rule=R.RULE_PUBLISHED, **kw):
+    """(record, p_d, metrics) of the reference loop on a paper scenario, 20 s at h = 1 ms,
+    with the section-5 algorithm (discretization = 1, what the spec's rows are);
+    keywords go to reference.closed_loop."""
+    cp, pp, p_d = R.scenario_params(scenario, law, rule, disturbance_hold=hold,
+                                    discretization=R.DISC_EXPLICIT)
+    rec = R.closed_loop(cp, pp, H, 20.0, p_d, **kw)
+    return rec, p_d, metrics(rec, p_d)
+
+
 def run(key: str, hold: int = HELD):
-    """(record, p_d, metrics) of RUNS[key] with disturbance_hold = hold."""
+    """(record, p_d, metrics) of RUNS[key] with disturbance_hold = hold, computed once."""
     if (key, hold) not in _cache:
-        sc, law, rule = RUNS[key]
-        # the spec's rows are the section-5 algorithm: discretization = 1
-        cp, pp, p_d = R.scenario_params(sc, law, rule, disturbance_hold=hold,
-                                        discretization=R.DISC_EXPLICIT)
-        rec = R.closed_loop(cp, pp, H, 20.0, p_d)
-        _cache[(key, hold)] = (rec, p_d, metrics(rec, p_d))
+        scenario, law, rule = RUNS[key]
+        _cache[(key, hold)] = section5_loop(scenario, hold, law, rule)
     return _cache[(key, hold)]
 
 
@@ -116,16 +122,19 @@ def test_g22_continuous_differs_from_held():
     than a quarter of the spec's tolerance. Continuous d gives theta_res 0.2222
     (0.0043 above the held 0.2179, and outside the paper's 0.21 +- 0.01) and
     phi_err_max 0.22548 (0.00104 above the held 0.22444, outside the spec's
-    0.2234 +- 0.002). Values found with this reference loop."""
+    0.2234 +- 0.002). Values found with this reference loop: regression pins
+    (metrics.PIN_G22_CONTINUOUS)."""
     held, cont = run("G2.2", HELD)[2], run("G2.2", CONTINUOUS)[2]
     spec, paper = SPEC_EQUATIONS["G2.2"], PAPER_TABLE1["G2.2"]
     # theta_res
-    assert abs(cont["theta_res"] - 0.2222) <= 0.001, cont["theta_res"]
+    want, tol = PIN_G22_CONTINUOUS["theta_res"]  # regression pin
+    assert abs(cont["theta_res"] - want) <= tol, cont["theta_res"]
     assert 0.003 <= cont["theta_res"] - held["theta_res"] <= 0.006
     assert abs(held["theta_res"] - paper["theta_res"]) <= 0.01
     assert abs(cont["theta_res"] - paper["theta_res"]) > 0.01
     # phi_err_max
-    assert abs(cont["phi_err_max"] - 0.22548) <= 0.0002, cont["phi_err_max"]
+    want, tol = PIN_G22_CONTINUOUS["phi_err_max"]  # regression pin
+    assert abs(cont["phi_err_max"] - want) <= tol, cont["phi_err_max"]
     assert 0.0006 <= cont["phi_err_max"] - held["phi_err_max"] <= 0.0015
     assert abs(held["phi_err_max"] - spec["phi_err_max"]) <= SPEC_TOL_PHI_G22
     assert abs(cont["phi_err_max"] - spec["phi_err_max"]) > SPEC_TOL_PHI_G22
@@ -142,13 +151,14 @@ def test_hold_changes_nothing_else(scenario):
 
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
-@pytest.mark.parametrize("key,spec", [("G1 theory", SPEC_THEORY_G1), ("EDC G1", SPEC_EDC_G1),
-                                      ("PSCDC G1", SPEC_PSCDC_G1)],
+# EDC / PSCDC: the spec's section-7 statements; theory: a regression pin
+@pytest.mark.parametrize("key,expected", [("G1 theory", PIN_THEORY_G1), ("EDC G1", SPEC_EDC_G1),
+                                          ("PSCDC G1", SPEC_PSCDC_G1)],
                          ids=["theory", "EDC", "PSCDC"])
-def test_other_laws(key, spec, hold):
+def test_other_laws(key, expected, hold):
     _, _, m = run(key, hold)
-    for name, (want, tol) in spec.items():
-        assert abs(m[name] - want) <= tol, f"{key} {name}: got {m[name]:.4f}, spec {want} +- {tol}"
+    for name, (want, tol) in expected.items():
+        assert abs(m[name] - want) <= tol, f"{key} {name}: got {m[name]:.4f}, want {want} +- {tol}"
 
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
@@ -184,10 +194,7 @@ def test_recording_alignment(hold):
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
 def test_jacobi_loop_close_to_gauss_seidel(hold):
-    cp, pp, p_d = R.scenario_params("G1", disturbance_hold=hold,
-                                    discretization=R.DISC_EXPLICIT)
-    rj = R.closed_loop(cp, pp, H, 20.0, p_d, coupling="jacobi")
-    mj = metrics(rj, p_d)
+    mj = section5_loop("G1", hold, coupling="jacobi")[2]
     mg = run("G1", hold)[2]
     assert abs(mj["tr"] - mg["tr"]) < 0.01
     assert abs(mj["theta_max"] - mg["theta_max"]) < 0.05
@@ -216,16 +223,15 @@ def test_fast_plant_matches_dop853(scenario, hold):
     REPORT.setdefault("fast RK4 plant vs DOP853 (rtol=atol=1e-12), 20 s, h = 1 ms", []).append(
         f"{scenario:5} hold {hold}  max|dx| {err_x:.2e} m  max|dx'| {err_xd:.2e} m/s  "
         f"max|dtheta| {err_th:.2e} rad  max|dtheta'| {err_thd:.2e} rad/s")
-    assert err_x < 1e-11 and err_xd < 1e-11
-    assert err_th < 1e-12 and err_thd < 1e-11
+    # measured (the README quotes them): x 3.5e-13 m, x' 4.3e-14 m/s, theta 1.2e-14 rad,
+    # theta' 3.8e-14 rad/s; bounds about 3x to 8x above
+    assert err_x < 1e-12 and err_xd < 2e-13
+    assert err_th < 1e-13 and err_thd < 2e-13
 
 
 @pytest.mark.parametrize("hold", [HELD, CONTINUOUS], ids=["hold1", "hold0"])
 def test_closed_loop_metrics_independent_of_plant_integrator(hold):
-    cp, pp, p_d = R.scenario_params("G2.2", disturbance_hold=hold,
-                                    discretization=R.DISC_EXPLICIT)
-    rec = R.closed_loop(cp, pp, H, 20.0, p_d, integrator="ivp")
-    m_ivp = metrics(rec, p_d)
+    m_ivp = section5_loop("G2.2", hold, integrator="ivp")[2]
     m = run("G2.2", hold)[2]
     for k, v in m.items():
         if math.isnan(v):
@@ -340,17 +346,24 @@ def test_phi_d_formula():
 # ---------------------------------------------------------------------------
 
 
+# the numbers the by-hand checks below write out (the paper's crane and gains), given
+# explicitly so that these checks of the equations do not depend on the defaults
+BY_HAND = dict(M=24.0, m=12.0, l=2.0, g=9.8, kappa=3.0, k1=1.0, k2=3.0, k3=3.4, k4=1.7,
+               alpha=0.9)
+
+
 def test_exponents():
-    th = R.ControllerParams(exponent_rule=R.RULE_THEORY).exponents()
+    th = R.ControllerParams(exponent_rule=R.RULE_THEORY, **BY_HAND).exponents()
     np.testing.assert_allclose(th, (0.9 / 1.3, 0.75, 0.9 / 1.1, 0.9), rtol=1e-15)
-    pub = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED).exponents()
+    pub = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED, **BY_HAND).exponents()
     np.testing.assert_allclose(pub, (0.9 / 1.1, 0.75, 0.9 / 1.1, 0.9), rtol=1e-15)
 
 
 def test_first_step_by_hand():
     """Step 1-4 written out once more, for one arbitrary input (section 5:
     discretization = 1)."""
-    p = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED, discretization=R.DISC_EXPLICIT)
+    p = R.ControllerParams(exponent_rule=R.RULE_PUBLISHED, discretization=R.DISC_EXPLICIT,
+                           **BY_HAND)
     x, xd, th, thd, pd = 1.0, 0.4, 0.1, -0.05, 15.0
     c = R.Controller(p)
     o = c.step(x, xd, th, thd, pd, 1e-3)

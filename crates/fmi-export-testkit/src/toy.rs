@@ -155,7 +155,7 @@ impl<const TUNABLE_K: bool> Model for Toy<TUNABLE_K> {
     fn new() -> Self {
         Toy { y: 0.0, steps: 0 }
     }
-    fn calculate_outputs(&mut self, vars: &mut Variables, _: f64, _: &mut Logger) -> Outcome {
+    fn calculate_outputs(&self, vars: &mut Variables, _: f64, _: &mut Logger) -> Outcome {
         self.publish(vars);
         Ok(())
     }

@@ -7,7 +7,7 @@ use std::ffi::{CStr, c_char, c_int};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use crate::instance::{Instance, Model, Snapshot};
-use crate::logger::{Logger, Reject};
+use crate::logger::{EvalError, Failure, Logger, Reject};
 use crate::state::{Call, Interface};
 use crate::types::*;
 use crate::uri;
@@ -17,25 +17,37 @@ pub const TYPES_PLATFORM: &CStr = c"default";
 /// The `fmi2GetVersion` string.
 pub const VERSION: &CStr = c"2.0";
 
-/// Runs `f` on the instance behind `c` under the full guard.
+/// Runs `f` on the instance behind `c` under the full guard. A handle that is not a live
+/// instance of this model, or a call made while another call of the same instance runs, is
+/// refused with fmi2Error before anything of the instance is read.
 ///
 /// # Safety
-/// `c` must be null or a pointer returned by `fmi2Instantiate` of this model and not yet freed.
+/// `c` must be null or a pointer returned by `fmi2Instantiate` of an FMU on this layer and not
+/// yet freed.
 pub unsafe fn guarded<M: Model>(
     c: Fmi2Component,
     call: Call,
     f: impl FnOnce(&mut Instance<M>) -> Result<(), Reject>,
 ) -> Fmi2Status {
-    if c.is_null() {
+    // SAFETY: the caller's contract is this function's.
+    unsafe { guarded_may_discard::<M, Reject>(c, call, f) }
+}
+
+/// [`guarded`] for the calls that may also return fmi2Discard ([`EvalError`]).
+///
+/// # Safety
+/// As for [`guarded`].
+pub unsafe fn guarded_may_discard<M: Model, E: Failure + From<Reject>>(
+    c: Fmi2Component,
+    call: Call,
+    f: impl FnOnce(&mut Instance<M>) -> Result<(), E>,
+) -> Fmi2Status {
+    // SAFETY: by the caller's contract `c` is null or one of this layer's blocks; `enter`
+    // checks its header before reading anything else.
+    let Some(mut entry) = (unsafe { Instance::<M>::enter(c) }) else {
         return Fmi2Status::Error;
-    }
-    // SAFETY: by the caller's contract `c` came from `instantiate::<M>` (a leaked
-    // `Box<Instance<M>>`) and is not freed; the importer does not call one instance from two
-    // threads at once (FMI 2.0 §2.1.2), so this is the only reference.
-    let inst = unsafe { &mut *(c as *mut Instance<M>) };
-    if !inst.is_valid() {
-        return Fmi2Status::Error;
-    }
+    };
+    let inst = entry.instance();
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         inst.check_state(call)?;
         refuse_unsupported(inst, call)?;
@@ -43,9 +55,9 @@ pub unsafe fn guarded<M: Model>(
     }));
     match outcome {
         Ok(Ok(())) => Fmi2Status::Ok,
-        Ok(Err(reject)) => {
-            inst.enter_failure(reject.status());
-            reject.status()
+        Ok(Err(failure)) => {
+            inst.enter_failure(failure.status());
+            failure.status()
         }
         Err(payload) => {
             let what = payload
@@ -180,8 +192,7 @@ pub unsafe fn instantiate<M: Model>(
                 "fmi2Instantiate: resource location {location:?} is not a local file URI; this FMU reads no resources, so it is ignored"
             ));
         }
-        let instance = Box::new(Instance::<M>::new(logger, resources, interface));
-        Box::into_raw(instance) as Fmi2Component
+        Instance::<M>::new(logger, resources, interface).into_component()
     });
     made.unwrap_or(std::ptr::null_mut())
 }
@@ -198,22 +209,10 @@ unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a CStr> {
 }
 
 /// # Safety
-/// `c` must be null or a live instance of this model; it is invalid afterwards.
+/// `c` must be null or a live instance of an FMU on this layer; it is invalid afterwards.
 pub unsafe fn free_instance<M: Model>(c: Fmi2Component) {
-    if c.is_null() {
-        return;
-    }
-    let _ = catch_unwind(|| {
-        let p = c as *mut Instance<M>;
-        // SAFETY: `c` is a leaked Box<Instance<M>> not yet freed (caller contract).
-        let inst = unsafe { &mut *p };
-        if !inst.is_valid() {
-            return;
-        }
-        inst.invalidate();
-        // SAFETY: the pointer came from Box::into_raw in `instantiate` and is freed only here.
-        drop(unsafe { Box::from_raw(p) });
-    });
+    // SAFETY: caller contract; `free` checks the header and the re-entrancy guard first.
+    let _ = catch_unwind(|| unsafe { Instance::<M>::free(c) });
 }
 
 /// # Safety
@@ -411,10 +410,10 @@ pub unsafe fn set_string<M: Model>(
 }
 
 /// The snapshot an `fmi2FMUstate*` argument points to: `None` if it points to NULL, refused if
-/// the argument itself is NULL.
+/// the argument itself is NULL or what it points to is not a live state of this model.
 ///
 /// # Safety
-/// `state` must be null or point to null or to a live state of this model.
+/// `state` must be null or point to null or to a block of an FMU on this layer.
 unsafe fn state_slot<'a, M: Model>(
     inst: &mut Instance<M>,
     call: Call,
@@ -423,33 +422,36 @@ unsafe fn state_slot<'a, M: Model>(
     if state.is_null() {
         return Err(null_argument(inst, call, "FMUstate"));
     }
-    // SAFETY: `*state` is null or a snapshot this model made (caller contract).
-    Ok(unsafe { (*state as *mut Snapshot<M>).as_mut() })
+    // SAFETY: `*state` is null or a block of this layer (caller contract).
+    unsafe { inst.snapshot(call, *state) }
 }
 
-/// The snapshot an `fmi2FMUstate` argument is; refused if it is NULL.
+/// The snapshot an `fmi2FMUstate` argument is; refused if it is NULL or not a live state of this
+/// model.
 ///
 /// # Safety
-/// `state` must be null or a live state of this model.
+/// `state` must be null or a block of an FMU on this layer.
 unsafe fn state_arg<'a, M: Model>(
     inst: &mut Instance<M>,
     call: Call,
     state: Fmi2FmuState,
-) -> Result<&'a Snapshot<M>, Reject> {
-    // SAFETY: null or a snapshot this model made (caller contract).
-    let s = unsafe { (state as *const Snapshot<M>).as_ref() };
-    s.ok_or_else(|| null_argument(inst, call, "FMUstate"))
+) -> Result<&'a mut Snapshot<M>, Reject> {
+    // SAFETY: null or a block of this layer (caller contract).
+    match unsafe { inst.snapshot(call, state) }? {
+        Some(s) => Ok(s),
+        None => Err(null_argument(inst, call, "FMUstate")),
+    }
 }
 
 /// # Safety
-/// See [`guarded`]; `state` must be null or point to null or to a state of this model.
+/// See [`guarded`]; `state` must be null or point to null or to a block of an FMU on this layer.
 pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::GetFmuState, |inst| {
             let reuse = state_slot(inst, Call::GetFmuState, state)?;
-            if let Some(new) = inst.get_state(reuse)? {
-                *state = Box::into_raw(new) as Fmi2FmuState;
+            if let Some(new) = inst.get_state(reuse) {
+                *state = Snapshot::into_handle(new);
             }
             Ok(())
         })
@@ -457,7 +459,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState
 }
 
 /// # Safety
-/// See [`guarded`]; `state` must be a state of this model.
+/// See [`guarded`]; `state` must be null or a block of an FMU on this layer.
 pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
@@ -469,21 +471,14 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> 
 }
 
 /// # Safety
-/// See [`guarded`]; `state` must be null or point to null or to a state of this model.
+/// See [`guarded`]; `state` must be null or point to null or to a block of an FMU on this layer.
 pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::FreeFmuState, |inst| {
+            // Freed once, here.
             if let Some(s) = state_slot(inst, Call::FreeFmuState, state)? {
-                if !s.is_valid() {
-                    return Err(inst.logger.error(format_args!(
-                        "fmi2FreeFMUstate: the state was not made by this FMU or was freed already"
-                    )));
-                }
-                s.invalidate();
-                // SAFETY: made by Box::into_raw in this module (caller contract) and freed only
-                // here; the reference is not used again.
-                drop(Box::from_raw(s as *mut Snapshot<M>));
+                Snapshot::free(s);
             }
             *state = std::ptr::null_mut();
             Ok(())
@@ -492,7 +487,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
 }
 
 /// # Safety
-/// See [`guarded`]; `state` a state of this model, `size` writable.
+/// See [`guarded`]; `state` null or a block of an FMU on this layer, `size` writable.
 pub unsafe fn serialized_fmu_state_size<M: Model>(
     c: Fmi2Component,
     state: Fmi2FmuState,
@@ -512,7 +507,8 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
 }
 
 /// # Safety
-/// See [`guarded`]; `bytes` must hold `size` writable bytes.
+/// See [`guarded`]; `state` as for [`serialized_fmu_state_size`]; `bytes` must hold `size`
+/// writable bytes.
 pub unsafe fn serialize_fmu_state<M: Model>(
     c: Fmi2Component,
     state: Fmi2FmuState,
@@ -556,8 +552,8 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
             };
             let reuse = state_slot(inst, Call::DeSerializeFmuState, state)?;
             let core = inst.deserialize_state(blob)?;
-            if let Some(new) = inst.snapshot_from(core, reuse)? {
-                *state = Box::into_raw(new) as Fmi2FmuState;
+            if let Some(new) = inst.snapshot_from(core, reuse) {
+                *state = Snapshot::into_handle(new);
             }
             Ok(())
         })
@@ -692,15 +688,16 @@ pub unsafe fn get_real_array<M: Model>(
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
-        guarded::<M>(c, call, |inst| {
+        guarded_may_discard::<M, EvalError>(c, call, |inst| {
             let Some(out) = slice_out(out, n) else {
-                return Err(null_argument(inst, call, "the array"));
+                return Err(null_argument(inst, call, "the array").into());
             };
+            // Only the model's evaluations may discard.
             match call {
                 Call::GetDerivatives => inst.get_derivatives(out),
                 Call::GetEventIndicators => inst.get_event_indicators(out),
-                Call::GetContinuousStates => inst.get_continuous_states(out),
-                _ => inst.get_nominals(out),
+                Call::GetContinuousStates => Ok(inst.get_continuous_states(out)?),
+                _ => Ok(inst.get_nominals(out)?),
             }
         })
     }
@@ -745,14 +742,13 @@ pub fn status_available(call: Call, kind: c_int) -> bool {
 
 /// `fmi2GetStatus`, `fmi2GetIntegerStatus`, `fmi2GetStringStatus` and the unsupported kinds of
 /// the Real and Boolean ones: `fmi2Discard`, as FMI 2.0 §4.2.3 asks.
-fn status_not_available(inst: &mut Instance<impl Model>, call: Call, kind: c_int) -> Reject {
-    inst.logger.reject(
-        Fmi2Status::Discard,
-        format_args!(
+fn status_not_available(inst: &mut Instance<impl Model>, call: Call, kind: c_int) -> EvalError {
+    inst.logger
+        .discard(format_args!(
             "{}: status kind {kind} is not available (this FMU steps synchronously)",
             call.name()
-        ),
-    )
+        ))
+        .into()
 }
 
 /// A status query with a value: `answer` written to `value` if this FMU has a value of `kind`
@@ -769,9 +765,9 @@ unsafe fn status_query<M: Model, T>(
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
-        guarded::<M>(c, call, |inst| {
+        guarded_may_discard::<M, EvalError>(c, call, |inst| {
             let Some(out) = value.as_mut() else {
-                return Err(null_argument(inst, call, "value"));
+                return Err(null_argument(inst, call, "value").into());
             };
             if !status_available(call, kind) {
                 return Err(status_not_available(inst, call, kind));
@@ -815,7 +811,11 @@ pub unsafe fn get_boolean_status<M: Model>(
 /// See [`guarded`].
 pub unsafe fn get_other_status<M: Model>(c: Fmi2Component, call: Call, kind: c_int) -> Fmi2Status {
     // SAFETY: contract of this function.
-    unsafe { guarded::<M>(c, call, |inst| Err(status_not_available(inst, call, kind))) }
+    unsafe {
+        guarded_may_discard::<M, EvalError>(c, call, |inst| {
+            Err(status_not_available(inst, call, kind))
+        })
+    }
 }
 
 /// Exports the 44 FMI 2.0 functions (25 common, 9 Co-Simulation, 10 Model Exchange) for one
