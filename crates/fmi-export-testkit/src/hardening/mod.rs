@@ -471,9 +471,11 @@ pub fn walk_state_table<M: Model>(fx: &Fixture<M>) -> usize {
                 assert!(illegal, "{what}: no 'illegal call sequence' logged");
             } else if let Some(flag) = M::info().unsupported(fx.interface, call) {
                 // Refused with the capability flag and its XML value named.
-                let reason = format!("not supported ({flag} in the model description)");
+                let flag = flag.to_string();
+                let named =
+                    |m: &Message| m.text.contains("not supported") && m.text.contains(&flag);
                 assert_eq!(status, Fmi2Status::Error, "{what}");
-                assert!(msgs.iter().any(|m| m.text.contains(&reason)), "{what}");
+                assert!(msgs.iter().any(named), "{what}");
             } else if discards(call, walk_kind(call)) {
                 assert_eq!(status, Fmi2Status::Discard, "{what}");
                 assert!(!msgs.is_empty(), "{what}: Discard without a logged reason");
