@@ -6,8 +6,8 @@ use crane_model::controller::{
     Controller, ControllerParams, ControllerState, Discretization, ExponentRule, Measurement,
 };
 use fmi_export::State;
-use fmi_export::testing::Driver;
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::Driver;
 
 type Ctrl = Driver<CraneController>;
 
@@ -126,6 +126,11 @@ fn outputs_follow_the_model_crate_step_by_step() {
 
 #[test]
 fn outputs_after_initialization_reflect_init_mode_inputs() {
+    // What the law of crane-model computes from the inputs set in Initialization Mode.
+    let mut m = Measurement::default();
+    (m.x, m.theta, m.p_d) = (1.0, 0.1, 5.0);
+    let law = Controller::new(ControllerParams::default()).unwrap();
+    let want = law.output(&ControllerState::default(), &m).unwrap();
     let c = Ctrl::new();
     let st = c.initialize(|c| {
         assert_eq!(
@@ -133,27 +138,9 @@ fn outputs_after_initialization_reflect_init_mode_inputs() {
             Fmi2Status::Ok
         );
         // Reading in Initialization Mode computes from what was set so far.
-        let law = Controller::new(ControllerParams::default()).unwrap();
-        let m = Measurement {
-            x: 1.0,
-            theta: 0.1,
-            p_d: 5.0,
-            ..Measurement::default()
-        };
-        assert_eq!(
-            c.real(vr::F.0),
-            law.output(&ControllerState::default(), &m).unwrap().force
-        );
+        assert_eq!(c.real(vr::F.0), want.force);
     });
     assert_eq!(st, Fmi2Status::Ok);
-    let law = Controller::new(ControllerParams::default()).unwrap();
-    let m = Measurement {
-        x: 1.0,
-        theta: 0.1,
-        p_d: 5.0,
-        ..Measurement::default()
-    };
-    let want = law.output(&ControllerState::default(), &m).unwrap();
     assert_eq!(c.real(vr::F.0), want.force);
     assert!(want.force.abs() > 1.0, "a non-trivial initial force");
 }

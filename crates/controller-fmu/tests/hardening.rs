@@ -1,7 +1,7 @@
 //! Hardening of the controller FMU through its FMI functions, in process (shared checks in
-//! `fmi_export::testing::hardening`): every (state, call) pair of the Co-Simulation and Model Exchange state tables,
-//! seeded random call sequences with hostile arguments, and refused calls that must change
-//! nothing and leave the instance recoverable bit for bit.
+//! `fmi_export_testkit::hardening`): every (state, call) pair of the Co-Simulation and Model
+//! Exchange state tables, seeded random call sequences with hostile arguments, and refused calls
+//! that must change nothing and leave the instance recoverable bit for bit.
 //!
 //! `FUZZ_SEQUENCES=10000000 cargo test --release -p crane-controller-fmu --test hardening`
 //! runs a long fuzz; `FUZZ_SEED` changes the seed, `FUZZ_FIRST=i FUZZ_SEQUENCES=1` replays
@@ -9,48 +9,22 @@
 
 use std::ptr::{null, null_mut};
 
+mod common;
+
+use common::{Ctrl, H, INPUTS, OUTPUTS, measured, published};
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
 use fmi_export::Interface;
 use fmi_export::ffi;
-use fmi_export::testing::Driver;
-use fmi_export::testing::hardening::{
-    Fixture, assert_fuzz_clean, assert_whole_state_table, check_rejected_call,
-};
 use fmi_export::types::*;
-
-type Ctrl = Driver<CraneController>;
-
-const INPUTS: [u32; 5] = [
-    vr::x.0,
-    vr::x_dot.0,
-    vr::theta.0,
-    vr::theta_dot.0,
-    vr::p_d.0,
-];
-const OUTPUTS: [u32; 5] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0, vr::w.0, vr::e.0];
-const H: f64 = 1e-3;
-
-/// A smooth, swinging measurement at clean step k (varied inputs, not a closed loop).
-fn measured(k: usize) -> Vec<f64> {
-    let t = k as f64 * H;
-    vec![
-        2.0 * t + 0.3 * t.sin(),
-        2.0 + 0.3 * t.cos(),
-        0.12 * (1.7 * t).sin(),
-        0.204 * (1.7 * t).cos(),
-        15.0,
-    ]
-}
+use fmi_export_testkit::hardening::{Fixture, check_rejected_call, check_rejected_steps};
 
 fn fixture() -> Fixture<CraneController> {
     Fixture {
         interface: Interface::CoSimulation,
-        configure: |c: &Ctrl| {
-            assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
-        },
+        configure: published,
         inputs: &INPUTS,
-        input_values: measured,
+        input_values: |k| measured(k as f64 * H).to_vec(),
         outputs: &OUTPUTS,
         h: H,
         may_panic: false,
@@ -59,74 +33,39 @@ fn fixture() -> Fixture<CraneController> {
     }
 }
 
-#[test]
-fn every_state_and_call_of_the_table() {
-    assert_whole_state_table(&fixture());
-}
-
-#[test]
-fn every_state_and_call_of_the_model_exchange_table() {
-    assert_whole_state_table(&fixture().for_interface(Interface::ModelExchange));
-}
-
-#[test]
-fn random_model_exchange_call_sequences() {
-    let fx = fixture().for_interface(Interface::ModelExchange);
-    assert_fuzz_clean("CraneController (Model Exchange)", &fx, 0xc0de_0002);
-}
-
-#[test]
-fn random_call_sequences() {
-    assert_fuzz_clean("CraneController", &fixture(), 0xc0de_0001);
-}
+fmi_export_testkit::hardening_tests!(
+    fixture,
+    "CraneController",
+    cs_seed = 0xc0de_0001,
+    me_seed = 0xc0de_0002
+);
 
 fn set(c: &Ctrl, vrs: &[u32], values: &[f64]) -> Fmi2Status {
     c.set_reals(vrs, values)
 }
 
-fn step(c: &Ctrl, h: f64) -> Fmi2Status {
-    c.step(c.clock().now, h)
-}
-
 #[test]
 fn refused_steps_change_nothing_and_the_run_recovers_bit_for_bit() {
-    let fx = fixture();
-    let nothing = |_: &Ctrl| {};
-    for (what, bad_inputs) in [
-        ("x NaN", [f64::NAN, 0.0, 0.0, 0.0, 15.0]),
-        ("x_dot +Inf", [0.0, f64::INFINITY, 0.0, 0.0, 15.0]),
-        ("theta -Inf", [0.0, 0.0, f64::NEG_INFINITY, 0.0, 15.0]),
-        ("theta_dot NaN", [0.0, 0.0, 0.0, f64::NAN, 15.0]),
-        ("p_d NaN", [0.0, 0.0, 0.0, 0.0, f64::NAN]),
-        ("theta beyond theta_limit", [0.0, 0.0, 1.45, 0.0, 15.0]),
-        (
-            "theta at -theta_limit",
-            [0.0, 0.0, -80f64.to_radians(), 0.0, 15.0],
-        ),
-        (
-            "theta_dot 1e200 (F overflows)",
-            [0.0, 0.0, 0.0, 1e200, 15.0],
-        ),
-    ] {
-        check_rejected_call(
-            &fx,
-            what,
-            |c| assert_eq!(set(c, &INPUTS, &bad_inputs), Fmi2Status::Ok),
-            |c| step(c, H),
-        );
-    }
-    for (what, h) in [
-        ("h = 0", 0.0),
-        ("h = -0", -0.0),
-        ("h < 0", -H),
-        ("h NaN", f64::NAN),
-        ("h +Inf", f64::INFINITY),
-    ] {
-        check_rejected_call(&fx, what, nothing, |c| step(c, h));
-    }
-    for (what, dt) in [("t ahead", 1.0), ("t behind", -H), ("t NaN", f64::NAN)] {
-        check_rejected_call(&fx, what, nothing, |c| c.step(c.clock().now + dt, H));
-    }
+    check_rejected_steps(
+        &fixture(),
+        &[
+            ("x NaN", &[f64::NAN, 0.0, 0.0, 0.0, 15.0]),
+            ("x_dot +Inf", &[0.0, f64::INFINITY, 0.0, 0.0, 15.0]),
+            ("theta -Inf", &[0.0, 0.0, f64::NEG_INFINITY, 0.0, 15.0]),
+            ("theta_dot NaN", &[0.0, 0.0, 0.0, f64::NAN, 15.0]),
+            ("p_d NaN", &[0.0, 0.0, 0.0, 0.0, f64::NAN]),
+            ("theta beyond theta_limit", &[0.0, 0.0, 1.45, 0.0, 15.0]),
+            (
+                "theta at -theta_limit",
+                &[0.0, 0.0, -80f64.to_radians(), 0.0, 15.0],
+            ),
+            (
+                "theta_dot 1e200 (F overflows)",
+                &[0.0, 0.0, 0.0, 1e200, 15.0],
+            ),
+        ],
+        &[],
+    );
 }
 
 #[test]

@@ -4,42 +4,26 @@
 //! and extra Event Mode entries, repeated fmi2NewDiscreteStates and inputs set between events
 //! must change nothing.
 
-use crane_controller_fmu::CraneController;
+mod common;
+
+use common::{Ctrl, INPUTS, OUTPUTS, published};
 use crane_controller_fmu::md::vr;
-use fmi_export::testing::Driver;
-use fmi_export::testing::hardening::model_bytes;
 use fmi_export::types::*;
 use fmi_export::{Call, State};
+use fmi_export_testkit::hardening::model_bytes;
 
-type Ctrl = Driver<CraneController>;
-
-const INPUTS: [u32; 5] = [
-    vr::x.0,
-    vr::x_dot.0,
-    vr::theta.0,
-    vr::theta_dot.0,
-    vr::p_d.0,
-];
-const OUTPUTS: [u32; 5] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0, vr::w.0, vr::e.0];
 const START: f64 = 0.25;
 const N: usize = 3000;
 
-/// A swinging, moving measurement at sample k (not a closed loop: any inputs will do).
+/// [`common::measured`] at sample k.
 fn measured(k: usize, period: f64) -> [f64; 5] {
-    let t = k as f64 * period;
-    [
-        1.5 * t + 0.3 * t.sin(),
-        1.5 + 0.3 * t.cos(),
-        0.12 * (1.7 * t).sin(),
-        0.204 * (1.7 * t).cos(),
-        15.0,
-    ]
+    common::measured(k as f64 * period)
 }
 
 fn init(c: &Ctrl, period: f64) {
     assert_eq!(c.setup(START, None), Fmi2Status::Ok);
     assert_eq!(c.enter_init(), Fmi2Status::Ok);
-    assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
+    published(c);
     assert_eq!(
         c.set_reals(&[vr::sample_period.0], &[period]),
         Fmi2Status::Ok
@@ -68,6 +52,15 @@ fn co_simulation(period: f64) -> Vec<Vec<u64>> {
         .collect()
 }
 
+/// The Co-Simulation reference run ([`co_simulation`]) and a Model Exchange instance initialized
+/// for the same sample period.
+fn with_reference(period: f64) -> (Vec<Vec<u64>>, Ctrl) {
+    let cs = co_simulation(period);
+    let c = Ctrl::new_me();
+    init(&c, period);
+    (cs, c)
+}
+
 /// One event at `t`: fmi2SetTime, Event Mode, fmi2NewDiscreteStates `repeat` times; back to
 /// Continuous-Time Mode. The next event time it announced.
 fn event(c: &Ctrl, t: f64, repeat: usize) -> f64 {
@@ -92,9 +85,7 @@ fn event(c: &Ctrl, t: f64, repeat: usize) -> f64 {
 fn each_sample_event_is_one_co_simulation_step_bit_for_bit() {
     // (Open loop the explicit observer diverges at 0.01 s on these inputs, as CS does.)
     for period in [1e-3, 2.5e-3] {
-        let cs = co_simulation(period);
-        let c = Ctrl::new_me();
-        init(&c, period);
+        let (cs, c) = with_reference(period);
         let mut t = START;
         for (k, want) in cs.iter().enumerate() {
             // The inputs set before the event are the ones sampled.
@@ -110,9 +101,7 @@ fn each_sample_event_is_one_co_simulation_step_bit_for_bit() {
 #[test]
 fn extra_event_mode_entries_and_repeated_updates_change_nothing() {
     let period = 1e-3;
-    let cs = co_simulation(period);
-    let c = Ctrl::new_me();
-    init(&c, period);
+    let (cs, c) = with_reference(period);
     for (k, want) in cs.iter().enumerate() {
         let t = START + k as f64 * period;
         assert_eq!(c.set_reals(&INPUTS, &measured(k, period)), Fmi2Status::Ok);
@@ -147,9 +136,7 @@ fn extra_event_mode_entries_and_repeated_updates_change_nothing() {
 #[test]
 fn the_next_sample_is_part_of_the_fmu_state() {
     let period = 1e-3;
-    let cs = co_simulation(period);
-    let c = Ctrl::new_me();
-    init(&c, period);
+    let (cs, c) = with_reference(period);
     let half = N / 2;
     for k in 0..half {
         assert_eq!(c.set_reals(&INPUTS, &measured(k, period)), Fmi2Status::Ok);

@@ -5,37 +5,25 @@
 
 use std::sync::Barrier;
 
+mod common;
+
+use common::{Ctrl, H, INPUTS, OUTPUTS, crane_step};
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::vr;
 use crane_model::disturbance::Profile;
-use crane_model::integrator::{Dopri5, advance_plant};
+use crane_model::integrator::Dopri5;
 use crane_model::plant::PlantParams;
-use fmi_export::testing::Driver;
-use fmi_export::testing::threads::{
-    assert_parallel_runs_equal_serial, assert_same_on_many_threads,
-};
+use fmi_export::Interface;
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::threads::recorded_run;
 
-type Ctrl = Driver<CraneController>;
-
-const THREADS: usize = 8;
 const STEPS: usize = 20_000;
-const H: f64 = 1e-3;
-const INPUTS: [u32; 5] = [
-    vr::x.0,
-    vr::x_dot.0,
-    vr::theta.0,
-    vr::theta_dot.0,
-    vr::p_d.0,
-];
-const OUTPUTS: [u32; 5] = [vr::F.0, vr::phi_d_hat.0, vr::d_hat.0, vr::w.0, vr::e.0];
 
 /// Run `i`: its own payload, target, disturbance profile and law settings.
 fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
     let payload = 10.0 + i as f64;
     let target = 5.0 + i as f64;
-    let c = Ctrl::new();
-    let st = c.initialize(|c| {
+    let c = Ctrl::initialized(Interface::CoSimulation, |c| {
         let rule = 1 + (i % 2) as i32;
         assert_eq!(
             c.set_integers(&[vr::exponent_rule.0], &[rule]),
@@ -46,7 +34,6 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
             Fmi2Status::Ok
         );
     });
-    assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
     let params = PlantParams {
         payload_mass: payload,
         ..PlantParams::default()
@@ -54,39 +41,14 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
     let profile = Profile::try_from((i % 4) as i32).expect("a profile");
     let mut integrator = Dopri5::new(1e-9, 1e-9);
     let mut plant = [0.0, 0.0, 0.01 * i as f64, 0.0];
-    if let Some(b) = start {
-        b.wait();
-    }
-    let mut out = Vec::with_capacity(STEPS * OUTPUTS.len());
-    let mut y = [0.0; 5];
-    for k in 0..STEPS {
-        let t = k as f64 * H;
-        let u = [plant[0], plant[1], plant[2], plant[3], target];
-        assert_eq!(c.set_reals(&INPUTS, &u), Fmi2Status::Ok);
-        assert_eq!(
-            c.step(t, H),
-            Fmi2Status::Ok,
-            "run {i} step {k}: {:?}",
-            c.log.take()
-        );
-        assert_eq!(c.get_reals(&OUTPUTS, &mut y), Fmi2Status::Ok);
-        out.extend(y.map(f64::to_bits));
-        plant = advance_plant(
-            &params,
-            profile,
-            0.0,
-            y[0],
-            &mut integrator,
-            t,
-            plant,
-            t + H,
-        )
-        .expect("the crane moves");
-        if k % 5_000 == 4_999 {
-            // A round trip through a serialized FMU state changes nothing.
-            c.round_trip_state();
+    let io = (&INPUTS[..], &OUTPUTS[..]);
+    let out = recorded_run(&c, start, (STEPS, H), io, |k, t, y| {
+        if k > 0 {
+            // The crane moved over the last step under the force the controller gave.
+            plant = crane_step(&params, profile, &mut integrator, y[0], t - H, plant);
         }
-    }
+        vec![plant[0], plant[1], plant[2], plant[3], target]
+    });
     assert!(
         (plant[0] - target).abs() < 0.1,
         "run {i} reached {plant:?}, target {target}"
@@ -94,17 +56,8 @@ fn run(i: usize, start: Option<&Barrier>) -> Vec<u64> {
     out
 }
 
-#[test]
-fn eight_instances_on_eight_threads_equal_serial_runs() {
-    assert_parallel_runs_equal_serial(THREADS, run);
-}
-
-#[test]
-fn instances_made_and_freed_on_many_threads_at_once() {
-    assert_same_on_many_threads(THREADS, 500, || {
-        let c = Ctrl::new();
-        assert_eq!(c.initialize(|_| {}), Fmi2Status::Ok);
-        assert_eq!(c.step(0.0, H), Fmi2Status::Ok);
-        c.real(vr::F.0).to_bits()
-    });
-}
+fmi_export_testkit::thread_tests!(
+    CraneController,
+    run,
+    fresh = (&INPUTS, &[0.0, 0.0, 0.0, 0.0, 15.0], H, vr::F.0)
+);

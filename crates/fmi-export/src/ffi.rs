@@ -50,6 +50,7 @@ pub unsafe fn guarded_may_discard<M: Model, E: Failure + From<Reject>>(
     let inst = entry.instance();
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         inst.check_state(call)?;
+        refuse_unsupported(inst, call)?;
         f(inst)
     }));
     match outcome {
@@ -71,6 +72,18 @@ pub unsafe fn guarded_may_discard<M: Model, E: Failure + From<Reject>>(
             inst.enter_failure(Fmi2Status::Error);
             Fmi2Status::Error
         }
+    }
+}
+
+/// Refuses a call that the model description's capability flags say this FMU does not support
+/// ([`ModelInfo::unsupported`](crate::ModelInfo::unsupported)), naming the flag and its value.
+fn refuse_unsupported<M: Model>(inst: &mut Instance<M>, call: Call) -> Result<(), Reject> {
+    match M::info().unsupported(inst.interface, call) {
+        None => Ok(()),
+        Some(flag) => Err(inst.logger.error(format_args!(
+            "{}: not supported ({flag} in the model description)",
+            call.name()
+        ))),
     }
 }
 
@@ -105,8 +118,9 @@ unsafe fn slice_out<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }
 
-fn null_argument(log: &mut Logger, call: Call, what: &str) -> Reject {
-    log.error(format_args!("{}: {what} is NULL", call.name()))
+fn null_argument<M: Model>(inst: &mut Instance<M>, call: Call, what: &str) -> Reject {
+    inst.logger
+        .error(format_args!("{}: {what} is NULL", call.name()))
 }
 
 /// # Safety
@@ -146,12 +160,12 @@ pub unsafe fn instantiate<M: Model>(
         }
         let info = M::info();
         let interface = match fmu_type {
-            FMI2_MODEL_EXCHANGE if info.model_exchange => Interface::ModelExchange,
-            FMI2_CO_SIMULATION if info.co_simulation => Interface::CoSimulation,
+            FMI2_MODEL_EXCHANGE if info.model_exchange.is_some() => Interface::ModelExchange,
+            FMI2_CO_SIMULATION if info.co_simulation.is_some() => Interface::CoSimulation,
             _ => {
                 let _ = logger.error(format_args!(
                     "fmi2Instantiate ({id}): fmuType {fmu_type} requested, but this FMU supports {}",
-                    match (info.model_exchange, info.co_simulation) {
+                    match (info.model_exchange.is_some(), info.co_simulation.is_some()) {
                         (true, true) => "Model Exchange (0) and Co-Simulation (1)",
                         (true, false) => "only Model Exchange (0)",
                         _ => "only Co-Simulation (1)",
@@ -213,33 +227,25 @@ pub unsafe fn set_debug_logging<M: Model>(
     unsafe {
         guarded::<M>(c, Call::SetDebugLogging, |inst| {
             let Some(names) = slice_in(categories, n) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::SetDebugLogging,
-                    "categories",
-                ));
+                return Err(null_argument(inst, Call::SetDebugLogging, "categories"));
             };
+            // Parsed into a fixed array: no allocation, and at most 32 names.
             let mut parsed: [&CStr; 32] = [c""; 32];
-            if names.len() > parsed.len() {
+            let Some(slots) = parsed.get_mut(..names.len()) else {
+                let declared = M::info().log_categories.len();
                 return Err(inst.logger.error(format_args!(
-                    "fmi2SetDebugLogging: {} categories given; this FMU declares {}",
-                    names.len(),
-                    M::info().log_categories.len()
+                    "fmi2SetDebugLogging: {} categories given; this FMU declares {declared}",
+                    names.len()
                 )));
+            };
+            for (slot, p) in slots.iter_mut().zip(names) {
+                let Some(name) = c_str(*p) else {
+                    let what = "a category name";
+                    return Err(null_argument(inst, Call::SetDebugLogging, what));
+                };
+                *slot = name;
             }
-            for (slot, p) in parsed.iter_mut().zip(names) {
-                match c_str(*p) {
-                    Some(s) => *slot = s,
-                    None => {
-                        return Err(null_argument(
-                            &mut inst.logger,
-                            Call::SetDebugLogging,
-                            "a category name",
-                        ));
-                    }
-                }
-            }
-            inst.set_debug_logging(logging_on != 0, &parsed[..names.len()])
+            inst.set_debug_logging(logging_on != 0, slots)
         })
     }
 }
@@ -317,7 +323,7 @@ macro_rules! getter {
             unsafe {
                 guarded::<M>(c, $call, |inst| {
                     let (Some(vrs), Some(out)) = (slice_in(vr, nvr), slice_out(value, nvr)) else {
-                        return Err(null_argument(&mut inst.logger, $call, "vr or value"));
+                        return Err(null_argument(inst, $call, "vr or value"));
                     };
                     inst.$method(vrs, out)
                 })
@@ -341,7 +347,7 @@ macro_rules! setter {
                 guarded::<M>(c, $call, |inst| {
                     let (Some(vrs), Some(values)) = (slice_in(vr, nvr), slice_in(value, nvr))
                     else {
-                        return Err(null_argument(&mut inst.logger, $call, "vr or value"));
+                        return Err(null_argument(inst, $call, "vr or value"));
                     };
                     inst.$method(vrs, values)
                 })
@@ -357,8 +363,30 @@ setter!(set_real, Call::SetReal, Fmi2Real, set_real);
 setter!(set_integer, Call::SetInteger, Fmi2Integer, set_integer);
 setter!(set_boolean, Call::SetBoolean, Fmi2Boolean, set_boolean);
 
+/// `fmi2GetString` and `fmi2SetString`: the arguments checked, then every reference refused
+/// (the layer has no String variables).
+///
 /// # Safety
-/// See [`guarded`]; `vr` must hold `nvr` elements.
+/// See [`guarded`]; `vr` and `value` must hold `nvr` elements.
+unsafe fn string_variables<M: Model, P>(
+    c: Fmi2Component,
+    call: Call,
+    (vr, nvr): (*const Fmi2ValueReference, usize),
+    value: *const P,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded::<M>(c, call, |inst| {
+            let (Some(vrs), Some(_)) = (slice_in(vr, nvr), slice_in(value, nvr)) else {
+                return Err(null_argument(inst, call, "vr or value"));
+            };
+            inst.string_variable(call, vrs)
+        })
+    }
+}
+
+/// # Safety
+/// See [`guarded`]; `vr` and `value` must hold `nvr` elements.
 pub unsafe fn get_string<M: Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -366,22 +394,11 @@ pub unsafe fn get_string<M: Model>(
     value: *mut Fmi2String,
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
-    unsafe {
-        guarded::<M>(c, Call::GetString, |inst| {
-            let (Some(vrs), Some(_)) = (slice_in(vr, nvr), slice_out(value, nvr)) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::GetString,
-                    "vr or value",
-                ));
-            };
-            inst.string_variable(Call::GetString, vrs)
-        })
-    }
+    unsafe { string_variables::<M, _>(c, Call::GetString, (vr, nvr), value.cast_const()) }
 }
 
 /// # Safety
-/// See [`guarded`]; `vr` must hold `nvr` elements.
+/// See [`guarded`]; `vr` and `value` must hold `nvr` elements.
 pub unsafe fn set_string<M: Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
@@ -389,17 +406,40 @@ pub unsafe fn set_string<M: Model>(
     value: *const Fmi2String,
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
-    unsafe {
-        guarded::<M>(c, Call::SetString, |inst| {
-            let (Some(vrs), Some(_)) = (slice_in(vr, nvr), slice_in(value, nvr)) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::SetString,
-                    "vr or value",
-                ));
-            };
-            inst.string_variable(Call::SetString, vrs)
-        })
+    unsafe { string_variables::<M, _>(c, Call::SetString, (vr, nvr), value) }
+}
+
+/// The snapshot an `fmi2FMUstate*` argument points to: `None` if it points to NULL, refused if
+/// the argument itself is NULL or what it points to is not a live state of this model.
+///
+/// # Safety
+/// `state` must be null or point to null or to a block of an FMU on this layer.
+unsafe fn state_slot<'a, M: Model>(
+    inst: &mut Instance<M>,
+    call: Call,
+    state: *mut Fmi2FmuState,
+) -> Result<Option<&'a mut Snapshot<M>>, Reject> {
+    if state.is_null() {
+        return Err(null_argument(inst, call, "FMUstate"));
+    }
+    // SAFETY: `*state` is null or a block of this layer (caller contract).
+    unsafe { inst.snapshot(call, *state) }
+}
+
+/// The snapshot an `fmi2FMUstate` argument is; refused if it is NULL or not a live state of this
+/// model.
+///
+/// # Safety
+/// `state` must be null or a block of an FMU on this layer.
+unsafe fn state_arg<'a, M: Model>(
+    inst: &mut Instance<M>,
+    call: Call,
+    state: Fmi2FmuState,
+) -> Result<&'a mut Snapshot<M>, Reject> {
+    // SAFETY: null or a block of this layer (caller contract).
+    match unsafe { inst.snapshot(call, state) }? {
+        Some(s) => Ok(s),
+        None => Err(null_argument(inst, call, "FMUstate")),
     }
 }
 
@@ -409,15 +449,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuState
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::GetFmuState, |inst| {
-            if state.is_null() {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::GetFmuState,
-                    "FMUstate",
-                ));
-            }
-            // SAFETY: `*state` is null or a block of this layer (caller contract).
-            let reuse = inst.snapshot(Call::GetFmuState, *state)?;
+            let reuse = state_slot(inst, Call::GetFmuState, state)?;
             if let Some(new) = inst.get_state(reuse) {
                 *state = Snapshot::into_handle(new);
             }
@@ -432,15 +464,8 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> 
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::SetFmuState, |inst| {
-            // SAFETY: null or a block of this layer (caller contract).
-            match inst.snapshot(Call::SetFmuState, state)? {
-                Some(s) => inst.set_state(s),
-                None => Err(null_argument(
-                    &mut inst.logger,
-                    Call::SetFmuState,
-                    "FMUstate",
-                )),
-            }
+            let s = state_arg(inst, Call::SetFmuState, state)?;
+            inst.set_state(s)
         })
     }
 }
@@ -451,15 +476,8 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::FreeFmuState, |inst| {
-            if state.is_null() {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::FreeFmuState,
-                    "FMUstate",
-                ));
-            }
-            // SAFETY: null or a block of this layer (caller contract); freed once, here.
-            if let Some(s) = inst.snapshot(Call::FreeFmuState, *state)? {
+            // Freed once, here.
+            if let Some(s) = state_slot(inst, Call::FreeFmuState, state)? {
                 Snapshot::free(s);
             }
             *state = std::ptr::null_mut();
@@ -478,13 +496,9 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::SerializedFmuStateSize, |inst| {
-            let s = inst.snapshot(Call::SerializedFmuStateSize, state)?;
-            let (Some(s), Some(size)) = (s, size.as_mut()) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::SerializedFmuStateSize,
-                    "FMUstate or size",
-                ));
+            let s = state_arg(inst, Call::SerializedFmuStateSize, state)?;
+            let Some(size) = size.as_mut() else {
+                return Err(null_argument(inst, Call::SerializedFmuStateSize, "size"));
             };
             *size = inst.serialize_state(s)?.len();
             Ok(())
@@ -504,13 +518,9 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::SerializeFmuState, |inst| {
-            let s = inst.snapshot(Call::SerializeFmuState, state)?;
-            let (Some(s), Some(out)) = (s, slice_out(bytes as *mut u8, size)) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::SerializeFmuState,
-                    "FMUstate or buffer",
-                ));
+            let s = state_arg(inst, Call::SerializeFmuState, state)?;
+            let Some(out) = slice_out(bytes as *mut u8, size) else {
+                return Err(null_argument(inst, Call::SerializeFmuState, "buffer"));
             };
             let blob = inst.serialize_state(s)?;
             if out.len() < blob.len() {
@@ -537,15 +547,10 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, Call::DeSerializeFmuState, |inst| {
-            let (Some(blob), false) = (slice_in(bytes as *const u8, size), state.is_null()) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::DeSerializeFmuState,
-                    "buffer or FMUstate",
-                ));
+            let Some(blob) = slice_in(bytes as *const u8, size) else {
+                return Err(null_argument(inst, Call::DeSerializeFmuState, "buffer"));
             };
-            // SAFETY: `*state` is null or a block of this layer (caller contract).
-            let reuse = inst.snapshot(Call::DeSerializeFmuState, *state)?;
+            let reuse = state_slot(inst, Call::DeSerializeFmuState, state)?;
             let core = inst.deserialize_state(blob)?;
             if let Some(new) = inst.snapshot_from(core, reuse) {
                 *state = Snapshot::into_handle(new);
@@ -598,7 +603,7 @@ pub unsafe fn new_discrete_states<M: Model>(
         guarded::<M>(c, Call::NewDiscreteStates, |inst| {
             let Some(out) = info.as_mut() else {
                 return Err(null_argument(
-                    &mut inst.logger,
+                    inst,
                     Call::NewDiscreteStates,
                     "fmi2EventInfo",
                 ));
@@ -632,7 +637,7 @@ pub unsafe fn completed_integrator_step<M: Model>(
                 (enter_event_mode.as_mut(), terminate_simulation.as_mut())
             else {
                 return Err(null_argument(
-                    &mut inst.logger,
+                    inst,
                     Call::CompletedIntegratorStep,
                     "enterEventMode or terminateSimulation",
                 ));
@@ -663,11 +668,7 @@ pub unsafe fn set_continuous_states<M: Model>(
     unsafe {
         guarded::<M>(c, Call::SetContinuousStates, |inst| {
             let Some(x) = slice_in(x, nx) else {
-                return Err(null_argument(
-                    &mut inst.logger,
-                    Call::SetContinuousStates,
-                    "x",
-                ));
+                return Err(null_argument(inst, Call::SetContinuousStates, "x"));
             };
             inst.set_continuous_states(x)
         })
@@ -689,7 +690,7 @@ pub unsafe fn get_real_array<M: Model>(
     unsafe {
         guarded_may_discard::<M, EvalError>(c, call, |inst| {
             let Some(out) = slice_out(out, n) else {
-                return Err(null_argument(&mut inst.logger, call, "the array").into());
+                return Err(null_argument(inst, call, "the array").into());
             };
             // Only the model's evaluations may discard.
             match call {
@@ -702,23 +703,41 @@ pub unsafe fn get_real_array<M: Model>(
     }
 }
 
-/// A call this FMU's capability flags say it does not support; logged and refused.
+/// A function the layer does not implement (directional derivatives, input and output
+/// derivatives, asynchronous steps). [`guarded`] refuses it first with the capability flag that
+/// says so, and `fmi-md` refuses a model description whose flag claims it; a hand-written
+/// [`ModelInfo`](crate::ModelInfo) that claims it is refused here.
 ///
 /// # Safety
 /// See [`guarded`].
-pub unsafe fn unsupported<M: Model>(
-    c: Fmi2Component,
-    call: Call,
-    flag: &'static str,
-) -> Fmi2Status {
+pub unsafe fn not_implemented<M: Model>(c: Fmi2Component, call: Call) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
         guarded::<M>(c, call, |inst| {
-            Err(inst
-                .logger
-                .error(format_args!("{}: not supported ({flag})", call.name())))
+            Err(inst.logger.error(format_args!(
+                "{}: not implemented by this export layer, although the capability flags claim it",
+                call.name()
+            )))
         })
     }
+}
+
+/// The status queries and the one kind each has a value for, if any. Every other kind is
+/// `fmi2Discard`, as FMI 2.0 §4.2.3 asks: a synchronous FMU has no do-step or pending status,
+/// and no Integer or String status at all.
+pub const STATUS_KINDS: [(Call, Option<c_int>); 5] = [
+    (Call::GetStatus, None),
+    (Call::GetRealStatus, Some(FMI2_LAST_SUCCESSFUL_TIME)),
+    (Call::GetIntegerStatus, None),
+    (Call::GetBooleanStatus, Some(FMI2_TERMINATED)),
+    (Call::GetStringStatus, None),
+];
+
+/// Whether status query `call` has a value for `kind` ([`STATUS_KINDS`]).
+pub fn status_available(call: Call, kind: c_int) -> bool {
+    STATUS_KINDS
+        .iter()
+        .any(|(c, k)| *c == call && *k == Some(kind))
 }
 
 /// `fmi2GetStatus`, `fmi2GetIntegerStatus`, `fmi2GetStringStatus` and the unsupported kinds of
@@ -732,6 +751,33 @@ fn status_not_available(inst: &mut Instance<impl Model>, call: Call, kind: c_int
         .into()
 }
 
+/// A status query with a value: `answer` written to `value` if this FMU has a value of `kind`
+/// ([`STATUS_KINDS`]), otherwise fmi2Discard.
+///
+/// # Safety
+/// See [`guarded`]; `value` must be null or writable.
+unsafe fn status_query<M: Model, T>(
+    c: Fmi2Component,
+    call: Call,
+    kind: c_int,
+    value: *mut T,
+    answer: impl FnOnce(&Instance<M>) -> T,
+) -> Fmi2Status {
+    // SAFETY: contract of this function.
+    unsafe {
+        guarded_may_discard::<M, EvalError>(c, call, |inst| {
+            let Some(out) = value.as_mut() else {
+                return Err(null_argument(inst, call, "value").into());
+            };
+            if !status_available(call, kind) {
+                return Err(status_not_available(inst, call, kind));
+            }
+            *out = answer(inst);
+            Ok(())
+        })
+    }
+}
+
 /// # Safety
 /// See [`guarded`]; `value` must be writable.
 pub unsafe fn get_real_status<M: Model>(
@@ -741,16 +787,8 @@ pub unsafe fn get_real_status<M: Model>(
 ) -> Fmi2Status {
     // SAFETY: contract of this function.
     unsafe {
-        guarded_may_discard::<M, EvalError>(c, Call::GetRealStatus, |inst| {
-            let Some(out) = value.as_mut() else {
-                return Err(null_argument(&mut inst.logger, Call::GetRealStatus, "value").into());
-            };
-            if kind == FMI2_LAST_SUCCESSFUL_TIME {
-                *out = inst.last_successful_time();
-                Ok(())
-            } else {
-                Err(status_not_available(inst, Call::GetRealStatus, kind))
-            }
+        status_query::<M, _>(c, Call::GetRealStatus, kind, value, |inst| {
+            inst.last_successful_time()
         })
     }
 }
@@ -762,23 +800,9 @@ pub unsafe fn get_boolean_status<M: Model>(
     kind: c_int,
     value: *mut Fmi2Boolean,
 ) -> Fmi2Status {
+    // The FMU never asks the master to stop.
     // SAFETY: contract of this function.
-    unsafe {
-        guarded_may_discard::<M, EvalError>(c, Call::GetBooleanStatus, |inst| {
-            let Some(out) = value.as_mut() else {
-                return Err(
-                    null_argument(&mut inst.logger, Call::GetBooleanStatus, "value").into(),
-                );
-            };
-            if kind == FMI2_TERMINATED {
-                // The FMU never asks the master to stop.
-                *out = FMI2_FALSE;
-                Ok(())
-            } else {
-                Err(status_not_available(inst, Call::GetBooleanStatus, kind))
-            }
-        })
-    }
+    unsafe { status_query::<M, _>(c, Call::GetBooleanStatus, kind, value, |_| FMI2_FALSE) }
 }
 
 /// `fmi2GetStatus`, `fmi2GetIntegerStatus` and `fmi2GetStringStatus`.
@@ -817,16 +841,6 @@ macro_rules! export_fmi2 {
                 ffi::VERSION.as_ptr()
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(
-                c: Fmi2Component,
-                on: Fmi2Boolean,
-                n: usize,
-                cats: *const Fmi2String,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_debug_logging::<Model>(c, on, n, cats) }
-            }
-            #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Instantiate(
                 name: Fmi2String,
                 ty: c_int,
@@ -844,379 +858,101 @@ macro_rules! export_fmi2 {
                 // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
                 unsafe { ffi::free_instance::<Model>(c) }
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetupExperiment(
-                c: Fmi2Component,
-                tol_def: Fmi2Boolean,
-                tol: f64,
-                start: f64,
-                stop_def: Fmi2Boolean,
-                stop: f64,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::setup_experiment::<Model>(c, tol_def, tol, start, stop_def, stop) }
+
+            // The functions of one instance and nothing else.
+            $crate::__fmi2_forward! { @instance
+                fmi2EnterInitializationMode = enter_initialization_mode; fmi2Terminate = terminate;
+                fmi2ExitInitializationMode = exit_initialization_mode; fmi2Reset = reset;
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::enter_initialization_mode::<Model>(c) }
+            // The get and set functions: (instance, value references, count, values).
+            $crate::__fmi2_forward! { @values
+                fmi2GetReal(*mut Fmi2Real) = get_real; fmi2SetReal(*const Fmi2Real) = set_real;
+                fmi2GetInteger(*mut Fmi2Integer) = get_integer; fmi2SetInteger(*const Fmi2Integer) = set_integer;
+                fmi2GetBoolean(*mut Fmi2Boolean) = get_boolean; fmi2SetBoolean(*const Fmi2Boolean) = set_boolean;
+                fmi2GetString(*mut Fmi2String) = get_string; fmi2SetString(*const Fmi2String) = set_string;
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::exit_initialization_mode::<Model>(c) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::terminate::<Model>(c) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::reset::<Model>(c) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetReal(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetInteger(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2Integer,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_integer::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBoolean(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_boolean::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetString(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *mut Fmi2String,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_string::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetReal(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_real::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetInteger(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2Integer,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_integer::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetBoolean(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_boolean::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetString(
-                c: Fmi2Component,
-                vr: *const Fmi2ValueReference,
-                n: usize,
-                v: *const Fmi2String,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_string::<Model>(c, vr, n, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetFMUstate(
-                c: Fmi2Component,
-                s: *mut Fmi2FmuState,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_fmu_state::<Model>(c, s) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetFMUstate(
-                c: Fmi2Component,
-                s: Fmi2FmuState,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_fmu_state::<Model>(c, s) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2FreeFMUstate(
-                c: Fmi2Component,
-                s: *mut Fmi2FmuState,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::free_fmu_state::<Model>(c, s) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
-                c: Fmi2Component,
-                s: Fmi2FmuState,
-                size: *mut usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::serialized_fmu_state_size::<Model>(c, s, size) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(
-                c: Fmi2Component,
-                s: Fmi2FmuState,
-                b: *mut Fmi2Byte,
-                size: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::serialize_fmu_state::<Model>(c, s, b, size) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
-                c: Fmi2Component,
-                b: *const Fmi2Byte,
-                size: usize,
-                s: *mut Fmi2FmuState,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::deserialize_fmu_state::<Model>(c, b, size, s) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
-                c: Fmi2Component,
-                _u: *const Fmi2ValueReference,
-                _nu: usize,
-                _z: *const Fmi2ValueReference,
-                _nz: usize,
-                _dv: *const Fmi2Real,
-                _dz: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::unsupported::<Model>(
-                        c,
-                        Call::GetDirectionalDerivative,
-                        "providesDirectionalDerivative=false",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-                c: Fmi2Component,
-                _vr: *const Fmi2ValueReference,
-                _n: usize,
-                _order: *const Fmi2Integer,
-                _v: *const Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::unsupported::<Model>(
-                        c,
-                        Call::SetRealInputDerivatives,
-                        "canInterpolateInputs=false",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-                c: Fmi2Component,
-                _vr: *const Fmi2ValueReference,
-                _n: usize,
-                _order: *const Fmi2Integer,
-                _v: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::unsupported::<Model>(
-                        c,
-                        Call::GetRealOutputDerivatives,
-                        "maxOutputDerivativeOrder=0",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DoStep(
-                c: Fmi2Component,
-                t: f64,
-                h: f64,
-                no_prior: Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::do_step::<Model>(c, t, h, no_prior) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::unsupported::<Model>(c, Call::CancelStep, "canRunAsynchronuously=false")
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                _v: *mut Fmi2Status,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_other_status::<Model>(c, Call::GetStatus, kind) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                v: *mut Fmi2Real,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real_status::<Model>(c, kind, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetIntegerStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                _v: *mut Fmi2Integer,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_other_status::<Model>(c, Call::GetIntegerStatus, kind) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBooleanStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                v: *mut Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_boolean_status::<Model>(c, kind, v) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStringStatus(
-                c: Fmi2Component,
-                kind: c_int,
-                _v: *mut Fmi2String,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_other_status::<Model>(c, Call::GetStringStatus, kind) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::enter_mode::<Model>(c, Call::EnterEventMode) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2NewDiscreteStates(
-                c: Fmi2Component,
-                info: *mut Fmi2EventInfo,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::new_discrete_states::<Model>(c, info) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::enter_mode::<Model>(c, Call::EnterContinuousTimeMode) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
-                c: Fmi2Component,
-                no_prior: Fmi2Boolean,
-                enter_event_mode: *mut Fmi2Boolean,
-                terminate: *mut Fmi2Boolean,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::completed_integrator_step::<Model>(
-                        c,
-                        no_prior,
-                        enter_event_mode,
-                        terminate,
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetTime(c: Fmi2Component, time: f64) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_time::<Model>(c, time) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetContinuousStates(
-                c: Fmi2Component,
-                x: *const Fmi2Real,
-                nx: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::set_continuous_states::<Model>(c, x, nx) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetDerivatives(
-                c: Fmi2Component,
-                dx: *mut Fmi2Real,
-                nx: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real_array::<Model>(c, Call::GetDerivatives, dx, nx) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetEventIndicators(
-                c: Fmi2Component,
-                z: *mut Fmi2Real,
-                ni: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real_array::<Model>(c, Call::GetEventIndicators, z, ni) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetContinuousStates(
-                c: Fmi2Component,
-                x: *mut Fmi2Real,
-                nx: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe { ffi::get_real_array::<Model>(c, Call::GetContinuousStates, x, nx) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
-                c: Fmi2Component,
-                x_nominal: *mut Fmi2Real,
-                nx: usize,
-            ) -> Fmi2Status {
-                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
-                unsafe {
-                    ffi::get_real_array::<Model>(
-                        c,
-                        Call::GetNominalsOfContinuousStates,
-                        x_nominal,
-                        nx,
-                    )
-                }
+            $crate::__fmi2_forward! {
+                fmi2SetDebugLogging(c: Fmi2Component, on: Fmi2Boolean, n: usize, cats: *const Fmi2String)
+                    = ffi::set_debug_logging::<Model>(c, on, n, cats);
+                fmi2SetupExperiment(c: Fmi2Component, tol_def: Fmi2Boolean, tol: f64, start: f64, stop_def: Fmi2Boolean, stop: f64)
+                    = ffi::setup_experiment::<Model>(c, tol_def, tol, start, stop_def, stop);
+                fmi2GetFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) = ffi::get_fmu_state::<Model>(c, s);
+                fmi2SetFMUstate(c: Fmi2Component, s: Fmi2FmuState) = ffi::set_fmu_state::<Model>(c, s);
+                fmi2FreeFMUstate(c: Fmi2Component, s: *mut Fmi2FmuState) = ffi::free_fmu_state::<Model>(c, s);
+                fmi2SerializedFMUstateSize(c: Fmi2Component, s: Fmi2FmuState, size: *mut usize)
+                    = ffi::serialized_fmu_state_size::<Model>(c, s, size);
+                fmi2SerializeFMUstate(c: Fmi2Component, s: Fmi2FmuState, b: *mut Fmi2Byte, size: usize)
+                    = ffi::serialize_fmu_state::<Model>(c, s, b, size);
+                fmi2DeSerializeFMUstate(c: Fmi2Component, b: *const Fmi2Byte, size: usize, s: *mut Fmi2FmuState)
+                    = ffi::deserialize_fmu_state::<Model>(c, b, size, s);
+                fmi2GetDirectionalDerivative(
+                    c: Fmi2Component,
+                    _u: *const Fmi2ValueReference,
+                    _nu: usize,
+                    _z: *const Fmi2ValueReference,
+                    _nz: usize,
+                    _dv: *const Fmi2Real,
+                    _dz: *mut Fmi2Real
+                ) = ffi::not_implemented::<Model>(c, Call::GetDirectionalDerivative);
+                fmi2SetRealInputDerivatives(c: Fmi2Component, _vr: *const Fmi2ValueReference, _n: usize, _order: *const Fmi2Integer, _v: *const Fmi2Real)
+                    = ffi::not_implemented::<Model>(c, Call::SetRealInputDerivatives);
+                fmi2GetRealOutputDerivatives(c: Fmi2Component, _vr: *const Fmi2ValueReference, _n: usize, _order: *const Fmi2Integer, _v: *mut Fmi2Real)
+                    = ffi::not_implemented::<Model>(c, Call::GetRealOutputDerivatives);
+                fmi2DoStep(c: Fmi2Component, t: f64, h: f64, no_prior: Fmi2Boolean) = ffi::do_step::<Model>(c, t, h, no_prior);
+                fmi2CancelStep(c: Fmi2Component) = ffi::not_implemented::<Model>(c, Call::CancelStep);
+                fmi2GetStatus(c: Fmi2Component, kind: c_int, _v: *mut Fmi2Status)
+                    = ffi::get_other_status::<Model>(c, Call::GetStatus, kind);
+                fmi2GetRealStatus(c: Fmi2Component, kind: c_int, v: *mut Fmi2Real) = ffi::get_real_status::<Model>(c, kind, v);
+                fmi2GetIntegerStatus(c: Fmi2Component, kind: c_int, _v: *mut Fmi2Integer)
+                    = ffi::get_other_status::<Model>(c, Call::GetIntegerStatus, kind);
+                fmi2GetBooleanStatus(c: Fmi2Component, kind: c_int, v: *mut Fmi2Boolean)
+                    = ffi::get_boolean_status::<Model>(c, kind, v);
+                fmi2GetStringStatus(c: Fmi2Component, kind: c_int, _v: *mut Fmi2String)
+                    = ffi::get_other_status::<Model>(c, Call::GetStringStatus, kind);
+                fmi2EnterEventMode(c: Fmi2Component) = ffi::enter_mode::<Model>(c, Call::EnterEventMode);
+                fmi2NewDiscreteStates(c: Fmi2Component, info: *mut Fmi2EventInfo) = ffi::new_discrete_states::<Model>(c, info);
+                fmi2EnterContinuousTimeMode(c: Fmi2Component) = ffi::enter_mode::<Model>(c, Call::EnterContinuousTimeMode);
+                fmi2CompletedIntegratorStep(c: Fmi2Component, no_prior: Fmi2Boolean, enter: *mut Fmi2Boolean, terminate: *mut Fmi2Boolean)
+                    = ffi::completed_integrator_step::<Model>(c, no_prior, enter, terminate);
+                fmi2SetTime(c: Fmi2Component, time: f64) = ffi::set_time::<Model>(c, time);
+                fmi2SetContinuousStates(c: Fmi2Component, x: *const Fmi2Real, nx: usize) = ffi::set_continuous_states::<Model>(c, x, nx);
+                fmi2GetDerivatives(c: Fmi2Component, dx: *mut Fmi2Real, nx: usize)
+                    = ffi::get_real_array::<Model>(c, Call::GetDerivatives, dx, nx);
+                fmi2GetEventIndicators(c: Fmi2Component, z: *mut Fmi2Real, ni: usize)
+                    = ffi::get_real_array::<Model>(c, Call::GetEventIndicators, z, ni);
+                fmi2GetContinuousStates(c: Fmi2Component, x: *mut Fmi2Real, nx: usize)
+                    = ffi::get_real_array::<Model>(c, Call::GetContinuousStates, x, nx);
+                fmi2GetNominalsOfContinuousStates(c: Fmi2Component, x_nominal: *mut Fmi2Real, nx: usize)
+                    = ffi::get_real_array::<Model>(c, Call::GetNominalsOfContinuousStates, x_nominal, nx);
             }
         }
         pub use fmi2_exports::*;
+    };
+}
+
+/// One exported function per entry, each returning `fmi2Status` and forwarding to its generic
+/// function in [`crate::ffi`]: `name(params) = body;`, or after `@instance` `name = target;`
+/// for a function of the instance alone, or after `@values` `name(value pointer) = target;` for
+/// a get or set function. Used by [`export_fmi2!`] only.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __fmi2_forward {
+    (@instance $($name:ident = $target:ident;)*) => {
+        $crate::__fmi2_forward! { $($name(c: Fmi2Component) = ffi::$target::<Model>(c);)* }
+    };
+    (@values $($name:ident($ptr:ty) = $target:ident;)*) => {
+        $crate::__fmi2_forward! {
+            $($name(c: Fmi2Component, vr: *const Fmi2ValueReference, n: usize, v: $ptr)
+                = ffi::$target::<Model>(c, vr, n, v);)*
+        }
+    };
+    ($($name:ident($($arg:ident: $ty:ty),* $(,)?) = $body:expr;)*) => {
+        $(
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn $name($($arg: $ty),*) -> Fmi2Status {
+                // SAFETY: the importer keeps the FMI 2.0 calling contract checked in `ffi`.
+                unsafe { $body }
+            }
+        )*
     };
 }

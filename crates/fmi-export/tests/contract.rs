@@ -8,13 +8,13 @@
 use std::sync::LazyLock;
 
 use fmi_export::instance::fnv1a;
-use fmi_export::testing::Driver;
-use fmi_export::testing::toy::{self, FORCED, U};
 use fmi_export::types::*;
 use fmi_export::{
     Call, Causality, ContinuousState, Core, EvalError, Initial, Logger, Model, ModelInfo, RealRef,
     Reject, State, Variability, VariableInfo, Variables, ffi,
 };
+use fmi_export_testkit::Driver;
+use fmi_export_testkit::toy::{self, FORCED, U};
 use serde::{Deserialize, Serialize};
 
 /// The layer's Co-Simulation toy (k fixed): u = NaN fails the step with Error, u = -FORCED with
@@ -54,8 +54,8 @@ fn decay_reals() -> [VariableInfo<f64>; 2] {
 static DECAY_INFO: LazyLock<ModelInfo> = LazyLock::new(|| ModelInfo {
     model_identifier: "Decay",
     guid: "{decay}",
-    model_exchange: true,
-    co_simulation: false,
+    model_exchange: Some(toy::CAPABILITIES),
+    co_simulation: None,
     reals: Box::leak(Box::new(decay_reals())),
     integers: &[],
     booleans: &[],

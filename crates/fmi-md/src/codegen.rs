@@ -31,12 +31,10 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
     );
     let _ = writeln!(s, "    model_identifier: {:?},", md.model_identifier);
     let _ = writeln!(s, "    guid: {:?},", md.raw.guid);
-    let _ = writeln!(
-        s,
-        "    model_exchange: {},",
-        md.raw.model_exchange.is_some()
-    );
-    let _ = writeln!(s, "    co_simulation: {},", md.raw.co_simulation.is_some());
+    let me = md.raw.model_exchange.as_ref().map(|me| me.capabilities());
+    let _ = writeln!(s, "    model_exchange: {},", capabilities(me));
+    let cs = md.raw.co_simulation.as_ref().map(|cs| cs.capabilities());
+    let _ = writeln!(s, "    co_simulation: {},", capabilities(cs));
     let _ = writeln!(s, "    continuous_states: &[");
     for (state, derivative) in &md.continuous_states {
         let (sv, dv) = (&md.variables[state - 1], &md.variables[derivative - 1]);
@@ -93,6 +91,15 @@ pub fn generate_rust(md: &CheckedDescription) -> String {
     }
     let _ = writeln!(s, "}}");
     s
+}
+
+/// `None` or `Some(::fmi_export::Capabilities { .. })` with every flag: the struct's `Debug`
+/// form is its literal, as all its fields are booleans and integers.
+fn capabilities(caps: Option<fmi_export::Capabilities>) -> String {
+    match caps {
+        None => "None".to_string(),
+        Some(c) => format!("Some(::fmi_export::{c:?})"),
+    }
 }
 
 fn variable_info(v: &Variable) -> String {
