@@ -1,5 +1,7 @@
 //! The native co-simulation master: CraneController and CranePlant, each loaded through the
-//! FMI 2.0 importer, coupled in the Gauss–Seidel order of controller.md §5.
+//! FMI 2.0 importer, coupled by the loop of `crane_model::closed_loop::couple` (the same loop,
+//! time grid and metrics as the native model-in-the-loop `closed_loop::simulate`), in the
+//! Gauss–Seidel order of controller.md §5 or, with [`Config::coupling`], Jacobi.
 //!
 //! At each t_k = k·h: read the plant outputs → set the controller inputs (x, x_dot, theta,
 //! theta_dot, p_d) → controller fmi2DoStep(t_k, h) → read F, phi_d_hat, d_hat → set plant F →
@@ -9,7 +11,10 @@
 
 use std::fmt;
 
-use crane_model::metrics::{Metrics, MetricsRecorder, Sample, SettlingTime};
+use crane_model::closed_loop::{
+    ControllerOutputs, ControllerSide, Coupling, Grid, PlantOutputs, PlantSide, Point, Step, couple,
+};
+use crane_model::metrics::{Metrics, MetricsRecorder, Sample};
 use crane_model::plant::PlantState;
 use fmi::fmi2::Fmi2Error;
 use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
@@ -79,6 +84,23 @@ impl Row {
         ]
     }
 
+    /// The row of a communication point of [`couple`].
+    pub fn of(p: &Point) -> Row {
+        let s = &p.sample;
+        Row {
+            t: s.t,
+            x: s.state.x,
+            x_dot: s.state.x_dot,
+            theta: s.state.theta,
+            theta_dot: s.state.theta_dot,
+            force: s.force,
+            phi_d_hat: s.phi_d_hat,
+            phi_d: s.phi_d,
+            d: s.d,
+            d_hat: p.d_hat,
+        }
+    }
+
     /// The metrics sample of this row.
     pub fn sample(&self) -> Sample {
         Sample {
@@ -110,15 +132,14 @@ pub struct Config {
     pub t_end: f64,
     /// Start of the residual window of θres and emax (s); the paper's tables use 10 s.
     pub settle_from: f64,
+    /// Exchange order at each communication point (the tables use Gauss–Seidel).
+    pub coupling: Coupling,
 }
 
-/// Most communication points one run may have (t_end / h).
-pub const MAX_STEPS: f64 = 1e9;
-
 impl Config {
-    /// Number of plant steps: t_end/h rounded up, tolerating k·h rounding so that 20 s at
-    /// 1 ms is exactly 20 000 (the last step is shortened when t_end/h is not whole, as in
-    /// `crane_model::closed_loop::simulate`).
+    /// Number of plant steps, by the rule of [`Grid`] (20 s at 1 ms is exactly 20 000; the
+    /// last step is shortened when t_end/h is not whole), after the checks that make a run
+    /// of this master meaningful: at least one step, h ≤ t_end, a residual window inside.
     pub fn steps(&self) -> Result<u64, String> {
         let (h, t_end) = (self.h, self.t_end);
         if !(h.is_finite() && h > 0.0) {
@@ -144,14 +165,9 @@ impl Config {
                 self.settle_from
             ));
         }
-        let ratio = t_end / h;
-        if ratio > MAX_STEPS {
-            return Err(format!(
-                "t_end / h = {ratio:.3e} steps is more than one run may take ({MAX_STEPS:.0e}); \
-                 use a larger h or a shorter t_end"
-            ));
-        }
-        Ok((ratio - 1e-9 * ratio.max(1.0)).ceil().max(0.0) as u64)
+        Grid::new(h, t_end)
+            .map(|g| g.steps())
+            .map_err(|e| e.to_string())
     }
 }
 
@@ -351,7 +367,6 @@ impl Master {
         on_row: &mut dyn FnMut(&Row),
     ) -> Result<Outcome, RunError> {
         self.check(cfg).map_err(RunError::setup)?;
-        let n = cfg.steps().map_err(RunError::setup)?;
         let (h, t_end) = (cfg.h, cfg.t_end);
         let init_err = |side: Side, call: &str| {
             let call = call.to_owned();
@@ -413,82 +428,32 @@ impl Master {
             Some((_, v)) => v.as_f64(),
             None => self.target_start,
         };
-        let mut u = [y[0], y[1], y[2], y[3], target];
+        let u = [y[0], y[1], y[2], y[3], target];
         ctrl.set_real(&self.ctrl_in, &u)
             .map_err(init_err(Side::Controller, "fmi2SetReal"))?;
         ctrl.exit_initialization_mode()
             .map_err(init_err(Side::Controller, "fmi2ExitInitializationMode"))?;
 
-        let mut recorder =
-            MetricsRecorder::with_settings(target, MetricsRecorder::DEFAULT_BAND, cfg.settle_from);
-        let mut settling = SettlingTime::new(target);
-        let mut c = [0.0f64; 3];
-        let step_err = |side: Side, call: &'static str, t: f64| {
-            move |e: Fmi2Error| RunError {
-                side: Some(side),
-                call: call.into(),
-                t: Some(t),
-                status: status(e),
-                messages: Vec::new(),
-            }
+        let grid = Grid::new(h, t_end).map_err(|e| RunError::setup(e.to_string()))?;
+        let mut controller = FmuController {
+            inst: &mut ctrl,
+            inputs: self.ctrl_in,
+            outputs: self.ctrl_out,
+            u,
         };
-        // With t_end/h whole (the usual case) every step is h and t_k = k·h exactly as in
-        // cosim.py; otherwise the last plant step is shortened to end on t_end.
-        let whole = (n as f64 * h - t_end).abs() <= 1e-9 * t_end.max(1.0);
-        for k in 0..=n {
-            let t = if k == n && !whole {
-                t_end
-            } else {
-                k as f64 * h
-            };
-            let hk = if k + 1 == n && !whole { t_end - t } else { h };
-            if k > 0 {
-                plant.get_real(&self.plant_out, &mut y).map_err(step_err(
-                    Side::Plant,
-                    "fmi2GetReal",
-                    t,
-                ))?;
-            }
-            u[..4].copy_from_slice(&y[..4]);
-            ctrl.set_real(&self.ctrl_in, &u).map_err(step_err(
-                Side::Controller,
-                "fmi2SetReal",
-                t,
-            ))?;
-            ctrl.do_step(t, hk, true)
-                .map_err(step_err(Side::Controller, "fmi2DoStep", t))?;
-            ctrl.get_real(&self.ctrl_out, &mut c).map_err(step_err(
-                Side::Controller,
-                "fmi2GetReal",
-                t,
-            ))?;
-            let row = Row {
-                t,
-                x: y[0],
-                x_dot: y[1],
-                theta: y[2],
-                theta_dot: y[3],
-                force: c[0],
-                phi_d_hat: c[1],
-                phi_d: y[5],
-                d: y[4],
-                d_hat: c[2],
-            };
-            let sample = row.sample();
-            recorder.record(&sample);
-            settling.record(&sample);
-            on_row(&row);
-            if k < n {
-                plant.set_real(&self.plant_in, &c[..1]).map_err(step_err(
-                    Side::Plant,
-                    "fmi2SetReal",
-                    t,
-                ))?;
-                plant
-                    .do_step(t, hk, true)
-                    .map_err(step_err(Side::Plant, "fmi2DoStep", t))?;
-            }
-        }
+        let mut fmu_plant = FmuPlant {
+            inst: &mut plant,
+            outputs: self.plant_out,
+            input: self.plant_in,
+        };
+        let coupled = couple(
+            &grid,
+            cfg.coupling,
+            MetricsRecorder::with_settings(target, MetricsRecorder::DEFAULT_BAND, cfg.settle_from),
+            &mut controller,
+            &mut fmu_plant,
+            |p| on_row(&Row::of(p)),
+        )?;
         ctrl.terminate()
             .map_err(init_err(Side::Controller, "fmi2Terminate"))?;
         plant
@@ -499,12 +464,123 @@ impl Master {
             None => self.controller.var("law").and_then(|v| v.start),
         };
         Ok(Outcome {
-            metrics: recorder.metrics(),
-            settling_time: settling.time(),
-            steps: n,
+            metrics: coupled.metrics,
+            settling_time: coupled.settling_time,
+            steps: coupled.steps,
             target,
             observer: law.is_none_or(|l| l == 1.0),
         })
+    }
+}
+
+/// A controller instance as the controller side of [`couple`]: sets x, x_dot, theta,
+/// theta_dot and p_d, steps, reads F, phi_d_hat and d_hat.
+struct FmuController<'a> {
+    inst: &'a mut InstanceCS,
+    inputs: [u32; 5],
+    outputs: [u32; 3],
+    /// The input values; p_d stays the run's target.
+    u: [f64; 5],
+}
+
+fn step_error(side: Side, call: &'static str, t: f64) -> impl FnOnce(Fmi2Error) -> RunError {
+    move |e| RunError {
+        side: Some(side),
+        call: call.into(),
+        t: Some(t),
+        status: status(e),
+        messages: Vec::new(),
+    }
+}
+
+impl FmuController<'_> {
+    fn read(&mut self, t: f64) -> Result<ControllerOutputs, RunError> {
+        let mut c = [0.0f64; 3];
+        self.inst
+            .get_real(&self.outputs, &mut c)
+            .map_err(step_error(Side::Controller, "fmi2GetReal", t))?;
+        Ok(ControllerOutputs {
+            force: c[0],
+            phi_d_hat: c[1],
+            d_hat: c[2],
+        })
+    }
+
+    fn sample(&mut self, t: f64, h: f64, y: &PlantOutputs) -> Result<ControllerOutputs, RunError> {
+        let s = &y.state;
+        self.u[..4].copy_from_slice(&[s.x, s.x_dot, s.theta, s.theta_dot]);
+        self.inst
+            .set_real(&self.inputs, &self.u)
+            .map_err(step_error(Side::Controller, "fmi2SetReal", t))?;
+        self.inst
+            .do_step(t, h, true)
+            .map_err(step_error(Side::Controller, "fmi2DoStep", t))?;
+        self.read(t)
+    }
+}
+
+impl ControllerSide for FmuController<'_> {
+    type Error = RunError;
+
+    /// The outputs of Initialization Mode, computed from the plant's initial outputs.
+    fn initial(&mut self, _plant: &PlantOutputs) -> Result<ControllerOutputs, RunError> {
+        self.read(0.0)
+    }
+
+    fn step(&mut self, step: &Step, plant: &PlantOutputs) -> Result<ControllerOutputs, RunError> {
+        self.sample(step.t, step.h, plant)
+    }
+
+    /// Steps once more at t_end (its outputs are those of the step's start), as
+    /// `fmu-tests/cosim.py` does, so that the last row is complete.
+    fn finish(
+        &mut self,
+        t: f64,
+        h: f64,
+        plant: &PlantOutputs,
+    ) -> Result<ControllerOutputs, RunError> {
+        self.sample(t, h, plant)
+    }
+}
+
+/// A plant instance as the plant side of [`couple`]: reads x, x_dot, theta, theta_dot, d and
+/// phi_d, sets F and steps.
+struct FmuPlant<'a> {
+    inst: &'a mut InstanceCS,
+    outputs: [u32; 6],
+    input: [u32; 1],
+}
+
+impl PlantSide for FmuPlant<'_> {
+    type Error = RunError;
+
+    fn outputs(&mut self, t: f64) -> Result<PlantOutputs, RunError> {
+        let mut y = [0.0f64; 6];
+        self.inst
+            .get_real(&self.outputs, &mut y)
+            .map_err(step_error(Side::Plant, "fmi2GetReal", t))?;
+        Ok(PlantOutputs {
+            state: PlantState {
+                x: y[0],
+                x_dot: y[1],
+                theta: y[2],
+                theta_dot: y[3],
+            },
+            d: y[4],
+            phi_d: y[5],
+        })
+    }
+
+    fn step(&mut self, step: &Step, force: f64) -> Result<(), RunError> {
+        self.inst
+            .set_real(&self.input, &[force])
+            .map_err(step_error(Side::Plant, "fmi2SetReal", step.t))?;
+        self.inst.do_step(step.t, step.h, true).map_err(step_error(
+            Side::Plant,
+            "fmi2DoStep",
+            step.t,
+        ))?;
+        Ok(())
     }
 }
 
@@ -527,4 +603,62 @@ fn set_all(
         })?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::{Options, RunRequest};
+    use crane_model::closed_loop::{ClosedLoopConfig, simulate};
+    use crane_model::controller::{ExponentRule, Law};
+    use crane_model::scenario::Scenario;
+
+    /// The FMUs in the Jacobi order give the native Jacobi loop's run (the models are the
+    /// same, the plant FMU's tolerances are set on the native side), and differ from the
+    /// Gauss–Seidel run by far more than that, so the coupling really reaches the FMUs.
+    #[test]
+    fn jacobi_through_the_fmus_matches_the_native_jacobi_loop() {
+        let master = Master::load(&crate::controller_fmu(), &crate::plant_fmu()).unwrap();
+        let h = 0.05;
+        let mut cfg = RunRequest {
+            config: None,
+            scenario: Some("G1".into()),
+            options: Options {
+                h: Some(h),
+                ..Options::default()
+            },
+            set: Vec::new(),
+        }
+        .spec()
+        .and_then(|s| s.resolve(&master))
+        .unwrap();
+        let gauss_seidel = master.run(&cfg, "", |_| {}).unwrap().metrics;
+        cfg.coupling = Coupling::Jacobi;
+        let fmu = master.run(&cfg, "", |_| {}).unwrap().metrics;
+        let mut native =
+            ClosedLoopConfig::for_scenario(Scenario::G1, Law::Dobc, ExponentRule::Theory);
+        native.coupling = Coupling::Jacobi;
+        (native.rtol, native.atol) = (1e-9, 1e-9);
+        let native = simulate(&native, h, 20.0, |_| {}).unwrap().metrics;
+        let measures = |m: &Metrics| {
+            [
+                m.theta_max_deg,
+                m.theta_residual_deg,
+                m.position_error_max,
+                m.force_max,
+                m.phi_d_error_max,
+            ]
+        };
+        let relative = |a: f64, b: f64| (a - b).abs() / b.abs();
+        for ((f, n), g) in measures(&fmu)
+            .into_iter()
+            .zip(measures(&native))
+            .zip(measures(&gauss_seidel))
+        {
+            // The FMUs step over h, the native loop over (k+1)·h − k·h: ulps apart.
+            assert!(relative(f, n) < 1e-9, "FMU Jacobi {f} vs native {n}");
+            assert!(relative(f, g) > 1e-3, "Jacobi {f} vs Gauss–Seidel {g}");
+        }
+        assert_eq!(fmu.samples, native.samples);
+    }
 }

@@ -179,6 +179,7 @@ mod tests {
             h: 1e-7,
             t_end: 20.0,
             settle_from: 10.0,
+            coupling: Default::default(),
         };
         let text = super::params_toml(&cfg);
         let f: RunFile = toml::from_str(&text).unwrap();

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use anyhow::{Context, Result, anyhow, bail};
+use crane_model::closed_loop::Coupling;
 use crane_model::scenario::Scenario;
 use serde::Deserialize;
 
@@ -290,6 +291,7 @@ impl RunSpec {
             h: self.h,
             t_end: self.t_end,
             settle_from: self.settle_from,
+            coupling: Coupling::GaussSeidel,
         };
         for s in &self.settings {
             let mut found = false;
