@@ -15,7 +15,7 @@ use crane_model::controller::{
 };
 use crane_model::disturbance::Profile;
 use crane_model::integrator::{Dopri5, advance_plant};
-use crane_model::metrics::{Metrics, MetricsRecorder};
+use crane_model::metrics::Metrics;
 use crane_model::scenario::{ReferenceRow, Scenario, equations_table, paper_table1};
 use std::sync::OnceLock;
 
@@ -52,11 +52,10 @@ fn run_config(
     rule: ExponentRule,
     hold: bool,
 ) -> Run {
-    let mut recorder = MetricsRecorder::new(config.target);
-    let outcome = simulate(&config, H, T_END, |s| recorder.record(s)).expect("closed loop");
+    let outcome = simulate(&config, H, T_END, |_| {}).expect("closed loop");
     assert_eq!(outcome.steps, 20_000);
     assert_eq!(outcome.t, T_END);
-    let metrics = recorder.metrics();
+    let metrics = outcome.metrics;
     assert_eq!(metrics.samples, 20_001, "t_k = k·h for k = 0..=20000");
     Run {
         scenario,
@@ -437,9 +436,7 @@ fn g22_phi_error_is_the_jump_at_12_s_plus_at_most_three_quanta() {
         let config = config(Scenario::G2_2, Law::Dobc, ExponentRule::Published, hold);
         let q = (config.controller.rho_d + config.controller.k_d) * H;
         let (mut before, mut after) = (f64::NAN, f64::NAN);
-        let mut recorder = MetricsRecorder::new(config.target);
-        simulate(&config, H, T_END, |s| {
-            recorder.record(s);
+        let outcome = simulate(&config, H, T_END, |s| {
             if (s.t - (12.0 - H)).abs() < 1e-9 {
                 before = s.phi_d;
             }
@@ -450,7 +447,7 @@ fn g22_phi_error_is_the_jump_at_12_s_plus_at_most_three_quanta() {
         .unwrap();
         let jump = (after - before).abs();
         assert!(jump > 0.22 && jump < 0.23, "hold {hold}: jump {jump}");
-        let got = recorder.metrics().phi_d_error_max;
+        let got = outcome.metrics.phi_d_error_max;
         assert!(
             got >= jump - 2.0 * q && got <= jump + 3.0 * q,
             "hold {hold}: φ̃max {got}, jump {jump}, q {q}"
@@ -500,35 +497,4 @@ fn dobc_has_the_smallest_residual_swing_and_position_error() {
             "{law:?} θres (theory)"
         );
     }
-}
-
-#[test]
-fn controller_step_cost() {
-    // Informational (debug builds are slow): replay a recorded closed-loop trajectory through
-    // the law alone, without the plant.
-    let config = ClosedLoopConfig::for_scenario(Scenario::G1, Law::Dobc, ExponentRule::Published);
-    let mut measurements = Vec::with_capacity(20_001);
-    simulate(&config, H, T_END, |s| {
-        measurements.push(Measurement {
-            x: s.state.x,
-            x_dot: s.state.x_dot,
-            theta: s.state.theta,
-            theta_dot: s.state.theta_dot,
-            p_d: config.target,
-        })
-    })
-    .unwrap();
-    let c = Controller::new(config.controller).unwrap();
-    let repeats = 10;
-    let start = std::time::Instant::now();
-    let mut sum = 0.0;
-    for _ in 0..repeats {
-        let mut state = ControllerState::default();
-        for m in &measurements {
-            sum += c.step(&mut state, m, H).unwrap().force;
-        }
-    }
-    let per_step = start.elapsed().as_secs_f64() / (repeats * measurements.len()) as f64 * 1e9;
-    println!("Controller::step: {per_step:.0} ns/step (checksum {sum:.3})");
-    assert!(sum.is_finite());
 }
