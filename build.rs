@@ -9,6 +9,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+#[path = "build/nested.rs"]
+mod nested;
+
 /// The FMUs of this workspace: (modelIdentifier, package that builds its cdylib).
 const FMUS: &[(&str, &str)] = &[
     ("CraneController", "crane-controller-fmu"),
@@ -17,6 +20,7 @@ const FMUS: &[(&str, &str)] = &[
 
 /// Inputs of the nested build and of the packing; any change repacks.
 const WATCHED: &[&str] = &[
+    "build",
     "crates/crane-model",
     "crates/fmi-export",
     "crates/fmi-md",
@@ -205,32 +209,21 @@ fn build_cdylibs(root: &Path, build_dir: &Path) -> Result<(), String> {
         cmd.args(["-p", package]);
     }
     // The outer cargo exports its own configuration to build scripts; the nested build must
-    // not inherit it (profile, target dir, jobserver, wrappers, flags meant for another crate).
+    // not inherit it, but it must keep the jobserver (see `nested::KEPT`).
     for (key, _) in std::env::vars_os() {
         let key = key.to_string_lossy();
-        if (key.starts_with("CARGO_") && key != "CARGO_HOME")
-            || matches!(
-                key.as_ref(),
-                "RUSTFLAGS"
-                    | "RUSTC_WRAPPER"
-                    | "RUSTC_WORKSPACE_WRAPPER"
-                    | "RUSTDOCFLAGS"
-                    | "TARGET"
-                    | "HOST"
-                    | "OUT_DIR"
-                    | "PROFILE"
-                    | "OPT_LEVEL"
-                    | "DEBUG"
-                    | "NUM_JOBS"
-                    | "RUSTC"
-                    | "RUSTDOC"
-                    | "MAKEFLAGS"
-                    | "MFLAGS"
-            )
-        {
+        if nested::removed(&key) {
             cmd.env_remove(key.as_ref());
         }
     }
+    // Shown by `cargo build -vv`: the jobserver the nested build shares with this one.
+    println!(
+        "nested FMU build of {}: jobserver CARGO_MAKEFLAGS={:?} MAKEFLAGS={:?} (outer NUM_JOBS={:?})",
+        FMUS.iter().map(|(_, p)| *p).collect::<Vec<_>>().join(" "),
+        std::env::var("CARGO_MAKEFLAGS").ok(),
+        std::env::var("MAKEFLAGS").ok(),
+        std::env::var("NUM_JOBS").ok()
+    );
     let status = cmd
         .status()
         .map_err(|e| format!("cannot run cargo for the FMU libraries: {e}"))?;

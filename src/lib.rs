@@ -18,6 +18,11 @@ pub mod spec;
 pub mod sweep;
 pub mod tune;
 
+/// The build script's rule for the nested FMU build's environment, compiled here for its tests.
+#[cfg(test)]
+#[path = "../build/nested.rs"]
+mod build_nested;
+
 /// Folder the build script packs the FMUs into (`<target>/fmu`).
 pub const FMU_DIR: &str = env!("CRANE_FMU_DIR");
 
