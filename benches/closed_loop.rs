@@ -26,7 +26,8 @@ fn bench(c: &mut Criterion) {
         .sample_size(20)
         .measurement_time(Duration::from_secs(4));
 
-    let master = Master::load(&controller_fmu(), &plant_fmu()).expect("load the FMUs");
+    let master =
+        Master::load(&controller_fmu().unwrap(), &plant_fmu().unwrap()).expect("load the FMUs");
     let cfg = RUNS[0].spec(1e-3, 1).resolve(&master).expect("G1 run");
     group.bench_function("native_master_fmus", |b| {
         b.iter(|| {
@@ -38,7 +39,8 @@ fn bench(c: &mut Criterion) {
     // Like cosim.run_scenario, which extracts and loads both FMUs for every run.
     group.bench_function("native_master_load_and_run", |b| {
         b.iter(|| {
-            let m = Master::load(&controller_fmu(), &plant_fmu()).expect("load the FMUs");
+            let m = Master::load(&controller_fmu().unwrap(), &plant_fmu().unwrap())
+                .expect("load the FMUs");
             let o = m.run(&cfg, "", |_| {}).expect("G1 run");
             black_box(o.metrics.force_max)
         })

@@ -55,7 +55,7 @@ fn bench(c: &mut Criterion) {
     let u = inputs();
     let mut group = c.benchmark_group("controller_step");
 
-    let fmu = Fmu::load(&controller_fmu()).expect("load CraneController.fmu");
+    let fmu = Fmu::load(&controller_fmu().unwrap()).expect("load CraneController.fmu");
     let mut inst = fmu.instantiate("bench").expect("instantiate");
     let vr_in = fmu
         .real_vrs(["x", "x_dot", "theta", "theta_dot", "p_d"])

@@ -618,7 +618,11 @@ mod tests {
     /// Gauss–Seidel run by far more than that, so the coupling really reaches the FMUs.
     #[test]
     fn jacobi_through_the_fmus_matches_the_native_jacobi_loop() {
-        let master = Master::load(&crate::controller_fmu(), &crate::plant_fmu()).unwrap();
+        let master = Master::load(
+            &crate::controller_fmu().unwrap(),
+            &crate::plant_fmu().unwrap(),
+        )
+        .unwrap();
         let h = 0.05;
         let mut cfg = RunRequest {
             config: None,

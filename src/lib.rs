@@ -9,6 +9,7 @@ pub mod capture;
 pub mod cosim;
 pub mod envelope;
 pub mod fmu;
+pub mod locate;
 pub mod output;
 pub mod paper;
 pub mod plot;
@@ -23,15 +24,14 @@ pub mod tune;
 #[path = "../build/nested.rs"]
 mod build_nested;
 
-/// Folder the build script packs the FMUs into (`<target>/fmu`).
-pub const FMU_DIR: &str = env!("CRANE_FMU_DIR");
+pub use locate::FmuNotFound;
 
-/// Path of the packed controller FMU.
-pub fn controller_fmu() -> PathBuf {
-    PathBuf::from(FMU_DIR).join("CraneController.fmu")
+/// The controller FMU to load by default ([`locate::default_fmu`]).
+pub fn controller_fmu() -> Result<PathBuf, FmuNotFound> {
+    locate::default_fmu("CraneController")
 }
 
-/// Path of the packed plant FMU.
-pub fn plant_fmu() -> PathBuf {
-    PathBuf::from(FMU_DIR).join("CranePlant.fmu")
+/// The plant FMU to load by default ([`locate::default_fmu`]).
+pub fn plant_fmu() -> Result<PathBuf, FmuNotFound> {
+    locate::default_fmu("CranePlant")
 }

@@ -64,18 +64,25 @@ enum Command {
 
 #[derive(Args, Debug, Clone)]
 struct FmuArgs {
-    /// CraneController.fmu to load [default: the one packed by the build of this binary]
+    /// CraneController.fmu to load [default: next to this binary, else in target/fmu beside
+    /// its folder or below the current directory, else where its build packed it]
     #[arg(long, value_name = "FMU")]
     controller_fmu: Option<PathBuf>,
-    /// CranePlant.fmu to load [default: the one packed by the build of this binary]
+    /// CranePlant.fmu to load [default: looked for as --controller-fmu's]
     #[arg(long, value_name = "FMU")]
     plant_fmu: Option<PathBuf>,
 }
 
 impl FmuArgs {
     fn load(&self) -> Result<Master> {
-        let c = self.controller_fmu.clone().unwrap_or_else(controller_fmu);
-        let p = self.plant_fmu.clone().unwrap_or_else(plant_fmu);
+        let c = match &self.controller_fmu {
+            Some(c) => c.clone(),
+            None => controller_fmu()?,
+        };
+        let p = match &self.plant_fmu {
+            Some(p) => p.clone(),
+            None => plant_fmu()?,
+        };
         Master::load(&c, &p)
     }
 }
