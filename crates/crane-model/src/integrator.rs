@@ -4,42 +4,46 @@
 use crate::disturbance::Profile;
 use crate::plant::{PlantParams, derivatives};
 use core::fmt;
+use nalgebra::{SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
-// Dormand & Prince (1980) coefficients, as tabulated by Hairer, Nørsett & Wanner (DOPRI5).
-const C2: f64 = 1.0 / 5.0;
-const C3: f64 = 3.0 / 10.0;
-const C4: f64 = 4.0 / 5.0;
-const C5: f64 = 8.0 / 9.0;
-const A21: f64 = 1.0 / 5.0;
-const A31: f64 = 3.0 / 40.0;
-const A32: f64 = 9.0 / 40.0;
-const A41: f64 = 44.0 / 45.0;
-const A42: f64 = -56.0 / 15.0;
-const A43: f64 = 32.0 / 9.0;
-const A51: f64 = 19372.0 / 6561.0;
-const A52: f64 = -25360.0 / 2187.0;
-const A53: f64 = 64448.0 / 6561.0;
-const A54: f64 = -212.0 / 729.0;
-const A61: f64 = 9017.0 / 3168.0;
-const A62: f64 = -355.0 / 33.0;
-const A63: f64 = 46732.0 / 5247.0;
-const A64: f64 = 49.0 / 176.0;
-const A65: f64 = -5103.0 / 18656.0;
-// Fifth-order weights (also row 7 of A: first same as last).
-const A71: f64 = 35.0 / 384.0;
-const A73: f64 = 500.0 / 1113.0;
-const A74: f64 = 125.0 / 192.0;
-const A75: f64 = -2187.0 / 6784.0;
-const A76: f64 = 11.0 / 84.0;
-// Error weights: fifth-order minus fourth-order
+// Dormand & Prince (1980) coefficients, as tabulated by Hairer, Nørsett & Wanner (DOPRI5):
+// the nodes c2..c5 (c6 = c7 = 1), row i of A for stage i = 2..6, and row 7 (the fifth-order
+// weights: first same as last, b2 = 0).
+const C: [f64; 4] = [1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0];
+const A2: [f64; 1] = [1.0 / 5.0];
+const A3: [f64; 2] = [3.0 / 40.0, 9.0 / 40.0];
+const A4: [f64; 3] = [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0];
+const A5: [f64; 4] = [
+    19372.0 / 6561.0,
+    -25360.0 / 2187.0,
+    64448.0 / 6561.0,
+    -212.0 / 729.0,
+];
+const A6: [f64; 5] = [
+    9017.0 / 3168.0,
+    -355.0 / 33.0,
+    46732.0 / 5247.0,
+    49.0 / 176.0,
+    -5103.0 / 18656.0,
+];
+const A7: [f64; 5] = [
+    35.0 / 384.0,
+    500.0 / 1113.0,
+    125.0 / 192.0,
+    -2187.0 / 6784.0,
+    11.0 / 84.0,
+];
+// Error weights (stages 1, 3..7): fifth-order minus fourth-order
 // (5179/57600, 0, 7571/16695, 393/640, −92097/339200, 187/2100, 1/40).
-const E1: f64 = 71.0 / 57600.0;
-const E3: f64 = -71.0 / 16695.0;
-const E4: f64 = 71.0 / 1920.0;
-const E5: f64 = -17253.0 / 339200.0;
-const E6: f64 = 22.0 / 525.0;
-const E7: f64 = -1.0 / 40.0;
+const E: [f64; 6] = [
+    71.0 / 57600.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
 
 const SAFETY: f64 = 0.9;
 const MIN_FACTOR: f64 = 0.2;
@@ -144,41 +148,25 @@ impl Default for Dopri5 {
     }
 }
 
-fn all_finite<const N: usize>(v: &[f64; N]) -> bool {
+/// The state vectors the integrator computes with: fixed size, on the stack.
+type State<const N: usize> = SVector<f64, N>;
+
+fn all_finite<const N: usize>(v: &State<N>) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
 /// Scaled RMS norm `sqrt(mean((v_i / scale_i)²))`.
-fn rms<const N: usize>(v: &[f64; N], scale: &[f64; N]) -> f64 {
+fn rms<const N: usize>(v: &State<N>, scale: &State<N>) -> f64 {
     if N == 0 {
         return 0.0;
     }
-    let sum: f64 = v
-        .iter()
-        .zip(scale)
-        .map(|(a, s)| {
-            let r = a / s;
-            r * r
-        })
-        .sum();
+    // Summed in index order: nalgebra's `norm_squared` adds a 4-vector's squares pairwise,
+    // which rounds differently, and every step-size decision hangs on this number.
+    let sum = v.zip_fold(scale, 0.0, |acc, a, s| {
+        let r = a / s;
+        acc + r * r
+    });
     (sum / N as f64).sqrt()
-}
-
-/// `y + h Σ c_j k_j` over the given stages.
-fn combine<const N: usize, const S: usize>(
-    y: &[f64; N],
-    h: f64,
-    terms: [(f64, &[f64; N]); S],
-) -> [f64; N] {
-    let mut out = *y;
-    for (i, o) in out.iter_mut().enumerate() {
-        let mut acc = 0.0;
-        for (c, k) in &terms {
-            acc += c * k[i];
-        }
-        *o += h * acc;
-    }
-    out
 }
 
 impl Dopri5 {
@@ -218,17 +206,14 @@ impl Dopri5 {
         &mut self,
         f: &mut F,
         t0: f64,
-        y0: &[f64; N],
-        f0: &[f64; N],
+        y0: &State<N>,
+        f0: &State<N>,
         span: f64,
     ) -> f64
     where
-        F: FnMut(f64, &[f64; N]) -> [f64; N],
+        F: FnMut(f64, &State<N>) -> State<N>,
     {
-        let mut scale = [0.0; N];
-        for (s, y) in scale.iter_mut().zip(y0) {
-            *s = self.atol + self.rtol * y.abs();
-        }
+        let scale = y0.map(|y| self.atol + self.rtol * y.abs());
         let d0 = rms(y0, &scale);
         let d1 = rms(f0, &scale);
         let h0 = if d0 < 1e-5 || d1 < 1e-5 {
@@ -237,17 +222,12 @@ impl Dopri5 {
             0.01 * d0 / d1
         }
         .min(span);
-        let y1 = combine(y0, h0, [(1.0, f0)]);
-        let f1 = f(t0 + h0, &y1);
+        let f1 = f(t0 + h0, &(y0 + f0 * h0));
         self.stats.function_evaluations += 1;
         if !all_finite(&f1) {
             return h0;
         }
-        let mut diff = [0.0; N];
-        for ((d, a), b) in diff.iter_mut().zip(&f1).zip(f0) {
-            *d = a - b;
-        }
-        let d2 = rms(&diff, &scale) / h0;
+        let d2 = rms(&(f1 - f0), &scale) / h0;
         let dmax = d1.max(d2);
         let h1 = if dmax <= 1e-15 {
             (h0 * 1e-3).max(1e-6)
@@ -262,16 +242,33 @@ impl Dopri5 {
     /// Error control: scaled RMS norm with `atol + rtol·max(|y|, |y_new|)`, safety factor 0.9,
     /// step change limited to [0.2, 5] (no growth right after a rejection). The last step is
     /// shortened (or stretched by at most 1 %) to land on t1; a shortened last step never
-    /// lowers the remembered `h_next` below the step it replaced. Allocates nothing.
-    pub fn integrate<const N: usize, F>(
+    /// lowers the remembered `h_next` below the step it replaced. The state `S` is an
+    /// `SVector<f64, N>` or anything that converts to and from one (`[f64; N]`); the stages
+    /// are computed on `SVector`s. Allocates nothing.
+    pub fn integrate<const N: usize, S, F>(
         &mut self,
         mut f: F,
         t0: f64,
-        y0: [f64; N],
+        y0: S,
         t1: f64,
-    ) -> Result<[f64; N], IntegrationError>
+    ) -> Result<S, IntegrationError>
     where
-        F: FnMut(f64, &[f64; N]) -> [f64; N],
+        S: Copy + From<State<N>> + Into<State<N>>,
+        F: FnMut(f64, &S) -> S,
+    {
+        let rhs = |t: f64, y: &State<N>| f(t, &S::from(*y)).into();
+        self.integrate_vector(rhs, t0, y0.into(), t1).map(S::from)
+    }
+
+    fn integrate_vector<const N: usize, F>(
+        &mut self,
+        mut f: F,
+        t0: f64,
+        y0: State<N>,
+        t1: f64,
+    ) -> Result<State<N>, IntegrationError>
+    where
+        F: FnMut(f64, &State<N>) -> State<N>,
     {
         if !self.tolerances_valid() {
             return Err(IntegrationError::InvalidTolerance {
@@ -325,35 +322,24 @@ impl Dopri5 {
             }
             let t_new = if last { t1 } else { t + h_step };
 
-            let y2 = combine(&y, h_step, [(A21, &k1)]);
-            let k2 = f(t + C2 * h_step, &y2);
-            let y3 = combine(&y, h_step, [(A31, &k1), (A32, &k2)]);
-            let k3 = f(t + C3 * h_step, &y3);
-            let y4 = combine(&y, h_step, [(A41, &k1), (A42, &k2), (A43, &k3)]);
-            let k4 = f(t + C4 * h_step, &y4);
-            let y5 = combine(&y, h_step, [(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)]);
-            let k5 = f(t + C5 * h_step, &y5);
-            let y6 = combine(
-                &y,
-                h_step,
-                [(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
-            );
+            let y2 = y + (k1 * A2[0]) * h_step;
+            let k2 = f(t + C[0] * h_step, &y2);
+            let y3 = y + (k1 * A3[0] + k2 * A3[1]) * h_step;
+            let k3 = f(t + C[1] * h_step, &y3);
+            let y4 = y + (k1 * A4[0] + k2 * A4[1] + k3 * A4[2]) * h_step;
+            let k4 = f(t + C[2] * h_step, &y4);
+            let y5 = y + (k1 * A5[0] + k2 * A5[1] + k3 * A5[2] + k4 * A5[3]) * h_step;
+            let k5 = f(t + C[3] * h_step, &y5);
+            let y6 = y + (k1 * A6[0] + k2 * A6[1] + k3 * A6[2] + k4 * A6[3] + k5 * A6[4]) * h_step;
             let k6 = f(t_new, &y6);
-            let y_new = combine(
-                &y,
-                h_step,
-                [(A71, &k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)],
-            );
+            let y_new =
+                y + (k1 * A7[0] + k3 * A7[1] + k4 * A7[2] + k5 * A7[3] + k6 * A7[4]) * h_step;
             let k7 = f(t_new, &y_new);
             self.stats.function_evaluations += 6;
 
-            let mut err_vec = [0.0; N];
-            let mut scale = [0.0; N];
-            for i in 0..N {
-                err_vec[i] = h_step
-                    * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-                scale[i] = self.atol + self.rtol * y[i].abs().max(y_new[i].abs());
-            }
+            let err_vec =
+                (k1 * E[0] + k3 * E[1] + k4 * E[2] + k5 * E[3] + k6 * E[4] + k7 * E[5]) * h_step;
+            let scale = y.zip_map(&y_new, |a, b| self.atol + self.rtol * a.abs().max(b.abs()));
             let err = rms(&err_vec, &scale);
 
             if !err.is_finite() || !all_finite(&y_new) || !all_finite(&k7) {
@@ -405,7 +391,8 @@ fn coincides(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-12 * a.abs().max(1.0)
 }
 
-/// Advances the plant from `t0` to `t1` with `force` held (zero-order hold) under
+/// Advances the plant state `[x, x_dot, theta, theta_dot]` (an array, as the FMU state
+/// stores it; a `Vector4` while integrating) from `t0` to `t1` with `force` held (zero-order hold) under
 /// `profile + d_ext`, stopping at every profile breakpoint strictly inside (t0, t1) so each
 /// sub-interval integrates one smooth piece (a breakpoint within 1e-12·max(1,|t|) of t0 or t1
 /// is not a split).
@@ -423,24 +410,27 @@ pub fn advance_plant(
     if !force.is_finite() || !d_ext.is_finite() {
         return Err(IntegrationError::NonFinite { t: t0 });
     }
-    let mut piece = |a: f64, b: f64, y: [f64; 4]| {
+    let mut piece = |a: f64, b: f64, y: Vector4<f64>| {
         let seg = profile.segment(0.5 * (a + b));
         integrator.integrate(
-            |t, s| derivatives(p, s, force, profile.value_on_segment(t, seg) + d_ext),
+            |t, s: &Vector4<f64>| {
+                let d = profile.value_on_segment(t, seg) + d_ext;
+                Vector4::from(derivatives(p, &(*s).into(), force, d))
+            },
             a,
             y,
             b,
         )
     };
     let mut a = t0;
-    let mut y = state;
+    let mut y = Vector4::from(state);
     for &b in profile.breakpoints() {
         if b > t0 && b < t1 && !coincides(t0, b) && !coincides(t1, b) {
             y = piece(a, b, y)?;
             a = b;
         }
     }
-    piece(a, t1, y)
+    piece(a, t1, y).map(Into::into)
 }
 
 #[cfg(test)]
@@ -482,6 +472,23 @@ mod tests {
             2 + 6 * (accepted + integrator.stats.rejected_steps),
             "FSAL: one evaluation to start, one for the initial guess, six per step"
         );
+    }
+
+    #[test]
+    fn an_array_state_and_an_svector_state_integrate_alike() {
+        let array = Dopri5::new(1e-9, 1e-12)
+            .integrate(|_, y: &[f64; 2]| [y[1], -y[0]], 0.0, [1.0, 0.0], 3.0)
+            .unwrap();
+        let vector = Dopri5::new(1e-9, 1e-12)
+            .integrate(
+                |_, y: &nalgebra::Vector2<f64>| nalgebra::Vector2::new(y[1], -y[0]),
+                0.0,
+                nalgebra::Vector2::new(1.0, 0.0),
+                3.0,
+            )
+            .unwrap();
+        assert_eq!(array, <[f64; 2]>::from(vector));
+        assert!((array[0] - 3f64.cos()).abs() < 1e-8, "{array:?}");
     }
 
     #[test]
