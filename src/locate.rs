@@ -139,7 +139,10 @@ mod tests {
             search_dirs(Some(&exe), Some(&root), &built),
             [root.join("target/release"), built.clone()]
         );
-        assert_eq!(search_dirs(None, None, &built), std::slice::from_ref(&built));
+        assert_eq!(
+            search_dirs(None, None, &built),
+            std::slice::from_ref(&built)
+        );
         // A folder of the name is not an FMU.
         std::fs::create_dir_all(built.join("CranePlant.fmu")).unwrap();
         assert!(find("CranePlant.fmu", &[built]).is_err());
