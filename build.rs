@@ -122,18 +122,22 @@ fn pack_ssp(root: &Path, fmu_dir: &Path) -> Result<(), String> {
     };
     let (ctrl, plant) = (load("CraneController")?, load("CranePlant")?);
     let (ctrl_fmu, plant_fmu) = (read("CraneController")?, read("CranePlant")?);
-    let components = [
-        fmi_md::ssp::Component {
-            name: "controller",
-            md: &ctrl,
-            parameters: SSP_CONTROLLER_PARAMETERS,
-        },
-        fmi_md::ssp::Component {
-            name: "plant",
-            md: &plant,
-            parameters: SSP_PLANT_PARAMETERS,
-        },
-    ];
+    // The controller and plant elements with one parameter set's values.
+    let components = |ctrl_params, plant_params| {
+        [
+            fmi_md::ssp::Component {
+                name: "controller",
+                md: &ctrl,
+                parameters: ctrl_params,
+            },
+            fmi_md::ssp::Component {
+                name: "plant",
+                md: &plant,
+                parameters: plant_params,
+            },
+        ]
+    };
+    let ssp_components = components(SSP_CONTROLLER_PARAMETERS, SSP_PLANT_PARAMETERS);
     let connections: Vec<fmi_md::ssp::Connection> = SSP_CONNECTIONS
         .iter()
         .map(|&(from, to)| fmi_md::ssp::Connection { from, to })
@@ -144,7 +148,7 @@ fn pack_ssp(root: &Path, fmu_dir: &Path) -> Result<(), String> {
                       with CranePlant, scenario G1 (m 12 kg, p_d 15 m, d = 5 sin(0.4 pi t), \
                       sampled and held per step, published exponent rule)",
         parameter_set: SSP_PARAMETER_SET,
-        components: &components,
+        components: &ssp_components,
         connections: &connections,
         default_experiment: fmi_md::ssp::Experiment::of(&ctrl),
         generation_tool: "crane-dobc-fmu build.rs",
@@ -159,21 +163,10 @@ fn pack_ssp(root: &Path, fmu_dir: &Path) -> Result<(), String> {
     // The standalone parameter sets, generated (and checked against the model descriptions)
     // by the same code as the SSP's own.
     for &(set, ctrl_params, plant_params) in SSV_SETS {
-        let components = [
-            fmi_md::ssp::Component {
-                name: "controller",
-                md: &ctrl,
-                parameters: ctrl_params,
-            },
-            fmi_md::ssp::Component {
-                name: "plant",
-                md: &plant,
-                parameters: plant_params,
-            },
-        ];
+        let set_components = components(ctrl_params, plant_params);
         let sys = fmi_md::ssp::System {
             parameter_set: set,
-            components: &components,
+            components: &set_components,
             ..system
         };
         let generated = fmi_md::ssp::generate(&sys).map_err(|e| e.to_string())?;

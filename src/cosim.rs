@@ -493,12 +493,22 @@ fn step_error(side: Side, call: &'static str, t: f64) -> impl FnOnce(Fmi2Error) 
     }
 }
 
+/// fmi2GetReal of `vrs` at the communication point `t`.
+fn get_reals<const N: usize>(
+    inst: &mut InstanceCS,
+    vrs: &[u32; N],
+    side: Side,
+    t: f64,
+) -> Result<[f64; N], RunError> {
+    let mut v = [0.0f64; N];
+    inst.get_real(vrs, &mut v)
+        .map_err(step_error(side, "fmi2GetReal", t))?;
+    Ok(v)
+}
+
 impl FmuController<'_> {
     fn read(&mut self, t: f64) -> Result<ControllerOutputs, RunError> {
-        let mut c = [0.0f64; 3];
-        self.inst
-            .get_real(&self.outputs, &mut c)
-            .map_err(step_error(Side::Controller, "fmi2GetReal", t))?;
+        let c = get_reals(self.inst, &self.outputs, Side::Controller, t)?;
         Ok(ControllerOutputs {
             force: c[0],
             phi_d_hat: c[1],
@@ -555,10 +565,7 @@ impl PlantSide for FmuPlant<'_> {
     type Error = RunError;
 
     fn outputs(&mut self, t: f64) -> Result<PlantOutputs, RunError> {
-        let mut y = [0.0f64; 6];
-        self.inst
-            .get_real(&self.outputs, &mut y)
-            .map_err(step_error(Side::Plant, "fmi2GetReal", t))?;
+        let y = get_reals(self.inst, &self.outputs, Side::Plant, t)?;
         Ok(PlantOutputs {
             state: PlantState {
                 x: y[0],

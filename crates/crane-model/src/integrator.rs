@@ -656,27 +656,39 @@ mod tests {
         (x, v)
     }
 
-    #[test]
-    fn advance_plant_splits_at_breakpoints() {
+    /// A payload-free trolley started at `t0` in the exact state of `trolley_under_g22` at
+    /// `start`, advanced under G2.2 (no force) to `t1` with tolerances `(rtol, atol)`: the state reached,
+    /// the exact (x, x') at t1, and the integrator.
+    fn advance_free_trolley(
+        start: f64,
+        t0: f64,
+        t1: f64,
+        (rtol, atol): (f64, f64),
+    ) -> ([f64; 4], (f64, f64), Dopri5) {
         let p = PlantParams {
             payload_mass: 0.0,
             ..PlantParams::default()
         };
+        let (x0, v0) = trolley_under_g22(start, p.trolley_mass);
+        let mut integrator = Dopri5::new(rtol, atol);
+        let y = advance_plant(
+            &p,
+            Profile::G2_2,
+            0.0,
+            0.0,
+            &mut integrator,
+            t0,
+            [x0, v0, 0.0, 0.0],
+            t1,
+        )
+        .unwrap();
+        (y, trolley_under_g22(t1, p.trolley_mass), integrator)
+    }
+
+    #[test]
+    fn advance_plant_splits_at_breakpoints() {
         for (t0, t1) in [(0.0, 20.0), (1.5, 13.0), (8.0, 12.0), (11.9995, 12.0005)] {
-            let (x0, v0) = trolley_under_g22(t0, p.trolley_mass);
-            let mut integrator = Dopri5::new(1e-10, 1e-12);
-            let y = advance_plant(
-                &p,
-                Profile::G2_2,
-                0.0,
-                0.0,
-                &mut integrator,
-                t0,
-                [x0, v0, 0.0, 0.0],
-                t1,
-            )
-            .unwrap();
-            let (x1, v1) = trolley_under_g22(t1, p.trolley_mass);
+            let (y, (x1, v1), _) = advance_free_trolley(t0, t0, t1, (1e-10, 1e-12));
             assert!(
                 (y[0] - x1).abs() < 1e-8 * x1.abs().max(1.0),
                 "[{t0}, {t1}]: x {} vs {x1}",
@@ -696,24 +708,7 @@ mod tests {
         // which a 5th-order step reproduces to rounding. Only stepping across a jump (no
         // split, or the wrong piece's formula) leaves an error of the order of the loose
         // tolerance used here.
-        let p = PlantParams {
-            payload_mass: 0.0,
-            ..PlantParams::default()
-        };
-        let (x0, v0) = trolley_under_g22(1.5, p.trolley_mass);
-        let mut integrator = Dopri5::new(1e-3, 1e-3);
-        let y = advance_plant(
-            &p,
-            Profile::G2_2,
-            0.0,
-            0.0,
-            &mut integrator,
-            1.5,
-            [x0, v0, 0.0, 0.0],
-            11.5,
-        )
-        .unwrap();
-        let (x1, v1) = trolley_under_g22(11.5, p.trolley_mass);
+        let (y, (x1, v1), _) = advance_free_trolley(1.5, 1.5, 11.5, (1e-3, 1e-3));
         assert!(
             (y[0] - x1).abs() < 1e-12 && (y[1] - v1).abs() < 1e-12,
             "{y:?} vs {x1} {v1}"
@@ -728,30 +723,23 @@ mod tests {
             ..PlantParams::default()
         };
         let mut integrator = Dopri5::new(1e-10, 1e-12);
-        let y = advance_plant(
-            &p,
-            Profile::None,
-            2.0,
-            10.0,
-            &mut integrator,
-            0.0,
-            [0.0; 4],
-            2.0,
-        )
-        .unwrap();
-        let a = 12.0 / p.trolley_mass;
-        assert!((y[0] - 0.5 * a * 4.0).abs() < 1e-9 && (y[1] - 2.0 * a).abs() < 1e-9);
-        assert!(matches!(
+        let mut advance = |force: f64| {
             advance_plant(
                 &p,
                 Profile::None,
-                0.0,
-                f64::NAN,
+                2.0,
+                force,
                 &mut integrator,
                 0.0,
                 [0.0; 4],
-                1.0
-            ),
+                2.0,
+            )
+        };
+        let y = advance(10.0).unwrap();
+        let a = 12.0 / p.trolley_mass;
+        assert!((y[0] - 0.5 * a * 4.0).abs() < 1e-9 && (y[1] - 2.0 * a).abs() < 1e-9);
+        assert!(matches!(
+            advance(f64::NAN),
             Err(IntegrationError::NonFinite { .. })
         ));
     }
@@ -761,25 +749,8 @@ mod tests {
         // t0 a hair below 12 (k·h rounding): the step must use the piece after 12 only if it
         // covers real time after 12, which it does; the near-coincident breakpoint must not
         // produce a sub-interval of 1e-15 s.
-        let p = PlantParams {
-            payload_mass: 0.0,
-            ..PlantParams::default()
-        };
-        let t0 = 12.0 - 1e-15;
-        let (x0, v0) = trolley_under_g22(12.0, p.trolley_mass);
-        let mut integrator = Dopri5::new(1e-10, 1e-12);
-        let y = advance_plant(
-            &p,
-            Profile::G2_2,
-            0.0,
-            0.0,
-            &mut integrator,
-            t0,
-            [x0, v0, 0.0, 0.0],
-            12.001,
-        )
-        .unwrap();
-        let (x1, v1) = trolley_under_g22(12.001, p.trolley_mass);
+        let (y, (x1, v1), integrator) =
+            advance_free_trolley(12.0, 12.0 - 1e-15, 12.001, (1e-10, 1e-12));
         assert!((y[0] - x1).abs() < 1e-9 && (y[1] - v1).abs() < 1e-9);
         assert_eq!(integrator.stats.accepted_steps, 1);
     }
