@@ -8,6 +8,8 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use anyhow::{Result, anyhow};
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::cosim::Row;
@@ -67,7 +69,7 @@ type Curve = (String, RGBColor, Vec<(f64, f64)>);
 
 /// Draws one panel with its curves and a legend.
 fn panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
+    area: &DrawingArea<DB, Shift>,
     caption: &str,
     y_desc: &str,
     t_range: Range<f64>,
@@ -91,35 +93,99 @@ where
         .x_label_area_size(42)
         .y_label_area_size(80)
         .build_cartesian_2d(t_range, padded(lo, hi))
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .map_err(plot_err)?;
+    mesh(&mut chart, "t (s)", y_desc, 15)?;
+    for (label, color, pts) in curves {
+        let c = *color;
+        labelled_line(
+            &mut chart,
+            pts,
+            c.stroke_width(2),
+            label.as_str(),
+            (c.stroke_width(3), 24),
+        )?;
+    }
+    legend(&mut chart, legend_at, 15, 0.85)
+}
+
+/// The chart of every figure: f64 on both axes.
+pub type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A drawing error as the figures report it.
+pub fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow!("plot: {e}")
+}
+
+/// The light grid, axis names and [`tick`] labels of every figure (labels of size `font`,
+/// axis names one larger).
+pub fn mesh<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x_desc: &str,
+    y_desc: &str,
+    font: u32,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     chart
         .configure_mesh()
-        .x_desc("t (s)")
+        .x_desc(x_desc)
         .y_desc(y_desc)
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", font))
+        .axis_desc_style(("sans-serif", font + 1))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
-        .map_err(|e| anyhow!("plot: {e}"))?;
-    for (label, color, pts) in curves {
-        let c = *color;
-        chart
-            .draw_series(segments(pts, c.stroke_width(2)))
-            .map_err(|e| anyhow!("plot: {e}"))?
-            .label(label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3)));
-    }
+        .map_err(plot_err)
+}
+
+/// Draws `pts` as a line ([`segments`]) with a legend entry: a `legend_len` px stroke.
+pub fn labelled_line<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    pts: &[(f64, f64)],
+    style: ShapeStyle,
+    label: impl Into<String>,
+    (legend_style, legend_len): (ShapeStyle, i32),
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .draw_series(segments(pts, style))
+        .map_err(plot_err)?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + legend_len, y)], legend_style));
+    Ok(())
+}
+
+/// The legend box at `position`: white at `opacity`, black border, labels of size `font`.
+pub fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    position: SeriesLabelPosition,
+    font: u32,
+    opacity: f64,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     chart
         .configure_series_labels()
-        .position(legend_at)
-        .label_font(("sans-serif", 15))
-        .background_style(WHITE.mix(0.85))
+        .position(position)
+        .label_font(("sans-serif", font))
+        .background_style(WHITE.mix(opacity))
         .border_style(BLACK)
         .draw()
-        .map_err(|e| anyhow!("plot: {e}"))?;
-    Ok(())
+        .map_err(plot_err)
+}
+
+/// Writes the finished figure to `path`.
+pub fn present<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, path: &Path) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.present()
+        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
 }
 
 /// A tick label: the shortest decimal of the tick rounded to 1e-9 of its magnitude, so ticks
@@ -164,10 +230,9 @@ fn curve(label: &str, color: RGBColor, rows: &[Row], f: impl Fn(&Row) -> f64) ->
 pub fn response(path: &Path, title: &str, series: &[Series<'_>], target: f64) -> Result<()> {
     ensure_font()?;
     let root = BitMapBackend::new(path, (1100, 1050)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
+    root.fill(&WHITE).map_err(plot_err)?;
     let (top, body) = root.split_vertically(40);
-    top.titled(title, ("sans-serif", 24))
-        .map_err(|e| anyhow!("plot: {e}"))?;
+    top.titled(title, ("sans-serif", 24)).map_err(plot_err)?;
     let areas = body.split_evenly((3, 1));
     let tr = t_range(series);
     let color = |i: usize| COLORS[i % COLORS.len()];
@@ -217,19 +282,16 @@ pub fn response(path: &Path, title: &str, series: &[Series<'_>], target: f64) ->
         &f,
         SeriesLabelPosition::UpperRight,
     )?;
-    root.present()
-        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
-    Ok(())
+    present(&root, path)
 }
 
 /// True φd (from the plant) and the observer's φ̂d, and the error φ̂d − φd (Figs. 5, 7, 9).
 pub fn observer(path: &Path, title: &str, rows: &[Row]) -> Result<()> {
     ensure_font()?;
     let root = BitMapBackend::new(path, (1100, 760)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
+    root.fill(&WHITE).map_err(plot_err)?;
     let (top, body) = root.split_vertically(40);
-    top.titled(title, ("sans-serif", 24))
-        .map_err(|e| anyhow!("plot: {e}"))?;
+    top.titled(title, ("sans-serif", 24)).map_err(plot_err)?;
     let areas = body.split_evenly((2, 1));
     let tr = 0.0..rows.last().map_or(1.0, |r| r.t.max(1e-9));
     panel(
@@ -258,9 +320,7 @@ pub fn observer(path: &Path, title: &str, rows: &[Row]) -> Result<()> {
         })],
         SeriesLabelPosition::UpperRight,
     )?;
-    root.present()
-        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
-    Ok(())
+    present(&root, path)
 }
 
 #[cfg(test)]

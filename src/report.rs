@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Result, anyhow};
 use plotters::prelude::*;
 
-use crate::plot::{ensure_font, segments, tick};
+use crate::plot::{ensure_font, mesh, plot_err, present, segments, tick};
 use crate::sweep::{self, Param, RunResult, percentile};
 
 /// The user's acceptance limits, drawn on the figures and counted in the summary.
@@ -426,8 +426,14 @@ fn border(inside: &[Vec<bool>], xe: &[f64], ye: &[f64]) -> Vec<[(f64, f64); 2]> 
     lines
 }
 
-fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
-    anyhow!("plot: {e}")
+/// `range` widened to take in `limit`, then padded by `pad` of its span at both ends.
+fn around(range: &Range<f64>, limit: Option<f64>, pad: f64) -> Range<f64> {
+    let (lo, hi) = match limit {
+        Some(l) => (range.start.min(l), range.end.max(l)),
+        None => (range.start, range.end),
+    };
+    let p = pad * (hi - lo);
+    lo - p..hi + p
 }
 
 /// Sorted distinct values of an axis and the cell edges around them (midpoints).
@@ -658,9 +664,7 @@ fn heatmap(
         ))
         .map_err(plot_err)?;
     }
-    root.present()
-        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
-    Ok(())
+    present(&root, path)
 }
 
 /// A histogram of the metric and its scatter against every swept axis, in one figure.
@@ -706,14 +710,7 @@ fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricIn
         counts[b] += 1;
     }
     let top_count = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
-    let x_range = {
-        let mut r = range.clone();
-        if let Some(l) = info.limit {
-            r = r.start.min(l)..r.end.max(l);
-        }
-        let pad = 0.04 * (r.end - r.start);
-        r.start - pad..r.end + pad
-    };
+    let x_range = around(&range, info.limit, 0.04);
     let mut hist = ChartBuilder::on(&areas[0])
         .caption("histogram", ("sans-serif", 17))
         .margin(12)
@@ -722,16 +719,12 @@ fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricIn
         .y_label_area_size(60)
         .build_cartesian_2d(x_range.clone(), 0.0..top_count * 1.08)
         .map_err(plot_err)?;
-    hist.configure_mesh()
-        .x_desc(format!("{} ({})", info.label, info.unit))
-        .y_desc("runs")
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 15))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(plot_err)?;
+    mesh(
+        &mut hist,
+        &format!("{} ({})", info.label, info.unit),
+        "runs",
+        14,
+    )?;
     hist.draw_series(counts.iter().enumerate().map(|(b, &c)| {
         let a = range.start + width * b as f64;
         Rectangle::new(
@@ -755,14 +748,7 @@ fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricIn
                 (l.min(v), h.max(v))
             });
         let pad = ((hi - lo) * 0.04).max(1e-9 * hi.abs().max(1.0));
-        let y_range = {
-            let mut r = range.clone();
-            if let Some(l) = info.limit {
-                r = r.start.min(l)..r.end.max(l);
-            }
-            let p = 0.05 * (r.end - r.start);
-            r.start - p..r.end + p
-        };
+        let y_range = around(&range, info.limit, 0.05);
         let mut sc = ChartBuilder::on(area)
             .caption(
                 format!(
@@ -778,16 +764,12 @@ fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricIn
             .y_label_area_size(70)
             .build_cartesian_2d(lo - pad..hi + pad, y_range)
             .map_err(plot_err)?;
-        sc.configure_mesh()
-            .x_desc(axis_title(&a.name))
-            .y_desc(format!("{} ({})", info.label, info.unit))
-            .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| tick(*v))
-            .label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 15))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(plot_err)?;
+        mesh(
+            &mut sc,
+            &axis_title(&a.name),
+            &format!("{} ({})", info.label, info.unit),
+            14,
+        )?;
         sc.draw_series(
             col.iter()
                 .zip(&a.values)
@@ -802,9 +784,7 @@ fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricIn
             .map_err(plot_err)?;
         }
     }
-    root.present()
-        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
-    Ok(())
+    present(&root, path)
 }
 
 const COLORS_DOT: RGBColor = RGBColor(31, 119, 180);

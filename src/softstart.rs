@@ -12,7 +12,7 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 
 use crate::cosim::{Master, Outcome};
-use crate::plot::{ensure_font, segments, tick};
+use crate::plot::{ensure_font, labelled_line, legend, mesh, plot_err, present};
 use crate::spec::{Options, RunRequest, Setting, Which};
 
 /// The documented rule for Ts (s): 10 s·√(p_d/30 m), which keeps the reference acceleration's
@@ -120,16 +120,15 @@ type Metric = Box<dyn Fn(&Point, bool) -> Option<f64>>;
 /// The figure: θmax (left) and settling time (right) against p_d, step target and soft start.
 pub fn figure(path: &Path, points: &[Point], t_end: f64) -> Result<()> {
     ensure_font()?;
-    let err = |e: &dyn std::fmt::Display| anyhow!("plot: {e}");
     let root = BitMapBackend::new(path, (1200, 540)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.fill(&WHITE).map_err(plot_err)?;
     let (top, body) = root.split_vertically(50);
     top.draw_text(
         "Remark 4: the swing grows with the transport distance; the soft cart start (Ts = 10 s·√(p_d/30 m)) keeps it flat",
         &("sans-serif", 19).into_text_style(&top),
         (20, 16),
     )
-    .map_err(|e| err(&e))?;
+    .map_err(plot_err)?;
     let (left, right) = body.split_horizontally(600);
     let xmax = points.iter().map(|p| p.pd).fold(1.0, f64::max) * 1.05;
     let blue = RGBColor(31, 119, 180);
@@ -162,18 +161,13 @@ pub fn figure(path: &Path, points: &[Point], t_end: f64) -> Result<()> {
             .x_label_area_size(48)
             .y_label_area_size(64)
             .build_cartesian_2d(0.0..xmax, 0.0..ymax)
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("transport distance p_d (m), trolley from x = 0")
-            .y_desc(*ylabel)
-            .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| tick(*v))
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 16))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(|e| err(&e))?;
+            .map_err(plot_err)?;
+        mesh(
+            &mut chart,
+            "transport distance p_d (m), trolley from x = 0",
+            ylabel,
+            15,
+        )?;
         for (soft, color, label) in [
             (false, blue, "step target (Ts = 0, the paper's law)"),
             (true, orange, "soft cart start, Ts = 10 s·√(p_d/30 m)"),
@@ -182,29 +176,15 @@ pub fn figure(path: &Path, points: &[Point], t_end: f64) -> Result<()> {
                 .iter()
                 .filter_map(|p| f(p, soft).map(|v| (p.pd, v)))
                 .collect();
-            chart
-                .draw_series(segments(&pts, color.stroke_width(3)))
-                .map_err(|e| err(&e))?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3))
-                });
+            let style = color.stroke_width(3);
+            labelled_line(&mut chart, &pts, style, label, (style, 20))?;
             chart
                 .draw_series(pts.iter().map(|p| Circle::new(*p, 5, color.filled())))
-                .map_err(|e| err(&e))?;
+                .map_err(plot_err)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(|e| err(&e))?;
+        legend(&mut chart, SeriesLabelPosition::UpperLeft, 14, 0.9)?;
     }
-    root.present()
-        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
-    Ok(())
+    present(&root, path)
 }
 
 #[cfg(test)]

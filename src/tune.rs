@@ -25,7 +25,7 @@ use rayon::prelude::*;
 use crate::cosim::{Master, Outcome};
 use crate::fmu::VarType;
 use crate::output::exact;
-use crate::plot::{ensure_font, segments, tick};
+use crate::plot::{ensure_font, labelled_line, legend, mesh, plot_err, present};
 use crate::spec::{RunSpec, Setting, Which};
 
 /// The decision variables of `tune` by default, with their default bounds.
@@ -602,9 +602,8 @@ pub fn gains_toml(head: &str, controller: &[(String, String)], note: &str) -> St
 /// gains' value and the 20 % target.
 pub fn convergence_plot(path: &Path, t: &Tuned, t_end: f64) -> Result<()> {
     ensure_font()?;
-    let err = |e: &dyn std::fmt::Display| anyhow!("plot: {e}");
     let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.fill(&WHITE).map_err(plot_err)?;
     let before = t.before.worst_settling().unwrap_or(t_end + 1.0);
     let pts: Vec<(f64, f64)> = t.history.iter().map(|&(n, c)| (n as f64, c)).collect();
     let top = pts.iter().map(|p| p.1).fold(before, f64::max) * 1.08;
@@ -620,56 +619,40 @@ pub fn convergence_plot(path: &Path, t: &Tuned, t_end: f64) -> Result<()> {
         .x_label_area_size(50)
         .y_label_area_size(70)
         .build_cartesian_2d(0.0..xmax * 1.02, low..top)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("evaluations (candidate gain sets, each run on every scenario)")
-        .y_desc("worst-case settling time (s)")
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| err(&e))?;
+        .map_err(plot_err)?;
+    mesh(
+        &mut chart,
+        "evaluations (candidate gain sets, each run on every scenario)",
+        "worst-case settling time (s)",
+        15,
+    )?;
     let blue = RGBColor(31, 119, 180);
     let grey = RGBColor(120, 120, 120);
     let red = RGBColor(214, 39, 40);
-    chart
-        .draw_series(segments(&pts, blue.stroke_width(3)))
-        .map_err(|e| err(&e))?
-        .label("best so far (feasible: every constraint met)")
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(3)));
+    labelled_line(
+        &mut chart,
+        &pts,
+        blue.stroke_width(3),
+        "best so far (feasible: every constraint met)",
+        (blue.stroke_width(3), 20),
+    )?;
     chart
         .draw_series(pts.iter().map(|p| Circle::new(*p, 4, blue.filled())))
-        .map_err(|e| err(&e))?;
-    chart
-        .draw_series(segments(
-            &[(0.0, before), (xmax * 1.02, before)],
-            grey.stroke_width(2),
-        ))
-        .map_err(|e| err(&e))?
-        .label(format!("default gains: {before:.3} s"))
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2)));
-    chart
-        .draw_series(segments(
-            &[(0.0, 0.8 * before), (xmax * 1.02, 0.8 * before)],
-            red.stroke_width(2),
-        ))
-        .map_err(|e| err(&e))?
-        .label(format!("20 % below the default: {:.3} s", 0.8 * before))
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], red.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present()
-        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
-    Ok(())
+        .map_err(plot_err)?;
+    for (level, color, label) in [
+        (before, grey, format!("default gains: {before:.3} s")),
+        (
+            0.8 * before,
+            red,
+            format!("20 % below the default: {:.3} s", 0.8 * before),
+        ),
+    ] {
+        let style = color.stroke_width(2);
+        let line = [(0.0, level), (xmax * 1.02, level)];
+        labelled_line(&mut chart, &line, style, label, (style, 20))?;
+    }
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 15, 0.9)?;
+    present(&root, path)
 }
 
 /// A value for a TOML file: the shortest round-trip decimal, as a float.
