@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{Common, InstanceCS};
-use fmi::fmi2::schema::{Causality, ScalarVariableElement};
+use fmi::fmi2::schema::ScalarVariableElement;
 use fmi::traits::FmiImport;
 
 /// The FMI type of a variable, which decides the fmi2Set* function used for it.
@@ -152,20 +152,13 @@ impl Fmu {
                 ScalarVariableElement::Boolean(_) => VarType::Boolean,
                 ScalarVariableElement::String => continue,
             };
-            let causality = match v.causality {
-                Causality::Parameter => "parameter",
-                Causality::CalculatedParameter => "calculatedParameter",
-                Causality::Input => "input",
-                Causality::Output => "output",
-                Causality::Local => "local",
-                Causality::Independent => "independent",
-            };
             vars.insert(
                 v.name.clone(),
                 VarInfo {
                     vr: v.value_reference,
                     ty,
-                    causality: causality.to_owned(),
+                    // The XML spelling (the importer's Display of the attribute).
+                    causality: v.causality.to_string(),
                     start,
                 },
             );

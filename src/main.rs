@@ -603,22 +603,65 @@ fn finish_batch(
     Ok(())
 }
 
-fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
-    let master = a.run.fmus.load()?;
-    let base = a.run.spec()?;
+/// The runs of a sweep-like command, and what they took.
+struct Batch {
+    sweep: Sweep,
+    results: Vec<sweep::RunResult>,
+    table: Table,
+    wall: std::time::Duration,
+    threads: usize,
+}
+
+/// Loads the FMUs of `run`, prepares the plan over its base run with `prepare`, says what
+/// runs (`"{what}: N {unit} over A{sep}B on T threads; base: ..."`), runs it on `jobs` threads
+/// and creates `out`.
+fn run_batch(
+    run: &RunArgs,
+    (what, unit, sep): (&str, &str, &str),
+    prepare: impl FnOnce(&Master, RunSpec) -> Result<Sweep>,
+    jobs: Option<usize>,
+    quiet: bool,
+    out: &Path,
+) -> Result<Batch> {
+    let master = run.fmus.load()?;
+    let base = run.spec()?;
     let base_cfg = base.resolve(&master)?;
-    let axes = [a.x.clone(), a.y.clone()];
-    let sweep = Sweep::prepare(&master, base, &axes, &[], 1, 0)?;
-    let (pool, threads) = pool(a.jobs)?;
+    let sweep = prepare(&master, base)?;
+    let (pool, threads) = pool(jobs)?;
     say!(
-        "envelope: {} cells over {} on {threads} threads; base: {}",
+        "{what}: {} {unit} over {} on {threads} threads; base: {}",
         sweep.plan.len(),
-        sweep.columns().join(" × "),
+        sweep.columns().join(sep),
         describe(&base_cfg)
     );
-    let (results, wall) = pool.install(|| sweep::run(&master, &sweep, a.quiet));
-    create_dir(&a.out)?;
+    let (results, wall) = pool.install(|| sweep::run(&master, &sweep, quiet));
+    create_dir(out)?;
     let table = Table::of(&sweep.params, &results);
+    Ok(Batch {
+        sweep,
+        results,
+        table,
+        wall,
+        threads,
+    })
+}
+
+fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
+    let axes = [a.x.clone(), a.y.clone()];
+    let Batch {
+        sweep,
+        results,
+        table,
+        wall,
+        threads,
+    } = run_batch(
+        &a.run,
+        ("envelope", "cells", " × "),
+        |master, base| Sweep::prepare(master, base, &axes, &[], 1, 0),
+        a.jobs,
+        a.quiet,
+        &a.out,
+    )?;
     let limits = Limits {
         theta_res_max: a.theta_res_max,
         e_max: a.e_max,
@@ -883,23 +926,23 @@ fn cmd_softstart(a: &SoftstartArgs) -> Result<()> {
 }
 
 fn cmd_sweep(a: &SweepArgs) -> Result<()> {
-    let master = a.run.fmus.load()?;
-    let base = a.run.spec()?;
-    let base_cfg = base.resolve(&master)?;
-    let sweep = Sweep::prepare(&master, base, &a.grid, &a.random, a.samples, a.seed)?;
-    let (pool, threads) = pool(a.jobs)?;
-    say!(
-        "sweep: {} runs over {} on {threads} threads; base: {}",
-        sweep.plan.len(),
-        sweep.columns().join(", "),
-        describe(&base_cfg)
-    );
-    let (results, wall) = pool.install(|| sweep::run(&master, &sweep, a.quiet));
-    create_dir(&a.out)?;
+    let Batch {
+        sweep,
+        results,
+        table,
+        wall,
+        threads,
+    } = run_batch(
+        &a.run,
+        ("sweep", "runs", ", "),
+        |master, base| Sweep::prepare(master, base, &a.grid, &a.random, a.samples, a.seed),
+        a.jobs,
+        a.quiet,
+        &a.out,
+    )?;
     let runs = a.out.join("runs.csv");
     std::fs::write(&runs, sweep::runs_csv(&sweep.params, &results))
         .with_context(|| format!("cannot write {}", runs.display()))?;
-    let table = Table::of(&sweep.params, &results);
     let limits = Limits {
         theta_res_max: a.theta_res_max,
         e_max: a.e_max,

@@ -15,7 +15,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use crane_model::controller::{ExponentRule, Law};
 use crane_model::metrics::Metrics;
-use crane_model::scenario::{ReferenceRow, Scenario, equations_table, paper_table1};
+use crane_model::scenario::{Scenario, equations_table, paper_table1};
 use rayon::prelude::*;
 
 use crate::cosim::{Master, Outcome, Row};
@@ -163,29 +163,9 @@ pub fn run_all(master: &Master, h: f64, hold: i32) -> Result<Vec<PaperResult>> {
 }
 
 /// The seven table measures of a run: tr, tr (x ≥ pd), θmax, θres, emax, Fmax, φ̃max.
+/// Our cells of a run; EDC and PSCDC have no observer, so no φ̃max.
 fn ours(m: &Metrics, law: Law) -> [Option<f64>; 7] {
-    [
-        m.rise_time,
-        m.rise_time_strict,
-        Some(m.theta_max_deg),
-        Some(m.theta_residual_deg),
-        Some(m.position_error_max),
-        Some(m.force_max),
-        // EDC and PSCDC have no observer: φ̂d is 0 and the "error" would just be |φd|.
-        (law == Law::Dobc).then_some(m.phi_d_error_max),
-    ]
-}
-
-fn reference_cells(r: &ReferenceRow) -> [Option<f64>; 7] {
-    [
-        r.rise_time,
-        None,
-        r.theta_max_deg,
-        r.theta_residual_deg,
-        r.position_error_max,
-        r.force_max,
-        r.phi_d_error_max,
-    ]
+    m.cells(law == Law::Dobc)
 }
 
 const HEADERS: [&str; 7] = [
@@ -256,14 +236,14 @@ pub fn table(results: &[PaperResult], h: f64, hold: i32) -> String {
         let mine = ours(&r.outcome.metrics, r.run.law);
         line(&mut out, r.run.label, mine, false);
         if let Some(i) = r.run.reference {
-            let p = reference_cells(&paper[i]);
+            let p = paper[i].cells();
             line(&mut out, "  paper", p, false);
             let diff = std::array::from_fn(|k| match (mine[k], p[k]) {
                 (Some(a), Some(b)) => Some(a - b),
                 _ => None,
             });
             line(&mut out, "  Δ", diff, true);
-            line(&mut out, "  spec", reference_cells(&spec[i]), false);
+            line(&mut out, "  spec", spec[i].cells(), false);
         }
     }
     out
@@ -272,23 +252,14 @@ pub fn table(results: &[PaperResult], h: f64, hold: i32) -> String {
 /// Table 1 as CSV (full precision): one row per run with ours and the paper's cells.
 pub fn table_csv(results: &[PaperResult]) -> String {
     let paper = paper_table1();
-    let names = [
-        "tr",
-        "tr_strict",
-        "theta_max_deg",
-        "theta_res_deg",
-        "e_max",
-        "F_max",
-        "phi_err_max",
-    ];
     let mut out = String::from("run,law,exponent_rule");
-    for n in names {
+    for n in crate::sweep::METRIC_COLUMNS {
         let _ = write!(out, ",{n},paper_{n}");
     }
     out.push('\n');
     for r in results {
         let mine = ours(&r.outcome.metrics, r.run.law);
-        let p = r.run.reference.map(|i| reference_cells(&paper[i]));
+        let p = r.run.reference.map(|i| paper[i].cells());
         let _ = write!(
             out,
             "{},{},{}",

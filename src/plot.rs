@@ -68,17 +68,14 @@ fn padded(lo: f64, hi: f64) -> Range<f64> {
 type Curve = (String, RGBColor, Vec<(f64, f64)>);
 
 /// Draws one panel with its curves and a legend.
-fn panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
+fn panel(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
     caption: &str,
     y_desc: &str,
     t_range: Range<f64>,
     curves: &[Curve],
     legend_at: SeriesLabelPosition,
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
+) -> Result<()> {
     let (lo, hi) = curves
         .iter()
         .flat_map(|(_, _, pts)| pts.iter().map(|p| p.1))
@@ -108,8 +105,9 @@ where
     legend(&mut chart, legend_at, 15, 0.85)
 }
 
-/// The chart of every figure: f64 on both axes.
-pub type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+/// The chart of every figure: a PNG, f64 on both axes.
+pub type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// A drawing error as the figures report it.
 pub fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
@@ -118,15 +116,7 @@ pub fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
 
 /// The light grid, axis names and [`tick`] labels of every figure (labels of size `font`,
 /// axis names one larger).
-pub fn mesh<DB: DrawingBackend>(
-    chart: &mut Chart<'_, DB>,
-    x_desc: &str,
-    y_desc: &str,
-    font: u32,
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
+pub fn mesh(chart: &mut Chart<'_, '_>, x_desc: &str, y_desc: &str, font: u32) -> Result<()> {
     chart
         .configure_mesh()
         .x_desc(x_desc)
@@ -141,16 +131,13 @@ where
 }
 
 /// Draws `pts` as a line ([`segments`]) with a legend entry: a `legend_len` px stroke.
-pub fn labelled_line<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
+pub fn labelled_line<'b>(
+    chart: &mut Chart<'b, 'b>,
     pts: &[(f64, f64)],
     style: ShapeStyle,
     label: impl Into<String>,
     (legend_style, legend_len): (ShapeStyle, i32),
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
+) -> Result<()> {
     chart
         .draw_series(segments(pts, style))
         .map_err(plot_err)?
@@ -160,15 +147,12 @@ where
 }
 
 /// The legend box at `position`: white at `opacity`, black border, labels of size `font`.
-pub fn legend<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
+pub fn legend<'b>(
+    chart: &mut Chart<'b, 'b>,
     position: SeriesLabelPosition,
     font: u32,
     opacity: f64,
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
+) -> Result<()> {
     chart
         .configure_series_labels()
         .position(position)
@@ -180,10 +164,7 @@ where
 }
 
 /// Writes the finished figure to `path`.
-pub fn present<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, path: &Path) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
+pub fn present(root: &DrawingArea<BitMapBackend<'_>, Shift>, path: &Path) -> Result<()> {
     root.present()
         .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))
 }

@@ -349,16 +349,7 @@ pub const METRIC_COLUMNS: [&str; 7] = [
 /// The metric values of an outcome in [`METRIC_COLUMNS`] order (`None`: never reached, or
 /// φ̃max of a law without observer).
 pub fn metric_values(o: &Outcome) -> [Option<f64>; 7] {
-    let m = o.metrics;
-    [
-        m.rise_time,
-        m.rise_time_strict,
-        Some(m.theta_max_deg),
-        Some(m.theta_residual_deg),
-        Some(m.position_error_max),
-        Some(m.force_max),
-        o.observer.then_some(m.phi_d_error_max),
-    ]
+    o.metrics.cells(o.observer)
 }
 
 /// The runs table: one row per run with the swept values, status, metrics and reason.

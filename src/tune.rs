@@ -508,6 +508,9 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("never".to_owned(), |v| format!("{v:.digits$}"))
 }
 
+/// Decimals of the table's metric cells, `simulate`'s printed precision.
+const TABLE_DECIMALS: [usize; 7] = [3, 3, 4, 4, 5, 3, 5];
+
 /// The before/after table: one row per case and gain set, every metric at `simulate`'s
 /// printed precision.
 pub fn table(cases: &[Case], before: &Evaluation, after: &Evaluation) -> String {
@@ -522,19 +525,10 @@ pub fn table(cases: &[Case], before: &Evaluation, after: &Evaluation) -> String 
             let _ = write!(out, "| {} | {label} |", c.label);
             match &e.runs[i] {
                 Some(Ok(o)) => {
-                    let m = o.metrics;
-                    let _ = writeln!(
-                        out,
-                        " {} | {} | {:.4} | {:.4} | {:.5} | {:.3} | {:.5} | {} |",
-                        fmt_opt(m.rise_time, 3),
-                        fmt_opt(m.rise_time_strict, 3),
-                        m.theta_max_deg,
-                        m.theta_residual_deg,
-                        m.position_error_max,
-                        m.force_max,
-                        m.phi_d_error_max,
-                        fmt_opt(o.settling_time, 3)
-                    );
+                    for (v, digits) in o.metrics.cells(true).into_iter().zip(TABLE_DECIMALS) {
+                        let _ = write!(out, " {} |", fmt_opt(v, digits));
+                    }
+                    let _ = writeln!(out, " {} |", fmt_opt(o.settling_time, 3));
                 }
                 Some(Err(reason)) => {
                     let _ = writeln!(out, " failed: {reason} |||||||");

@@ -42,6 +42,23 @@ pub struct Metrics {
     pub samples: u64,
 }
 
+impl Metrics {
+    /// The cells of a Table 1 row in the tables' column order: tr, tr (x ≥ pd), θmax, θres,
+    /// emax, Fmax and φ̃max, the last `None` for a law without an observer (EDC, PSCDC: φ̂d is
+    /// 0 and the "error" would just be |φd|).
+    pub fn cells(&self, observer: bool) -> [Option<f64>; 7] {
+        [
+            self.rise_time,
+            self.rise_time_strict,
+            Some(self.theta_max_deg),
+            Some(self.theta_residual_deg),
+            Some(self.position_error_max),
+            Some(self.force_max),
+            observer.then_some(self.phi_d_error_max),
+        ]
+    }
+}
+
 /// Accumulates [`Metrics`] from a stream of samples; fixed size, no allocation.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MetricsRecorder {

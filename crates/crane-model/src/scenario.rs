@@ -88,6 +88,22 @@ pub struct ReferenceRow {
     pub phi_d_error_max: Option<f64>,
 }
 
+impl ReferenceRow {
+    /// The cells in the order of [`Metrics::cells`](crate::metrics::Metrics::cells); the
+    /// sources give no tr (x ≥ pd).
+    pub fn cells(&self) -> [Option<f64>; 7] {
+        [
+            self.rise_time,
+            None,
+            self.theta_max_deg,
+            self.theta_residual_deg,
+            self.position_error_max,
+            self.force_max,
+            self.phi_d_error_max,
+        ]
+    }
+}
+
 const fn row(
     scenario: Scenario,
     law: Law,

@@ -87,21 +87,18 @@ fn print_table(title: &str, runs: &[Run]) {
         "φ̃max"
     );
     for r in runs {
-        let m = r.metrics;
-        println!(
-            "{:<6} {:<6} {:<10} {:<5} {:>7} {:>9} {:>8.3} {:>8.4} {:>8.4} {:>8.3} {:>8.5}",
+        let mut line = format!(
+            "{:<6} {:<6} {:<10} {:<5}",
             r.scenario.name(),
             format!("{:?}", r.law),
             format!("{:?}", r.rule),
             if r.hold { "held" } else { "cont" },
-            opt(m.rise_time, 3),
-            opt(m.rise_time_strict, 3),
-            m.theta_max_deg,
-            m.theta_residual_deg,
-            m.position_error_max,
-            m.force_max,
-            m.phi_d_error_max
         );
+        let columns = [(7, 3), (9, 3), (8, 3), (8, 4), (8, 4), (8, 3), (8, 5)];
+        for (v, (width, digits)) in r.metrics.cells(true).into_iter().zip(columns) {
+            line.push_str(&format!(" {:>width$}", opt(v, digits)));
+        }
+        println!("{line}");
     }
 }
 
