@@ -614,14 +614,12 @@ struct Batch {
 
 /// Loads the FMUs of `run`, prepares the plan over its base run with `prepare`, says what
 /// runs (`"{what}: N {unit} over A{sep}B on T threads; base: ..."`), runs it on `jobs` threads
-/// and creates `out`.
+/// (a progress bar unless `quiet`) and creates `out`.
 fn run_batch(
     run: &RunArgs,
+    (jobs, quiet, out): (Option<usize>, bool, &Path),
     (what, unit, sep): (&str, &str, &str),
     prepare: impl FnOnce(&Master, RunSpec) -> Result<Sweep>,
-    jobs: Option<usize>,
-    quiet: bool,
-    out: &Path,
 ) -> Result<Batch> {
     let master = run.fmus.load()?;
     let base = run.spec()?;
@@ -648,6 +646,7 @@ fn run_batch(
 
 fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
     let axes = [a.x.clone(), a.y.clone()];
+    let batch = (a.jobs, a.quiet, a.out.as_path());
     let Batch {
         sweep,
         results,
@@ -656,11 +655,9 @@ fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
         threads,
     } = run_batch(
         &a.run,
+        batch,
         ("envelope", "cells", " × "),
         |master, base| Sweep::prepare(master, base, &axes, &[], 1, 0),
-        a.jobs,
-        a.quiet,
-        &a.out,
     )?;
     let limits = Limits {
         theta_res_max: a.theta_res_max,
@@ -926,35 +923,26 @@ fn cmd_softstart(a: &SoftstartArgs) -> Result<()> {
 }
 
 fn cmd_sweep(a: &SweepArgs) -> Result<()> {
-    let Batch {
-        sweep,
-        results,
-        table,
-        wall,
-        threads,
-    } = run_batch(
-        &a.run,
-        ("sweep", "runs", ", "),
-        |master, base| Sweep::prepare(master, base, &a.grid, &a.random, a.samples, a.seed),
-        a.jobs,
-        a.quiet,
-        &a.out,
-    )?;
+    let batch = (a.jobs, a.quiet, a.out.as_path());
+    let b = run_batch(&a.run, batch, ("sweep", "runs", ", "), |master, base| {
+        Sweep::prepare(master, base, &a.grid, &a.random, a.samples, a.seed)
+    })?;
+    let (sweep, results, table) = (&b.sweep, &b.results, &b.table);
     let runs = a.out.join("runs.csv");
-    std::fs::write(&runs, sweep::runs_csv(&sweep.params, &results))
+    std::fs::write(&runs, sweep::runs_csv(&sweep.params, results))
         .with_context(|| format!("cannot write {}", runs.display()))?;
     let limits = Limits {
         theta_res_max: a.theta_res_max,
         e_max: a.e_max,
         ..Limits::default()
     };
-    let summary = report::summary(&table, &limits, Some((wall.as_secs_f64(), threads)));
+    let summary = report::summary(table, &limits, Some((b.wall.as_secs_f64(), b.threads)));
     let path = a.out.join("summary.txt");
     std::fs::write(&path, &summary).with_context(|| format!("cannot write {}", path.display()))?;
     say!("{summary}");
     say!("wrote {} and {}", runs.display(), path.display());
     let figures = (!a.no_figures)
-        .then(|| report::figures(&a.out, &table, &limits))
+        .then(|| report::figures(&a.out, table, &limits))
         .transpose()?;
-    finish_batch("sweep", &a.out, figures, &results, &path)
+    finish_batch("sweep", &a.out, figures, results, &path)
 }

@@ -206,15 +206,30 @@ fn curve(label: &str, color: RGBColor, rows: &[Row], f: impl Fn(&Row) -> f64) ->
     )
 }
 
-/// Trolley position (with the target), swing angle (deg) and force against time, one curve
-/// per series (the paper's Figs. 2-4, 6, 8; several series compare laws).
-pub fn response(path: &Path, title: &str, series: &[Series<'_>], target: f64) -> Result<()> {
+/// A white figure 1100 px wide and `height` high with `title` on top and `panels` areas
+/// stacked below it.
+fn titled_panels<'a>(
+    path: &'a Path,
+    height: u32,
+    title: &str,
+    panels: usize,
+) -> Result<(Area<'a>, Vec<Area<'a>>)> {
     ensure_font()?;
-    let root = BitMapBackend::new(path, (1100, 1050)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1100, height)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;
     let (top, body) = root.split_vertically(40);
     top.titled(title, ("sans-serif", 24)).map_err(plot_err)?;
-    let areas = body.split_evenly((3, 1));
+    let areas = body.split_evenly((panels, 1));
+    Ok((root, areas))
+}
+
+/// A drawing area of a PNG figure.
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+/// Trolley position (with the target), swing angle (deg) and force against time, one curve
+/// per series (the paper's Figs. 2-4, 6, 8; several series compare laws).
+pub fn response(path: &Path, title: &str, series: &[Series<'_>], target: f64) -> Result<()> {
+    let (root, areas) = titled_panels(path, 1050, title, 3)?;
     let tr = t_range(series);
     let color = |i: usize| COLORS[i % COLORS.len()];
     // The target first, so the trolley curve is drawn over it once it arrives.
@@ -268,12 +283,7 @@ pub fn response(path: &Path, title: &str, series: &[Series<'_>], target: f64) ->
 
 /// True φd (from the plant) and the observer's φ̂d, and the error φ̂d − φd (Figs. 5, 7, 9).
 pub fn observer(path: &Path, title: &str, rows: &[Row]) -> Result<()> {
-    ensure_font()?;
-    let root = BitMapBackend::new(path, (1100, 760)).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_err)?;
-    let (top, body) = root.split_vertically(40);
-    top.titled(title, ("sans-serif", 24)).map_err(plot_err)?;
-    let areas = body.split_evenly((2, 1));
+    let (root, areas) = titled_panels(path, 760, title, 2)?;
     let tr = 0.0..rows.last().map_or(1.0, |r| r.t.max(1e-9));
     panel(
         &areas[0],

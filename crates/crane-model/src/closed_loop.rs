@@ -433,15 +433,22 @@ pub struct NativeController {
     pub target: f64,
 }
 
+/// The controller's measurement of the plant state `[x, x_dot, theta, theta_dot]`, with the
+/// target `p_d`.
+pub fn measurement(state: &[f64; 4], p_d: f64) -> Measurement {
+    let [x, x_dot, theta, theta_dot] = *state;
+    Measurement {
+        x,
+        x_dot,
+        theta,
+        theta_dot,
+        p_d,
+    }
+}
+
 impl NativeController {
     fn measure(&self, y: &PlantOutputs) -> Measurement {
-        Measurement {
-            x: y.state.x,
-            x_dot: y.state.x_dot,
-            theta: y.state.theta,
-            theta_dot: y.state.theta_dot,
-            p_d: self.target,
-        }
+        measurement(&y.state.to_array(), self.target)
     }
 
     fn output(&self, t: f64, y: &PlantOutputs) -> Result<ControllerOutputs, SimulationError> {

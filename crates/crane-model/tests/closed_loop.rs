@@ -9,10 +9,8 @@
 //! So the spec-row assertions for the published rule run with the hold, and a continuous-d test
 //! checks what changes without it.
 
-use crane_model::closed_loop::{ClosedLoopConfig, simulate};
-use crane_model::controller::{
-    Controller, ControllerState, Discretization, ExponentRule, Law, Measurement,
-};
+use crane_model::closed_loop::{ClosedLoopConfig, measurement, simulate};
+use crane_model::controller::{Controller, ControllerState, Discretization, ExponentRule, Law};
 use crane_model::disturbance::Profile;
 use crane_model::integrator::{Dopri5, advance_plant};
 use crane_model::metrics::Metrics;
@@ -174,48 +172,20 @@ const PHI_TOL_G22: f64 = 0.002;
 /// Checks every cell of an "equations" row, except φ̃max when `check_phi` is false.
 fn check_equations_row(row: &ReferenceRow, m: &Metrics, label: &str, check_phi: bool) {
     let name = format!("{} ({label})", row.scenario.name());
-    within(
-        &format!("{name} tr"),
-        m.rise_time.unwrap(),
-        row.rise_time.unwrap(),
-        0.03,
-    );
-    within(
-        &format!("{name} θmax"),
-        m.theta_max_deg,
-        row.theta_max_deg.unwrap(),
-        0.03,
-    );
-    within(
-        &format!("{name} θres"),
-        m.theta_residual_deg,
-        row.theta_residual_deg.unwrap(),
-        0.01,
-    );
-    within(
-        &format!("{name} emax"),
-        m.position_error_max,
-        row.position_error_max.unwrap(),
-        0.003,
-    );
-    within(
-        &format!("{name} Fmax"),
-        m.force_max,
-        row.force_max.unwrap(),
-        0.2,
-    );
-    if check_phi {
-        let tol = if row.scenario == Scenario::G2_2 {
-            PHI_TOL_G22
-        } else {
-            0.0005
-        };
-        within(
-            &format!("{name} φ̃max"),
-            m.phi_d_error_max,
-            row.phi_d_error_max.unwrap(),
-            tol,
-        );
+    let phi_tol = if row.scenario == Scenario::G2_2 {
+        PHI_TOL_G22
+    } else {
+        0.0005
+    };
+    // In the order of `Metrics::cells`; the rows give no tr (x ≥ pd).
+    let cells = ["tr", "tr x≥pd", "θmax", "θres", "emax", "Fmax", "φ̃max"];
+    let tolerances = [0.03, f64::NAN, 0.03, 0.01, 0.003, 0.2, phi_tol];
+    for (i, (got, want)) in m.cells(true).into_iter().zip(row.cells()).enumerate() {
+        if i == 1 || (i == 6 && !check_phi) {
+            continue;
+        }
+        let what = format!("{name} {}", cells[i]);
+        within(&what, got.unwrap(), want.unwrap(), tolerances[i]);
     }
 }
 
@@ -393,14 +363,9 @@ fn held_loop_is_the_undisturbed_plant_with_d_of_t_k_as_extra_force() {
         assert_eq!(s.t, t);
         assert_eq!(s.state.to_array(), y, "state at t = {t}");
         assert_eq!(s.d, config.profile.value(t) + config.d_ext);
-        let m = Measurement {
-            x: y[0],
-            x_dot: y[1],
-            theta: y[2],
-            theta_dot: y[3],
-            p_d: config.target,
-        };
-        let out = controller.step(&mut state, &m, t_next - t).unwrap();
+        let out = controller
+            .step(&mut state, &measurement(&y, config.target), t_next - t)
+            .unwrap();
         assert_eq!(s.force, out.force);
         y = advance_plant(
             &config.plant,

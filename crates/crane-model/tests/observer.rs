@@ -1,7 +1,7 @@
 //! The observer and the manifold along real closed-loop trajectories (h = 1 ms).
 
-use crane_model::closed_loop::{ClosedLoopConfig, simulate};
-use crane_model::controller::{Controller, ControllerState, ExponentRule, Law, Measurement};
+use crane_model::closed_loop::{ClosedLoopConfig, measurement, simulate};
+use crane_model::controller::{Controller, ControllerState, ExponentRule, Law};
 use crane_model::integrator::{Dopri5, advance_plant};
 use crane_model::plant::{derivatives, phi_d};
 use crane_model::scenario::Scenario;
@@ -73,13 +73,7 @@ fn manifold_obeys_its_designed_dynamics() {
         let mut largest_ed = 0.0f64;
         for k in 0..20_000 {
             let t = f64::from(k) * H;
-            let m = Measurement {
-                x: y[0],
-                x_dot: y[1],
-                theta: y[2],
-                theta_dot: y[3],
-                p_d: config.target,
-            };
+            let m = measurement(&y, config.target);
             let out = controller.step(&mut state, &m, H).unwrap();
             let sec = 1.0 / y[2].cos();
             let ed =
