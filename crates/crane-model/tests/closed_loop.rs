@@ -438,25 +438,21 @@ fn comparison_laws_match_the_reconstruction() {
 #[test]
 fn dobc_has_the_smallest_residual_swing_and_position_error() {
     let dobc = find(Scenario::G1, Law::Dobc, ExponentRule::Published, true);
-    for law in [Law::Edc, Law::Pscdc] {
-        let other = find(Scenario::G1, law, ExponentRule::Theory, false);
-        assert!(
-            dobc.theta_residual_deg < other.theta_residual_deg,
-            "{law:?} θres"
-        );
-        assert!(
-            dobc.position_error_max < other.position_error_max,
-            "{law:?} emax"
-        );
-    }
     // With eq. (42) the transfer is slower (x is still ~0.8 m short at 10 s, so its emax is
     // larger than EDC's), but the residual swing is still the smallest.
     let theory = find(Scenario::G1, Law::Dobc, ExponentRule::Theory, false);
     for law in [Law::Edc, Law::Pscdc] {
         let other = find(Scenario::G1, law, ExponentRule::Theory, false);
-        assert!(
-            theory.theta_residual_deg < other.theta_residual_deg,
-            "{law:?} θres (theory)"
-        );
+        for (what, ours, theirs) in [
+            ("θres", dobc.theta_residual_deg, other.theta_residual_deg),
+            ("emax", dobc.position_error_max, other.position_error_max),
+            (
+                "θres (theory)",
+                theory.theta_residual_deg,
+                other.theta_residual_deg,
+            ),
+        ] {
+            assert!(ours < theirs, "{law:?} {what}: DOBC {ours} vs {theirs}");
+        }
     }
 }
