@@ -14,9 +14,10 @@ use crane_dobc_fmu::output::{CsvWriter, create_dir, params_toml};
 use crane_dobc_fmu::paper::{self, TABLE_HOLD};
 use crane_dobc_fmu::plot::{self, Series};
 use crane_dobc_fmu::report::{self, Limits, Table};
-use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which};
+use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which, parse_coupling};
 use crane_dobc_fmu::sweep::{self, Sweep};
 use crane_dobc_fmu::{capture, controller_fmu, envelope, plant_fmu};
+use crane_model::closed_loop::Coupling;
 
 /// `println!` that ignores a closed stdout (e.g. `| head`) instead of panicking: the run's
 /// files are still written and the exit status stays that of the run.
@@ -142,6 +143,11 @@ struct RunArgs {
     /// every FMU that has it (e.g. --set controller.k1=1.2 --set plant.m=20 --set l=3)
     #[arg(long = "set", short = 's', value_name = "NAME=VALUE")]
     set: Vec<Setting>,
+    /// Master coupling: gauss-seidel (controller first, its F over the same step, §5; the
+    /// tables') or jacobi (both FMUs step on the values of t_k, F one step late)
+    /// [default: gauss-seidel]
+    #[arg(long, value_name = "ORDER", value_parser = parse_coupling)]
+    coupling: Option<Coupling>,
     #[command(flatten)]
     fmus: FmuArgs,
 }
@@ -166,7 +172,11 @@ impl RunArgs {
     }
 
     fn spec(&self) -> Result<RunSpec> {
-        self.request().spec()
+        let mut spec = self.request().spec()?;
+        if let Some(c) = self.coupling {
+            spec.coupling = c;
+        }
+        Ok(spec)
     }
 }
 
@@ -407,13 +417,17 @@ fn describe(cfg: &Config) -> String {
         None => format!("{default} (FMU default)"),
     };
     format!(
-        "law {}, exponent_rule {}, disturbance {}, disturbance_hold {}, h = {} s, t_end = {} s",
+        "law {}, exponent_rule {}, disturbance {}, disturbance_hold {}, h = {} s, t_end = {} s{}",
         int(Which::Controller, "law", 1),
         int(Which::Controller, "exponent_rule", 1),
         int(Which::Plant, "disturbance", 0),
         int(Which::Plant, "disturbance_hold", 0),
         cfg.h,
-        cfg.t_end
+        cfg.t_end,
+        match cfg.coupling {
+            Coupling::GaussSeidel => "",
+            Coupling::Jacobi => ", Jacobi coupling",
+        }
     )
 }
 

@@ -184,6 +184,8 @@ pub struct RunSpec {
     pub t_end: f64,
     /// Start of the residual window of θres and emax (s).
     pub settle_from: f64,
+    /// Exchange order of the master (Gauss–Seidel unless asked).
+    pub coupling: Coupling,
     /// Assignments in the order given; a later one for the same variable wins.
     pub settings: Vec<Setting>,
 }
@@ -195,6 +197,7 @@ impl Default for RunSpec {
             h: 1e-3,
             t_end: 20.0,
             settle_from: DEFAULT_SETTLE_FROM,
+            coupling: Coupling::GaussSeidel,
             settings: Vec::new(),
         }
     }
@@ -291,7 +294,7 @@ impl RunSpec {
             h: self.h,
             t_end: self.t_end,
             settle_from: self.settle_from,
-            coupling: Coupling::GaussSeidel,
+            coupling: self.coupling,
         };
         for s in &self.settings {
             let mut found = false;
@@ -389,6 +392,18 @@ fn settable_names(fmu: &Fmu, which: Which) -> String {
         .join(", ")
 }
 
+/// Parses a coupling name: `gauss-seidel` (controller first, §5) or `jacobi` (both on the
+/// values of t_k, one step of delay).
+pub fn parse_coupling(text: &str) -> Result<Coupling, String> {
+    match text.trim().to_ascii_lowercase().as_str() {
+        "gauss-seidel" | "gs" => Ok(Coupling::GaussSeidel),
+        "jacobi" => Ok(Coupling::Jacobi),
+        other => Err(format!(
+            "unknown coupling `{other}`: use gauss-seidel or jacobi"
+        )),
+    }
+}
+
 /// The named options shared by scenario files and the command line.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Options {
@@ -450,6 +465,18 @@ impl RunRequest {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn couplings_parse_by_name_and_default_to_gauss_seidel() {
+        assert_eq!(parse_coupling("jacobi"), Ok(Coupling::Jacobi));
+        assert_eq!(parse_coupling(" Gauss-Seidel"), Ok(Coupling::GaussSeidel));
+        assert!(
+            parse_coupling("gauss")
+                .unwrap_err()
+                .contains("gauss-seidel or jacobi")
+        );
+        assert_eq!(RunSpec::default().coupling, Coupling::GaussSeidel);
+    }
 
     #[test]
     fn settings_parse_with_and_without_prefix() {
