@@ -14,9 +14,10 @@ use crane_dobc_fmu::output::{CsvWriter, create_dir, params_toml};
 use crane_dobc_fmu::paper::{self, TABLE_HOLD};
 use crane_dobc_fmu::plot::{self, Series};
 use crane_dobc_fmu::report::{self, Limits, Table};
-use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which};
+use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which, parse_coupling};
 use crane_dobc_fmu::sweep::{self, Sweep};
 use crane_dobc_fmu::{capture, controller_fmu, envelope, plant_fmu};
+use crane_model::closed_loop::Coupling;
 
 /// `println!` that ignores a closed stdout (e.g. `| head`) instead of panicking: the run's
 /// files are still written and the exit status stays that of the run.
@@ -64,18 +65,25 @@ enum Command {
 
 #[derive(Args, Debug, Clone)]
 struct FmuArgs {
-    /// CraneController.fmu to load [default: the one packed by the build of this binary]
+    /// CraneController.fmu to load [default: next to this binary, else in target/fmu beside
+    /// its folder or below the current directory, else where its build packed it]
     #[arg(long, value_name = "FMU")]
     controller_fmu: Option<PathBuf>,
-    /// CranePlant.fmu to load [default: the one packed by the build of this binary]
+    /// CranePlant.fmu to load [default: looked for as --controller-fmu's]
     #[arg(long, value_name = "FMU")]
     plant_fmu: Option<PathBuf>,
 }
 
 impl FmuArgs {
     fn load(&self) -> Result<Master> {
-        let c = self.controller_fmu.clone().unwrap_or_else(controller_fmu);
-        let p = self.plant_fmu.clone().unwrap_or_else(plant_fmu);
+        let c = match &self.controller_fmu {
+            Some(c) => c.clone(),
+            None => controller_fmu()?,
+        };
+        let p = match &self.plant_fmu {
+            Some(p) => p.clone(),
+            None => plant_fmu()?,
+        };
         Master::load(&c, &p)
     }
 }
@@ -135,6 +143,11 @@ struct RunArgs {
     /// every FMU that has it (e.g. --set controller.k1=1.2 --set plant.m=20 --set l=3)
     #[arg(long = "set", short = 's', value_name = "NAME=VALUE")]
     set: Vec<Setting>,
+    /// Master coupling: gauss-seidel (controller first, its F over the same step, §5; the
+    /// tables') or jacobi (both FMUs step on the values of t_k, F one step late)
+    /// [default: gauss-seidel]
+    #[arg(long, value_name = "ORDER", value_parser = parse_coupling)]
+    coupling: Option<Coupling>,
     #[command(flatten)]
     fmus: FmuArgs,
 }
@@ -159,7 +172,11 @@ impl RunArgs {
     }
 
     fn spec(&self) -> Result<RunSpec> {
-        self.request().spec()
+        let mut spec = self.request().spec()?;
+        if let Some(c) = self.coupling {
+            spec.coupling = c;
+        }
+        Ok(spec)
     }
 }
 
@@ -400,13 +417,17 @@ fn describe(cfg: &Config) -> String {
         None => format!("{default} (FMU default)"),
     };
     format!(
-        "law {}, exponent_rule {}, disturbance {}, disturbance_hold {}, h = {} s, t_end = {} s",
+        "law {}, exponent_rule {}, disturbance {}, disturbance_hold {}, h = {} s, t_end = {} s{}",
         int(Which::Controller, "law", 1),
         int(Which::Controller, "exponent_rule", 1),
         int(Which::Plant, "disturbance", 0),
         int(Which::Plant, "disturbance_hold", 0),
         cfg.h,
-        cfg.t_end
+        cfg.t_end,
+        match cfg.coupling {
+            Coupling::GaussSeidel => "",
+            Coupling::Jacobi => ", Jacobi coupling",
+        }
     )
 }
 
@@ -596,22 +617,62 @@ fn finish_batch(
     Ok(())
 }
 
-fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
-    let master = a.run.fmus.load()?;
-    let base = a.run.spec()?;
+/// The runs of a sweep-like command, and what they took.
+struct Batch {
+    sweep: Sweep,
+    results: Vec<sweep::RunResult>,
+    table: Table,
+    wall: std::time::Duration,
+    threads: usize,
+}
+
+/// Loads the FMUs of `run`, prepares the plan over its base run with `prepare`, says what
+/// runs (`"{what}: N {unit} over A{sep}B on T threads; base: ..."`), runs it on `jobs` threads
+/// (a progress bar unless `quiet`) and creates `out`.
+fn run_batch(
+    run: &RunArgs,
+    (jobs, quiet, out): (Option<usize>, bool, &Path),
+    (what, unit, sep): (&str, &str, &str),
+    prepare: impl FnOnce(&Master, RunSpec) -> Result<Sweep>,
+) -> Result<Batch> {
+    let master = run.fmus.load()?;
+    let base = run.spec()?;
     let base_cfg = base.resolve(&master)?;
-    let axes = [a.x.clone(), a.y.clone()];
-    let sweep = Sweep::prepare(&master, base, &axes, &[], 1, 0)?;
-    let (pool, threads) = pool(a.jobs)?;
+    let sweep = prepare(&master, base)?;
+    let (pool, threads) = pool(jobs)?;
     say!(
-        "envelope: {} cells over {} on {threads} threads; base: {}",
+        "{what}: {} {unit} over {} on {threads} threads; base: {}",
         sweep.plan.len(),
-        sweep.columns().join(" × "),
+        sweep.columns().join(sep),
         describe(&base_cfg)
     );
-    let (results, wall) = pool.install(|| sweep::run(&master, &sweep, a.quiet));
-    create_dir(&a.out)?;
+    let (results, wall) = pool.install(|| sweep::run(&master, &sweep, quiet));
+    create_dir(out)?;
     let table = Table::of(&sweep.params, &results);
+    Ok(Batch {
+        sweep,
+        results,
+        table,
+        wall,
+        threads,
+    })
+}
+
+fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
+    let axes = [a.x.clone(), a.y.clone()];
+    let batch = (a.jobs, a.quiet, a.out.as_path());
+    let Batch {
+        sweep,
+        results,
+        table,
+        wall,
+        threads,
+    } = run_batch(
+        &a.run,
+        batch,
+        ("envelope", "cells", " × "),
+        |master, base| Sweep::prepare(master, base, &axes, &[], 1, 0),
+    )?;
     let limits = Limits {
         theta_res_max: a.theta_res_max,
         e_max: a.e_max,
@@ -876,35 +937,26 @@ fn cmd_softstart(a: &SoftstartArgs) -> Result<()> {
 }
 
 fn cmd_sweep(a: &SweepArgs) -> Result<()> {
-    let master = a.run.fmus.load()?;
-    let base = a.run.spec()?;
-    let base_cfg = base.resolve(&master)?;
-    let sweep = Sweep::prepare(&master, base, &a.grid, &a.random, a.samples, a.seed)?;
-    let (pool, threads) = pool(a.jobs)?;
-    say!(
-        "sweep: {} runs over {} on {threads} threads; base: {}",
-        sweep.plan.len(),
-        sweep.columns().join(", "),
-        describe(&base_cfg)
-    );
-    let (results, wall) = pool.install(|| sweep::run(&master, &sweep, a.quiet));
-    create_dir(&a.out)?;
+    let batch = (a.jobs, a.quiet, a.out.as_path());
+    let b = run_batch(&a.run, batch, ("sweep", "runs", ", "), |master, base| {
+        Sweep::prepare(master, base, &a.grid, &a.random, a.samples, a.seed)
+    })?;
+    let (sweep, results, table) = (&b.sweep, &b.results, &b.table);
     let runs = a.out.join("runs.csv");
-    std::fs::write(&runs, sweep::runs_csv(&sweep.params, &results))
+    std::fs::write(&runs, sweep::runs_csv(&sweep.params, results))
         .with_context(|| format!("cannot write {}", runs.display()))?;
-    let table = Table::of(&sweep.params, &results);
     let limits = Limits {
         theta_res_max: a.theta_res_max,
         e_max: a.e_max,
         ..Limits::default()
     };
-    let summary = report::summary(&table, &limits, Some((wall.as_secs_f64(), threads)));
+    let summary = report::summary(table, &limits, Some((b.wall.as_secs_f64(), b.threads)));
     let path = a.out.join("summary.txt");
     std::fs::write(&path, &summary).with_context(|| format!("cannot write {}", path.display()))?;
     say!("{summary}");
     say!("wrote {} and {}", runs.display(), path.display());
     let figures = (!a.no_figures)
-        .then(|| report::figures(&a.out, &table, &limits))
+        .then(|| report::figures(&a.out, table, &limits))
         .transpose()?;
-    finish_batch("sweep", &a.out, figures, &results, &path)
+    finish_batch("sweep", &a.out, figures, results, &path)
 }

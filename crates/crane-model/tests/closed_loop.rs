@@ -9,13 +9,11 @@
 //! So the spec-row assertions for the published rule run with the hold, and a continuous-d test
 //! checks what changes without it.
 
-use crane_model::closed_loop::{ClosedLoopConfig, simulate};
-use crane_model::controller::{
-    Controller, ControllerState, Discretization, ExponentRule, Law, Measurement,
-};
+use crane_model::closed_loop::{ClosedLoopConfig, measurement, simulate};
+use crane_model::controller::{Controller, ControllerState, Discretization, ExponentRule, Law};
 use crane_model::disturbance::Profile;
 use crane_model::integrator::{Dopri5, advance_plant};
-use crane_model::metrics::{Metrics, MetricsRecorder};
+use crane_model::metrics::Metrics;
 use crane_model::scenario::{ReferenceRow, Scenario, equations_table, paper_table1};
 use std::sync::OnceLock;
 
@@ -52,11 +50,10 @@ fn run_config(
     rule: ExponentRule,
     hold: bool,
 ) -> Run {
-    let mut recorder = MetricsRecorder::new(config.target);
-    let outcome = simulate(&config, H, T_END, |s| recorder.record(s)).expect("closed loop");
+    let outcome = simulate(&config, H, T_END, |_| {}).expect("closed loop");
     assert_eq!(outcome.steps, 20_000);
     assert_eq!(outcome.t, T_END);
-    let metrics = recorder.metrics();
+    let metrics = outcome.metrics;
     assert_eq!(metrics.samples, 20_001, "t_k = k·h for k = 0..=20000");
     Run {
         scenario,
@@ -88,21 +85,18 @@ fn print_table(title: &str, runs: &[Run]) {
         "φ̃max"
     );
     for r in runs {
-        let m = r.metrics;
-        println!(
-            "{:<6} {:<6} {:<10} {:<5} {:>7} {:>9} {:>8.3} {:>8.4} {:>8.4} {:>8.3} {:>8.5}",
+        let mut line = format!(
+            "{:<6} {:<6} {:<10} {:<5}",
             r.scenario.name(),
             format!("{:?}", r.law),
             format!("{:?}", r.rule),
             if r.hold { "held" } else { "cont" },
-            opt(m.rise_time, 3),
-            opt(m.rise_time_strict, 3),
-            m.theta_max_deg,
-            m.theta_residual_deg,
-            m.position_error_max,
-            m.force_max,
-            m.phi_d_error_max
         );
+        let columns = [(7, 3), (9, 3), (8, 3), (8, 4), (8, 4), (8, 3), (8, 5)];
+        for (v, (width, digits)) in r.metrics.cells(true).into_iter().zip(columns) {
+            line.push_str(&format!(" {:>width$}", opt(v, digits)));
+        }
+        println!("{line}");
     }
 }
 
@@ -178,48 +172,20 @@ const PHI_TOL_G22: f64 = 0.002;
 /// Checks every cell of an "equations" row, except φ̃max when `check_phi` is false.
 fn check_equations_row(row: &ReferenceRow, m: &Metrics, label: &str, check_phi: bool) {
     let name = format!("{} ({label})", row.scenario.name());
-    within(
-        &format!("{name} tr"),
-        m.rise_time.unwrap(),
-        row.rise_time.unwrap(),
-        0.03,
-    );
-    within(
-        &format!("{name} θmax"),
-        m.theta_max_deg,
-        row.theta_max_deg.unwrap(),
-        0.03,
-    );
-    within(
-        &format!("{name} θres"),
-        m.theta_residual_deg,
-        row.theta_residual_deg.unwrap(),
-        0.01,
-    );
-    within(
-        &format!("{name} emax"),
-        m.position_error_max,
-        row.position_error_max.unwrap(),
-        0.003,
-    );
-    within(
-        &format!("{name} Fmax"),
-        m.force_max,
-        row.force_max.unwrap(),
-        0.2,
-    );
-    if check_phi {
-        let tol = if row.scenario == Scenario::G2_2 {
-            PHI_TOL_G22
-        } else {
-            0.0005
-        };
-        within(
-            &format!("{name} φ̃max"),
-            m.phi_d_error_max,
-            row.phi_d_error_max.unwrap(),
-            tol,
-        );
+    let phi_tol = if row.scenario == Scenario::G2_2 {
+        PHI_TOL_G22
+    } else {
+        0.0005
+    };
+    // In the order of `Metrics::cells`; the rows give no tr (x ≥ pd).
+    let cells = ["tr", "tr x≥pd", "θmax", "θres", "emax", "Fmax", "φ̃max"];
+    let tolerances = [0.03, f64::NAN, 0.03, 0.01, 0.003, 0.2, phi_tol];
+    for (i, (got, want)) in m.cells(true).into_iter().zip(row.cells()).enumerate() {
+        if i == 1 || (i == 6 && !check_phi) {
+            continue;
+        }
+        let what = format!("{name} {}", cells[i]);
+        within(&what, got.unwrap(), want.unwrap(), tolerances[i]);
     }
 }
 
@@ -397,14 +363,9 @@ fn held_loop_is_the_undisturbed_plant_with_d_of_t_k_as_extra_force() {
         assert_eq!(s.t, t);
         assert_eq!(s.state.to_array(), y, "state at t = {t}");
         assert_eq!(s.d, config.profile.value(t) + config.d_ext);
-        let m = Measurement {
-            x: y[0],
-            x_dot: y[1],
-            theta: y[2],
-            theta_dot: y[3],
-            p_d: config.target,
-        };
-        let out = controller.step(&mut state, &m, t_next - t).unwrap();
+        let out = controller
+            .step(&mut state, &measurement(&y, config.target), t_next - t)
+            .unwrap();
         assert_eq!(s.force, out.force);
         y = advance_plant(
             &config.plant,
@@ -437,9 +398,7 @@ fn g22_phi_error_is_the_jump_at_12_s_plus_at_most_three_quanta() {
         let config = config(Scenario::G2_2, Law::Dobc, ExponentRule::Published, hold);
         let q = (config.controller.rho_d + config.controller.k_d) * H;
         let (mut before, mut after) = (f64::NAN, f64::NAN);
-        let mut recorder = MetricsRecorder::new(config.target);
-        simulate(&config, H, T_END, |s| {
-            recorder.record(s);
+        let outcome = simulate(&config, H, T_END, |s| {
             if (s.t - (12.0 - H)).abs() < 1e-9 {
                 before = s.phi_d;
             }
@@ -450,7 +409,7 @@ fn g22_phi_error_is_the_jump_at_12_s_plus_at_most_three_quanta() {
         .unwrap();
         let jump = (after - before).abs();
         assert!(jump > 0.22 && jump < 0.23, "hold {hold}: jump {jump}");
-        let got = recorder.metrics().phi_d_error_max;
+        let got = outcome.metrics.phi_d_error_max;
         assert!(
             got >= jump - 2.0 * q && got <= jump + 3.0 * q,
             "hold {hold}: φ̃max {got}, jump {jump}, q {q}"
@@ -479,56 +438,21 @@ fn comparison_laws_match_the_reconstruction() {
 #[test]
 fn dobc_has_the_smallest_residual_swing_and_position_error() {
     let dobc = find(Scenario::G1, Law::Dobc, ExponentRule::Published, true);
-    for law in [Law::Edc, Law::Pscdc] {
-        let other = find(Scenario::G1, law, ExponentRule::Theory, false);
-        assert!(
-            dobc.theta_residual_deg < other.theta_residual_deg,
-            "{law:?} θres"
-        );
-        assert!(
-            dobc.position_error_max < other.position_error_max,
-            "{law:?} emax"
-        );
-    }
     // With eq. (42) the transfer is slower (x is still ~0.8 m short at 10 s, so its emax is
     // larger than EDC's), but the residual swing is still the smallest.
     let theory = find(Scenario::G1, Law::Dobc, ExponentRule::Theory, false);
     for law in [Law::Edc, Law::Pscdc] {
         let other = find(Scenario::G1, law, ExponentRule::Theory, false);
-        assert!(
-            theory.theta_residual_deg < other.theta_residual_deg,
-            "{law:?} θres (theory)"
-        );
-    }
-}
-
-#[test]
-fn controller_step_cost() {
-    // Informational (debug builds are slow): replay a recorded closed-loop trajectory through
-    // the law alone, without the plant.
-    let config = ClosedLoopConfig::for_scenario(Scenario::G1, Law::Dobc, ExponentRule::Published);
-    let mut measurements = Vec::with_capacity(20_001);
-    simulate(&config, H, T_END, |s| {
-        measurements.push(Measurement {
-            x: s.state.x,
-            x_dot: s.state.x_dot,
-            theta: s.state.theta,
-            theta_dot: s.state.theta_dot,
-            p_d: config.target,
-        })
-    })
-    .unwrap();
-    let c = Controller::new(config.controller).unwrap();
-    let repeats = 10;
-    let start = std::time::Instant::now();
-    let mut sum = 0.0;
-    for _ in 0..repeats {
-        let mut state = ControllerState::default();
-        for m in &measurements {
-            sum += c.step(&mut state, m, H).unwrap().force;
+        for (what, ours, theirs) in [
+            ("θres", dobc.theta_residual_deg, other.theta_residual_deg),
+            ("emax", dobc.position_error_max, other.position_error_max),
+            (
+                "θres (theory)",
+                theory.theta_residual_deg,
+                other.theta_residual_deg,
+            ),
+        ] {
+            assert!(ours < theirs, "{law:?} {what}: DOBC {ours} vs {theirs}");
         }
     }
-    let per_step = start.elapsed().as_secs_f64() / (repeats * measurements.len()) as f64 * 1e9;
-    println!("Controller::step: {per_step:.0} ns/step (checksum {sum:.3})");
-    assert!(sum.is_finite());
 }
