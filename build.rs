@@ -9,6 +9,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+#[path = "build/nested.rs"]
+mod nested;
+
 /// The FMUs of this workspace: (modelIdentifier, package that builds its cdylib).
 const FMUS: &[(&str, &str)] = &[
     ("CraneController", "crane-controller-fmu"),
@@ -17,6 +20,7 @@ const FMUS: &[(&str, &str)] = &[
 
 /// Inputs of the nested build and of the packing; any change repacks.
 const WATCHED: &[&str] = &[
+    "build",
     "crates/crane-model",
     "crates/fmi-export",
     "crates/fmi-md",
@@ -118,18 +122,22 @@ fn pack_ssp(root: &Path, fmu_dir: &Path) -> Result<(), String> {
     };
     let (ctrl, plant) = (load("CraneController")?, load("CranePlant")?);
     let (ctrl_fmu, plant_fmu) = (read("CraneController")?, read("CranePlant")?);
-    let components = [
-        fmi_md::ssp::Component {
-            name: "controller",
-            md: &ctrl,
-            parameters: SSP_CONTROLLER_PARAMETERS,
-        },
-        fmi_md::ssp::Component {
-            name: "plant",
-            md: &plant,
-            parameters: SSP_PLANT_PARAMETERS,
-        },
-    ];
+    // The controller and plant elements with one parameter set's values.
+    let components = |ctrl_params, plant_params| {
+        [
+            fmi_md::ssp::Component {
+                name: "controller",
+                md: &ctrl,
+                parameters: ctrl_params,
+            },
+            fmi_md::ssp::Component {
+                name: "plant",
+                md: &plant,
+                parameters: plant_params,
+            },
+        ]
+    };
+    let ssp_components = components(SSP_CONTROLLER_PARAMETERS, SSP_PLANT_PARAMETERS);
     let connections: Vec<fmi_md::ssp::Connection> = SSP_CONNECTIONS
         .iter()
         .map(|&(from, to)| fmi_md::ssp::Connection { from, to })
@@ -140,7 +148,7 @@ fn pack_ssp(root: &Path, fmu_dir: &Path) -> Result<(), String> {
                       with CranePlant, scenario G1 (m 12 kg, p_d 15 m, d = 5 sin(0.4 pi t), \
                       sampled and held per step, published exponent rule)",
         parameter_set: SSP_PARAMETER_SET,
-        components: &components,
+        components: &ssp_components,
         connections: &connections,
         default_experiment: fmi_md::ssp::Experiment::of(&ctrl),
         generation_tool: "crane-dobc-fmu build.rs",
@@ -155,21 +163,10 @@ fn pack_ssp(root: &Path, fmu_dir: &Path) -> Result<(), String> {
     // The standalone parameter sets, generated (and checked against the model descriptions)
     // by the same code as the SSP's own.
     for &(set, ctrl_params, plant_params) in SSV_SETS {
-        let components = [
-            fmi_md::ssp::Component {
-                name: "controller",
-                md: &ctrl,
-                parameters: ctrl_params,
-            },
-            fmi_md::ssp::Component {
-                name: "plant",
-                md: &plant,
-                parameters: plant_params,
-            },
-        ];
+        let set_components = components(ctrl_params, plant_params);
         let sys = fmi_md::ssp::System {
             parameter_set: set,
-            components: &components,
+            components: &set_components,
             ..system
         };
         let generated = fmi_md::ssp::generate(&sys).map_err(|e| e.to_string())?;
@@ -205,32 +202,21 @@ fn build_cdylibs(root: &Path, build_dir: &Path) -> Result<(), String> {
         cmd.args(["-p", package]);
     }
     // The outer cargo exports its own configuration to build scripts; the nested build must
-    // not inherit it (profile, target dir, jobserver, wrappers, flags meant for another crate).
+    // not inherit it, but it must keep the jobserver (see `nested::KEPT`).
     for (key, _) in std::env::vars_os() {
         let key = key.to_string_lossy();
-        if (key.starts_with("CARGO_") && key != "CARGO_HOME")
-            || matches!(
-                key.as_ref(),
-                "RUSTFLAGS"
-                    | "RUSTC_WRAPPER"
-                    | "RUSTC_WORKSPACE_WRAPPER"
-                    | "RUSTDOCFLAGS"
-                    | "TARGET"
-                    | "HOST"
-                    | "OUT_DIR"
-                    | "PROFILE"
-                    | "OPT_LEVEL"
-                    | "DEBUG"
-                    | "NUM_JOBS"
-                    | "RUSTC"
-                    | "RUSTDOC"
-                    | "MAKEFLAGS"
-                    | "MFLAGS"
-            )
-        {
+        if nested::removed(&key) {
             cmd.env_remove(key.as_ref());
         }
     }
+    // Shown by `cargo build -vv`: the jobserver the nested build shares with this one.
+    println!(
+        "nested FMU build of {}: jobserver CARGO_MAKEFLAGS={:?} MAKEFLAGS={:?} (outer NUM_JOBS={:?})",
+        FMUS.iter().map(|(_, p)| *p).collect::<Vec<_>>().join(" "),
+        std::env::var("CARGO_MAKEFLAGS").ok(),
+        std::env::var("MAKEFLAGS").ok(),
+        std::env::var("NUM_JOBS").ok()
+    );
     let status = cmd
         .status()
         .map_err(|e| format!("cannot run cargo for the FMU libraries: {e}"))?;

@@ -4,8 +4,8 @@
 
 use crane_controller_fmu::CraneController;
 use crane_controller_fmu::md::{self, vr};
-use fmi_export::testing::Driver;
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::Driver;
 
 /// Step k of 10 ms with a swinging measurement; returns F, phi_d_hat, d_hat, w and e.
 fn step(c: &Driver<CraneController>, k: usize) -> Vec<f64> {
@@ -38,7 +38,7 @@ fn serialized_state_matches_the_golden_file() {
         (vr::k_d.0, 1.2),
     ];
     let integers = [(vr::exponent_rule.0, 2)];
-    fmi_md::fmu_checks::golden_state::<CraneController>(
+    fmi_export_testkit::fmu_checks::golden_state::<CraneController>(
         env!("CARGO_MANIFEST_DIR"),
         &reals,
         &integers,

@@ -502,12 +502,13 @@ impl<M: Model> Instance<M> {
     }
 
     /// The instance behind `c` for a test that looks inside it between calls; `None` unless
-    /// `c` is a live instance of this model.
+    /// `c` is a live instance of this model. Reached through [`crate::inspect`] only.
     ///
     /// # Safety
     /// As for [`Instance::enter`]; no FMI call on this instance may run while the reference
     /// lives.
-    pub unsafe fn from_component<'a>(c: Fmi2Component) -> Option<&'a mut Instance<M>> {
+    #[cfg(feature = "inspect")]
+    pub(crate) unsafe fn from_component<'a>(c: Fmi2Component) -> Option<&'a mut Instance<M>> {
         // SAFETY: caller contract.
         if !unsafe { Header::marks::<M>(c, INSTANCE_TAG) } {
             return None;

@@ -4,8 +4,8 @@
 
 use crane_plant_fmu::CranePlant;
 use crane_plant_fmu::md::{self, vr};
-use fmi_export::testing::Driver;
 use fmi_export::types::Fmi2Status;
+use fmi_export_testkit::Driver;
 
 /// Step k of 10 ms under a varying force; returns x, x_dot, theta, theta_dot, d and phi_d.
 fn step(p: &Driver<CranePlant>, k: usize) -> Vec<f64> {
@@ -27,7 +27,7 @@ fn serialized_state_matches_the_golden_file() {
         (vr::v_eps.0, 0.02),
         (vr::theta0.0, 0.05),
     ];
-    fmi_md::fmu_checks::golden_state::<CranePlant>(
+    fmi_export_testkit::fmu_checks::golden_state::<CranePlant>(
         env!("CARGO_MANIFEST_DIR"),
         &reals,
         &[(vr::disturbance.0, 1)],

@@ -1,14 +1,14 @@
-//! Checks of a built FMU against its model description and its own past, for the FMU crates'
-//! tests (feature `fmu-checks`): the declared `[min, max]` ranges hold at the FMU's interface,
-//! and the serialized state keeps its layout until `STATE_VERSION` says otherwise.
+//! Checks of a built FMU against its model description and its own past: the declared
+//! `[min, max]` ranges hold at the FMU's interface, and the serialized state keeps its layout
+//! until `STATE_VERSION` (or the layer's `BLOB_FORMAT`) says otherwise.
 
 use std::path::Path;
 
 use fmi_export::Model;
-use fmi_export::testing::Driver;
 use fmi_export::types::Fmi2Status;
+use fmi_md::{Value, Variable};
 
-use crate::{Value, Variable};
+use crate::Driver;
 
 /// Drives `M` through `fmi2ExitInitializationMode` (Co-Simulation) once per bound of every
 /// variable of the model description at `xml` that declares `min` or `max`: the bound itself
@@ -16,7 +16,7 @@ use crate::{Value, Variable};
 /// refused with a logged message naming the variable. Panics at the first failure; returns the
 /// number of values tried.
 pub fn declared_ranges_hold<M: Model>(xml: &Path) -> usize {
-    let md = crate::load(xml).unwrap_or_else(|e| panic!("{e}"));
+    let md = fmi_md::load(xml).unwrap_or_else(|e| panic!("{e}"));
     let mut tried = 0;
     for v in md
         .variables
