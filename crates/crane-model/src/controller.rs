@@ -3,112 +3,47 @@
 //! EDC and PSCDC (§6).
 
 pub use crate::error::ParamError;
-use crate::error::{SelectorError, require, require_all_finite};
+use crate::error::{require, require_all_finite, selector};
+use crate::plant::PlantParams;
 use core::f64::consts::FRAC_PI_2;
 use core::fmt;
 use serde::{Deserialize, Serialize};
 
-/// Which control law computes F; the discriminants are the controller FMU's `law` values.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Law {
-    /// The paper's disturbance-observer-based controller, (39)-(46).
-    #[default]
-    Dobc = 1,
-    /// Enhanced damping-based control, (55) as reconstructed in §6.
-    Edc = 2,
-    /// Partially saturated coupled-dissipation control, (57) as reconstructed in §6.
-    Pscdc = 3,
-}
-
-impl TryFrom<i32> for Law {
-    type Error = SelectorError;
-
-    fn try_from(value: i32) -> Result<Self, Self::Error> {
-        match value {
-            1 => Ok(Self::Dobc),
-            2 => Ok(Self::Edc),
-            3 => Ok(Self::Pscdc),
-            _ => Err(SelectorError {
-                selector: "law",
-                value,
-                min: 1,
-                max: 3,
-            }),
-        }
+selector! {
+    /// Which control law computes F; the discriminants are the controller FMU's `law` values.
+    pub enum Law as "law" {
+        /// The paper's disturbance-observer-based controller, (39)-(46).
+        #[default]
+        Dobc = 1,
+        /// Enhanced damping-based control, (55) as reconstructed in §6.
+        Edc = 2,
+        /// Partially saturated coupled-dissipation control, (57) as reconstructed in §6.
+        Pscdc = 3,
     }
 }
 
-impl From<Law> for i32 {
-    fn from(l: Law) -> Self {
-        l as i32
+selector! {
+    /// How the ξ1..ξ4 exponents follow from α (§4): the paper's tables were made with
+    /// `Published`.
+    pub enum ExponentRule as "exponent_rule" {
+        /// Eq. (42), which the finite-time proof needs.
+        #[default]
+        Theory = 1,
+        /// ξ1 exponent = a3, which reproduces Table 1.
+        Published = 2,
     }
 }
 
-/// How the ξ1..ξ4 exponents follow from α (§4): the paper's tables were made with `Published`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum ExponentRule {
-    /// Eq. (42), which the finite-time proof needs.
-    #[default]
-    Theory = 1,
-    /// ξ1 exponent = a3, which reproduces Table 1.
-    Published = 2,
-}
-
-impl TryFrom<i32> for ExponentRule {
-    type Error = SelectorError;
-
-    fn try_from(value: i32) -> Result<Self, Self::Error> {
-        match value {
-            1 => Ok(Self::Theory),
-            2 => Ok(Self::Published),
-            _ => Err(SelectorError {
-                selector: "exponent_rule",
-                value,
-                min: 1,
-                max: 2,
-            }),
-        }
-    }
-}
-
-impl From<ExponentRule> for i32 {
-    fn from(r: ExponentRule) -> Self {
-        r as i32
-    }
-}
-
-/// How one sample advances the observer; the discriminants are the FMU's `discretization`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Discretization {
-    /// Explicit Euler, the spec's §5 reference algorithm: unstable for large h·|e|^(a1d−1) and
-    /// chattering by (ρd + kd)·h.
-    Explicit = 1,
-    /// Implicit Euler of the stiff observer term and of the set-valued sign, driven by a
-    /// consistent disturbance error: finite for every h > 0, no chatter.
-    #[default]
-    Implicit = 2,
-}
-
-impl TryFrom<i32> for Discretization {
-    type Error = SelectorError;
-
-    fn try_from(value: i32) -> Result<Self, Self::Error> {
-        match value {
-            1 => Ok(Self::Explicit),
-            2 => Ok(Self::Implicit),
-            _ => Err(SelectorError {
-                selector: "discretization",
-                value,
-                min: 1,
-                max: 2,
-            }),
-        }
-    }
-}
-
-impl From<Discretization> for i32 {
-    fn from(d: Discretization) -> Self {
-        d as i32
+selector! {
+    /// How one sample advances the observer; the discriminants are the FMU's `discretization`.
+    pub enum Discretization as "discretization" {
+        /// Explicit Euler, the spec's §5 reference algorithm: unstable for large h·|e|^(a1d−1)
+        /// and chattering by (ρd + kd)·h.
+        Explicit = 1,
+        /// Implicit Euler of the stiff observer term and of the set-valued sign, driven by a
+        /// consistent disturbance error: finite for every h > 0, no chatter.
+        #[default]
+        Implicit = 2,
     }
 }
 
@@ -175,37 +110,44 @@ pub struct ControllerParams {
 }
 
 impl Default for ControllerParams {
-    /// The paper's simulation gains (Section 4) and the FMU interface defaults.
+    /// The FMU's start values: the paper's simulation gains (Section 4) and interface defaults.
     fn default() -> Self {
+        use crate::start_values::controller as xml;
+        // Evaluated at compile time: a selector start value without a variant fails the build.
+        const LAW: Law = Law::from_value(xml::law).expect("law start value");
+        const RULE: ExponentRule =
+            ExponentRule::from_value(xml::exponent_rule).expect("exponent_rule start value");
+        const DISCRETIZATION: Discretization =
+            Discretization::from_value(xml::discretization).expect("discretization start value");
         Self {
-            law: Law::Dobc,
-            exponent_rule: ExponentRule::Theory,
-            discretization: Discretization::Implicit,
-            force_limit: 0.0,
-            soft_start_time: 0.0,
-            trolley_mass: 24.0,
-            payload_mass: 12.0,
-            cable_length: 2.0,
-            gravity: 9.8,
-            kappa: 3.0,
-            k1: 1.0,
-            k2: 3.0,
-            k3: 3.4,
-            k4: 1.7,
-            alpha: 0.9,
-            rho_d: 0.01,
-            k_d: 1.0,
-            c1d: 2.0,
-            c2d: 2.0,
-            a1d: 30.0,
-            a2d: 0.5,
-            edc_kp: 0.3,
-            edc_kd: 3.2,
-            edc_ke: 1.4,
-            edc_lambda: 1.8,
-            pscdc_kp: 1.8,
-            pscdc_kd: 1000.0,
-            theta_limit: 80f64.to_radians(),
+            law: LAW,
+            exponent_rule: RULE,
+            discretization: DISCRETIZATION,
+            force_limit: xml::force_limit,
+            soft_start_time: xml::soft_start_time,
+            trolley_mass: xml::M,
+            payload_mass: xml::m,
+            cable_length: xml::l,
+            gravity: xml::g,
+            kappa: xml::kappa,
+            k1: xml::k1,
+            k2: xml::k2,
+            k3: xml::k3,
+            k4: xml::k4,
+            alpha: xml::alpha,
+            rho_d: xml::rho_d,
+            k_d: xml::k_d,
+            c1d: xml::c1d,
+            c2d: xml::c2d,
+            a1d: xml::a1d,
+            a2d: xml::a2d,
+            edc_kp: xml::edc_kp,
+            edc_kd: xml::edc_kd,
+            edc_ke: xml::edc_kE,
+            edc_lambda: xml::edc_lambda,
+            pscdc_kp: xml::pscdc_kp,
+            pscdc_kd: xml::pscdc_kd,
+            theta_limit: xml::theta_limit,
         }
     }
 }
@@ -220,17 +162,14 @@ fn routh_violation(
     k3: f64,
     k4: f64,
 ) -> Option<(&'static str, &'static str, f64)> {
-    let positive = [
+    let gains = [
         ("k1", "k1 > 0", k1),
         ("k2", "k2 > 0", k2),
         ("k3", "k3 > 0", k3),
         ("k4", "k4 > 0", k4),
     ];
-    for (name, rule, k) in positive {
-        let positive = k > 0.0; // false for NaN too
-        if !positive {
-            return Some((name, rule, k));
-        }
+    if let Some(violation) = first_non_positive(&gains) {
+        return Some(violation);
     }
     let second_row_positive = k4 * k3 > k2;
     if !second_row_positive {
@@ -243,6 +182,16 @@ fn routh_violation(
         return Some(("k1", RULE_K4_K3_K2_K1, k1));
     }
     None
+}
+
+/// The first of `values`, as (parameter, rule, value), that is not > 0 (NaN is not).
+fn first_non_positive(
+    values: &[(&'static str, &'static str, f64)],
+) -> Option<(&'static str, &'static str, f64)> {
+    values.iter().copied().find(|&(_, _, v)| {
+        let positive = v > 0.0;
+        !positive
+    })
 }
 
 /// Routh test for `s⁴ + k4 s³ + k3 s² + k2 s + k1` being Hurwitz; `Err` names the first
@@ -275,14 +224,26 @@ pub fn hurwitz_margin(k1: f64, k2: f64, k3: f64, k4: f64) -> f64 {
 }
 
 impl ControllerParams {
-    /// Rejects parameters outside the conditions of Theorem 1 and §4, or for which the law is
-    /// undefined; names are the controller FMU's variables.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        require_all_finite(&[
-            ("M", self.trolley_mass),
-            ("m", self.payload_mass),
-            ("l", self.cable_length),
-            ("g", self.gravity),
+    /// The crane the law assumes, as the (frictionless) plant it models.
+    pub fn crane(&self) -> PlantParams {
+        PlantParams {
+            trolley_mass: self.trolley_mass,
+            payload_mass: self.payload_mass,
+            cable_length: self.cable_length,
+            gravity: self.gravity,
+            ..PlantParams::default()
+        }
+    }
+
+    /// Every Real parameter with the name of the controller FMU variable it is read from.
+    pub fn named_values(&self) -> [(&'static str, f64); 25] {
+        // M, m, l and g, named as the plant names them.
+        let [m_t, m_p, l, g, ..] = self.crane().named_values();
+        [
+            m_t,
+            m_p,
+            l,
+            g,
             ("kappa", self.kappa),
             ("k1", self.k1),
             ("k2", self.k2),
@@ -304,13 +265,30 @@ impl ControllerParams {
             ("theta_limit", self.theta_limit),
             ("force_limit", self.force_limit),
             ("soft_start_time", self.soft_start_time),
-        ])?;
-        require(self.trolley_mass > 0.0, "M", "M > 0", self.trolley_mass)?;
-        require(self.payload_mass >= 0.0, "m", "m >= 0", self.payload_mass)?;
-        require(self.cable_length > 0.0, "l", "l > 0", self.cable_length)?;
-        require(self.gravity > 0.0, "g", "g > 0", self.gravity)?;
-        if let Some((parameter, rule, value)) = routh_violation(self.k1, self.k2, self.k3, self.k4)
-        {
+        ]
+    }
+
+    /// Rejects parameters outside the conditions of Theorem 1 and §4, or for which the law is
+    /// undefined; names are the controller FMU's variables.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        require_all_finite(&self.named_values())?;
+        self.crane().validate()?;
+        let gains = [
+            ("kappa", "kappa > 0", self.kappa),
+            ("rho_d", "rho_d > 0", self.rho_d),
+            ("k_d", "k_d > 0", self.k_d),
+            ("c1d", "c1d > 0", self.c1d),
+            ("c2d", "c2d > 0", self.c2d),
+            ("edc_kp", "edc_kp > 0", self.edc_kp),
+            ("edc_kd", "edc_kd > 0", self.edc_kd),
+            ("edc_kE", "edc_kE > 0", self.edc_ke),
+            ("edc_lambda", "edc_lambda > 0", self.edc_lambda),
+            ("pscdc_kp", "pscdc_kp > 0", self.pscdc_kp),
+            ("pscdc_kd", "pscdc_kd > 0", self.pscdc_kd),
+        ];
+        let violation = routh_violation(self.k1, self.k2, self.k3, self.k4)
+            .or_else(|| first_non_positive(&gains));
+        if let Some((parameter, rule, value)) = violation {
             return Err(ParamError {
                 parameter,
                 rule,
@@ -323,11 +301,6 @@ impl ControllerParams {
             "0 < alpha < 1",
             self.alpha,
         )?;
-        require(self.kappa > 0.0, "kappa", "kappa > 0", self.kappa)?;
-        require(self.rho_d > 0.0, "rho_d", "rho_d > 0", self.rho_d)?;
-        require(self.k_d > 0.0, "k_d", "k_d > 0", self.k_d)?;
-        require(self.c1d > 0.0, "c1d", "c1d > 0", self.c1d)?;
-        require(self.c2d > 0.0, "c2d", "c2d > 0", self.c2d)?;
         require(self.a1d >= 1.0, "a1d", "a1d >= 1", self.a1d)?;
         require(
             self.a2d > 0.0 && self.a2d < 1.0,
@@ -352,27 +325,6 @@ impl ControllerParams {
             "soft_start_time",
             "soft_start_time = 0 (off) or >= 1e-6 s",
             self.soft_start_time,
-        )?;
-        require(self.edc_kp > 0.0, "edc_kp", "edc_kp > 0", self.edc_kp)?;
-        require(self.edc_kd > 0.0, "edc_kd", "edc_kd > 0", self.edc_kd)?;
-        require(self.edc_ke > 0.0, "edc_kE", "edc_kE > 0", self.edc_ke)?;
-        require(
-            self.edc_lambda > 0.0,
-            "edc_lambda",
-            "edc_lambda > 0",
-            self.edc_lambda,
-        )?;
-        require(
-            self.pscdc_kp > 0.0,
-            "pscdc_kp",
-            "pscdc_kp > 0",
-            self.pscdc_kp,
-        )?;
-        require(
-            self.pscdc_kd > 0.0,
-            "pscdc_kd",
-            "pscdc_kd > 0",
-            self.pscdc_kd,
         )
     }
 }
@@ -970,7 +922,7 @@ impl Controller {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::{PlantParams, derivatives, phi_d};
+    use crate::plant::{derivatives, phi_d};
 
     /// xorshift64*, enough for reproducible test inputs.
     struct Rng(u64);
@@ -1169,13 +1121,14 @@ mod tests {
         assert_eq!(transform(&p, &m).xi[0], 0.0);
     }
 
-    fn plant_for(p: &ControllerParams) -> PlantParams {
-        PlantParams {
-            trolley_mass: p.trolley_mass,
-            payload_mass: p.payload_mass,
-            cable_length: p.cable_length,
-            gravity: p.gravity,
-            ..PlantParams::default()
+    /// A random measurement around a transfer to p_d = 15 m, with a large swing.
+    fn random_measurement(rng: &mut Rng) -> Measurement {
+        Measurement {
+            x: rng.uniform(-2.0, 16.0),
+            x_dot: rng.uniform(-1.0, 1.0),
+            theta: rng.uniform(-0.8, 0.8),
+            theta_dot: rng.uniform(-1.0, 1.0),
+            p_d: 15.0,
         }
     }
 
@@ -1197,16 +1150,9 @@ mod tests {
                 exponent_rule: rule,
                 ..ControllerParams::default()
             };
-            let plant = plant_for(&p);
-            let c = Controller::new(p).unwrap();
+            let (c, plant) = (Controller::new(p).unwrap(), p.crane());
             for _ in 0..200 {
-                let m = Measurement {
-                    x: rng.uniform(-2.0, 16.0),
-                    x_dot: rng.uniform(-1.0, 1.0),
-                    theta: rng.uniform(-0.8, 0.8),
-                    theta_dot: rng.uniform(-1.0, 1.0),
-                    p_d: 15.0,
-                };
+                let m = random_measurement(&mut rng);
                 let state = ControllerState {
                     started: true,
                     zeta: rng.uniform(-1.0, 1.0),
@@ -1303,44 +1249,27 @@ mod tests {
             .unwrap();
         let snapshot = state;
         let limit = c.params().theta_limit;
+        let with = |set: fn(&mut Measurement)| {
+            let mut m = good;
+            set(&mut m);
+            m
+        };
+        let non_finite = |name| InputError::NonFinite { name };
+        let at_limit = Measurement {
+            theta: limit,
+            ..good
+        };
         let cases = [
+            (with(|m| m.x = f64::NAN), 1e-3, non_finite("x")),
+            (with(|m| m.x_dot = f64::INFINITY), 1e-3, non_finite("x_dot")),
             (
-                Measurement {
-                    x: f64::NAN,
-                    ..good
-                },
+                with(|m| m.theta_dot = f64::NAN),
                 1e-3,
-                InputError::NonFinite { name: "x" },
+                non_finite("theta_dot"),
             ),
+            (with(|m| m.p_d = f64::NAN), 1e-3, non_finite("p_d")),
             (
-                Measurement {
-                    x_dot: f64::INFINITY,
-                    ..good
-                },
-                1e-3,
-                InputError::NonFinite { name: "x_dot" },
-            ),
-            (
-                Measurement {
-                    theta_dot: f64::NAN,
-                    ..good
-                },
-                1e-3,
-                InputError::NonFinite { name: "theta_dot" },
-            ),
-            (
-                Measurement {
-                    p_d: f64::NAN,
-                    ..good
-                },
-                1e-3,
-                InputError::NonFinite { name: "p_d" },
-            ),
-            (
-                Measurement {
-                    theta: limit,
-                    ..good
-                },
+                at_limit,
                 1e-3,
                 InputError::ThetaLimit {
                     theta: limit,
@@ -1348,10 +1277,7 @@ mod tests {
                 },
             ),
             (
-                Measurement {
-                    theta: -1.5,
-                    ..good
-                },
+                with(|m| m.theta = -1.5),
                 1e-3,
                 InputError::ThetaLimit { theta: -1.5, limit },
             ),
@@ -1404,16 +1330,9 @@ mod tests {
                 law,
                 ..ControllerParams::default()
             };
-            let plant = plant_for(&p);
-            let c = Controller::new(p).unwrap();
+            let (c, plant) = (Controller::new(p).unwrap(), p.crane());
             for _ in 0..100 {
-                let m = Measurement {
-                    x: rng.uniform(-2.0, 16.0),
-                    x_dot: rng.uniform(-1.0, 1.0),
-                    theta: rng.uniform(-0.8, 0.8),
-                    theta_dot: rng.uniform(-1.0, 1.0),
-                    p_d: 15.0,
-                };
+                let m = random_measurement(&mut rng);
                 let integral = rng.uniform(-1.0, 1.0);
                 let state = ControllerState {
                     started: true,

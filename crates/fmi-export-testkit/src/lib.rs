@@ -6,6 +6,7 @@
 
 pub mod alloc;
 pub mod driver;
+pub mod fmu_checks;
 pub mod hardening;
 pub mod recorder;
 pub mod rng;

@@ -1,0 +1,254 @@
+//! Checks of a built FMU against its model description and its own past: the declared
+//! `[min, max]` ranges hold at the FMU's interface, and the serialized state keeps its layout
+//! until `STATE_VERSION` (or the layer's `BLOB_FORMAT`) says otherwise.
+
+use std::path::Path;
+
+use fmi_export::Model;
+use fmi_export::types::Fmi2Status;
+use fmi_md::{Value, Variable};
+
+use crate::Driver;
+
+/// Drives `M` through `fmi2ExitInitializationMode` (Co-Simulation) once per bound of every
+/// variable of the model description at `xml` that declares `min` or `max`: the bound itself
+/// must be accepted, the nearest value outside it (the next double, or the next integer)
+/// refused with a logged message naming the variable. Panics at the first failure; returns the
+/// number of values tried.
+pub fn declared_ranges_hold<M: Model>(xml: &Path) -> usize {
+    let md = fmi_md::load(xml).unwrap_or_else(|e| panic!("{e}"));
+    let mut tried = 0;
+    for v in md
+        .variables
+        .iter()
+        .filter(|v| v.min.is_some() || v.max.is_some())
+    {
+        let edges = [
+            v.min.map(|lo| (lo, outside(lo, -1))),
+            v.max.map(|hi| (hi, outside(hi, 1))),
+        ];
+        for (bound, beyond) in edges.into_iter().flatten() {
+            let (st, log) = exit_with::<M>(v, bound);
+            assert_eq!(
+                st,
+                Fmi2Status::Ok,
+                "{} = {bound:?} (a bound) was refused: {log}",
+                v.name
+            );
+            let (st, log) = exit_with::<M>(v, beyond);
+            assert_eq!(
+                st,
+                Fmi2Status::Error,
+                "{} = {beyond:?} (outside) was accepted",
+                v.name
+            );
+            let named = format!("parameter {} = ", v.name);
+            assert!(
+                log.contains(&named) && log.contains("(its range in the model description)"),
+                "{} = {beyond:?} was refused without naming the variable and its range: {log}",
+                v.name
+            );
+            tried += 2;
+        }
+    }
+    tried
+}
+
+/// The nearest value beyond `bound` in `direction` (-1: below, 1: above).
+fn outside(bound: Value, direction: i32) -> Value {
+    match bound {
+        Value::Real(x) if direction < 0 => Value::Real(x.next_down()),
+        Value::Real(x) => Value::Real(x.next_up()),
+        Value::Integer(i) => Value::Integer(i + direction),
+        Value::Boolean(b) => Value::Boolean(!b),
+    }
+}
+
+/// A fresh instance initialized with `v` set to `value`: the exit status and the log text.
+fn exit_with<M: Model>(v: &Variable, value: Value) -> (Fmi2Status, String) {
+    let d = Driver::<M>::new();
+    let vr = [v.value_reference];
+    let st = d.initialize(|d| {
+        let set = match value {
+            Value::Real(x) => d.set_reals(&vr, &[x]),
+            Value::Integer(i) => d.set_integers(&vr, &[i]),
+            Value::Boolean(_) => panic!("{}: a Boolean has no range", v.name),
+        };
+        assert_eq!(
+            set,
+            Fmi2Status::Ok,
+            "{} = {value:?} was refused by the set call",
+            v.name
+        );
+    });
+    let log: Vec<String> = d.log.take().into_iter().map(|m| m.text).collect();
+    (st, log.join("\n"))
+}
+
+/// The environment variable that lets [`golden_state`] rewrite a golden file.
+pub const UPDATE_GOLDEN: &str = "UPDATE_GOLDEN";
+
+/// Steps of the fixed run before the state is taken, and after it for the comparison.
+const GOLDEN_STEPS: usize = 50;
+const CONTINUED_STEPS: usize = 3;
+
+/// The state guard of one FMU: an instance initialized with the non-default parameter values
+/// `reals` and `integers` (value reference, value) and advanced by `step(d, k)` for k = 0..50
+/// (one `fmi2DoStep` each, returning outputs) must serialize to the golden file
+/// `tests/golden/<modelIdentifier>.state.hex` of the crate at `manifest_dir`
+/// ([`golden_blob`]); and that state, restored into a fresh instance, must continue exactly
+/// like the original over the next 3 steps.
+pub fn golden_state<M: Model>(
+    manifest_dir: &str,
+    reals: &[(u32, f64)],
+    integers: &[(u32, i32)],
+    step: impl Fn(&Driver<M>, usize) -> Vec<f64>,
+) {
+    let made = Driver::<M>::new();
+    let st = made.initialize(|d| {
+        for &(vr, x) in reals {
+            assert_eq!(
+                d.set_reals(&[vr], &[x]),
+                Fmi2Status::Ok,
+                "value reference {vr}"
+            );
+        }
+        for &(vr, i) in integers {
+            assert_eq!(
+                d.set_integers(&[vr], &[i]),
+                Fmi2Status::Ok,
+                "value reference {vr}"
+            );
+        }
+    });
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", made.log.take());
+    for k in 0..GOLDEN_STEPS {
+        step(&made, k);
+    }
+    let state = made.snapshot();
+    let blob = made.serialize(&state);
+    made.free_state(state);
+    let path = Path::new(manifest_dir)
+        .join("tests/golden")
+        .join(format!("{}.state.hex", M::info().model_identifier));
+    assert_eq!(versions(&blob).1, M::STATE_VERSION, "the blob header moved");
+    golden_blob(&path, &blob);
+    let fresh = Driver::<M>::new();
+    let (st, restored) = fresh.deserialize(&blob);
+    assert_eq!(
+        st,
+        Fmi2Status::Ok,
+        "the golden state is refused: {:?}",
+        fresh.log.take()
+    );
+    let restored = restored.expect("a state");
+    assert_eq!(
+        fresh.restore(&restored),
+        Fmi2Status::Ok,
+        "{:?}",
+        fresh.log.take()
+    );
+    fresh.free_state(restored);
+    let next = GOLDEN_STEPS..GOLDEN_STEPS + CONTINUED_STEPS;
+    let run = |d: &Driver<M>| -> Vec<u64> {
+        next.clone()
+            .flat_map(|k| step(d, k))
+            .map(f64::to_bits)
+            .collect()
+    };
+    assert_eq!(
+        run(&fresh),
+        run(&made),
+        "the restored golden state continues differently"
+    );
+}
+
+/// The versions a serialized state carries after its 8-byte magic: the export layer's
+/// `BLOB_FORMAT` and the model's `STATE_VERSION`.
+fn versions(blob: &[u8]) -> (u32, u32) {
+    let word = |at: usize| {
+        let bytes = blob
+            .get(at..at + 4)
+            .expect("a serialized state has a header");
+        u32::from_le_bytes(bytes.try_into().expect("four bytes"))
+    };
+    (word(8), word(12))
+}
+
+/// Compares `blob`, a state serialized by `fmi2SerializeFMUstate` after a fixed call sequence,
+/// with the golden file at `path` (hex text, its first line naming the `BLOB_FORMAT` and
+/// `STATE_VERSION` it was made with). A different blob under the same versions fails: the
+/// layout changed without a bump, and old states would be misread. After a bump the test
+/// fails until the file is regenerated with `UPDATE_GOLDEN=1`, which refuses to overwrite a
+/// file of the same versions.
+pub fn golden_blob(path: &Path, blob: &[u8]) {
+    let update = std::env::var_os(UPDATE_GOLDEN).is_some_and(|v| v == "1");
+    let golden = std::fs::read_to_string(path)
+        .ok()
+        .map(|text| parse_golden(path, &text));
+    let now = versions(blob);
+    let how = format!(
+        "regenerate it with `{UPDATE_GOLDEN}=1 cargo test --release --test golden_state` in this FMU's crate"
+    );
+    match golden {
+        Some((v, bytes)) if v == now && bytes == blob => {}
+        Some((v, _)) if v == now => panic!(
+            "{}: the serialized state changed but its versions did not ({}), so a state saved by \
+             the previous build would be misread: bump STATE_VERSION in the model's `impl Model` \
+             (or BLOB_FORMAT in the export layer, if the layer's part changed), then {how}",
+            path.display(),
+            shown(now)
+        ),
+        _ if update => {
+            std::fs::write(path, golden_text(now, blob))
+                .unwrap_or_else(|e| panic!("{}: cannot write: {e}", path.display()));
+        }
+        Some((v, _)) => panic!(
+            "{}: made with {}, the FMU is at {}: {how}",
+            path.display(),
+            shown(v),
+            shown(now)
+        ),
+        None => panic!("{}: no golden state yet: {how}", path.display()),
+    }
+}
+
+fn shown((format, version): (u32, u32)) -> String {
+    format!("BLOB_FORMAT {format}, STATE_VERSION {version}")
+}
+
+fn golden_text(now: (u32, u32), blob: &[u8]) -> String {
+    let mut s = format!(
+        "# {}: golden serialized FMU state, made by tests/golden_state.rs; \
+         {UPDATE_GOLDEN}=1 regenerates it after a version bump\n",
+        shown(now)
+    );
+    for line in blob.chunks(32) {
+        for b in line {
+            s.push_str(&format!("{b:02x}"));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn parse_golden(path: &Path, text: &str) -> ((u32, u32), Vec<u8>) {
+    let bad = |why: &str| -> ! { panic!("{}: not a golden state file: {why}", path.display()) };
+    let mut lines = text.lines();
+    let header = lines.next().and_then(|l| l.strip_prefix("# BLOB_FORMAT "));
+    let number = |t: &str| t.trim().parse::<u32>().ok();
+    let versions = header
+        .and_then(|l| l.split(':').next())
+        .and_then(|l| l.split_once(", STATE_VERSION "))
+        .and_then(|(f, v)| Some((number(f)?, number(v)?)))
+        .unwrap_or_else(|| bad("the first line does not name BLOB_FORMAT and STATE_VERSION"));
+    let hex: String = lines.collect();
+    if !hex.len().is_multiple_of(2) {
+        bad("odd number of hex digits");
+    }
+    let bytes = (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap_or_else(|_| bad("not hex")))
+        .collect();
+    (versions, bytes)
+}
