@@ -97,15 +97,16 @@ def explicit_stiffness(p: R.ControllerParams, e: np.ndarray, hs: np.ndarray) -> 
 
 
 def random_plant_params(rng) -> R.PlantParams:
-    """A random crane with viscous and Coulomb friction (F_c > 0), a random
-    initial state, profile and disturbance_hold."""
+    """A random crane with viscous and Coulomb friction (F_c > 0) and its smoothing
+    velocity v_eps, a random initial state, profile and disturbance_hold."""
     return R.PlantParams(
         M=float(rng.uniform(5.0, 50.0)), m=float(rng.uniform(1.0, 30.0)),
         l=float(rng.uniform(0.5, 4.0)), g=float(rng.uniform(9.0, 10.5)),
         x0=float(rng.uniform(-2.0, 2.0)), x_dot0=float(rng.uniform(-0.5, 0.5)),
         theta0=float(rng.uniform(-0.3, 0.3)), theta_dot0=float(rng.uniform(-0.3, 0.3)),
         disturbance=int(rng.integers(0, 4)), disturbance_hold=int(rng.integers(0, 2)),
-        b_x=float(rng.uniform(0.0, 5.0)), F_c=float(rng.uniform(0.5, 8.0)))
+        b_x=float(rng.uniform(0.0, 5.0)), F_c=float(rng.uniform(0.5, 8.0)),
+        v_eps=float(np.exp(rng.uniform(np.log(0.002), np.log(0.05)))))
 
 
 # the deliberate single-line bugs of issue 9 that a parameter change of the

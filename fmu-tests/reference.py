@@ -17,7 +17,7 @@ Written from ``shared/spec/controller.md`` only (no Rust code was read):
   input of the applied force), 'integral' (the integral only) or 'none'
   (plain clamping), for comparisons.
 * The plant: the exact nonlinear model (1)-(2) with optional trolley friction
-  ``b_x x' + F_c tanh(x'/v_eps)`` (v_eps = 0.01), the four disturbance
+  ``b_x x' + F_c tanh(x'/v_eps)`` (v_eps a plant parameter, default 0.01 m/s), the four disturbance
   profiles, the true ``phi_d``; integrated either with scipy ``solve_ivp``
   DOP853 (rtol = atol = 1e-12, restarted at every communication point and at
   every disturbance breakpoint) or with a fast plain-float RK4
@@ -53,7 +53,6 @@ DISC_EXPLICIT, DISC_IMPLICIT = 1, 2
 ANTIWINDUP = ("full", "integral", "none")
 DIST_NONE, DIST_G1, DIST_G21, DIST_G22 = 0, 1, 2, 3
 
-V_EPS = 0.01  # Coulomb-friction smoothing velocity (m/s)
 DEFAULT_P_D = model_defaults.start_values(model_defaults.CONTROLLER)["p_d"]  # the target input
 
 
@@ -512,7 +511,7 @@ def plant_rhs(y, F, d, p: PlantParams):
     x, xd, th, thd = y
     s = math.sin(th)
     c = math.cos(th)
-    fr = p.b_x * xd + p.F_c * math.tanh(xd / V_EPS)
+    fr = p.b_x * xd + p.F_c * math.tanh(xd / p.v_eps)
     xdd = (F + d - fr + p.m * s * (p.g * c + p.l * thd * thd)) / (p.M + p.m * s * s)
     thdd = -(xdd * c + p.g * s) / p.l
     return (xd, xdd, thd, thdd)
@@ -599,7 +598,7 @@ class FastPlant:
 
     def step(self, F: float, t0: float, t1: float):
         p = self.p
-        M, m, l, g, bx, Fc = p.M, p.m, p.l, p.g, p.b_x, p.F_c
+        M, m, l, g, bx, Fc, v_eps = p.M, p.m, p.l, p.g, p.b_x, p.F_c, p.v_eps
         prof = p.disturbance
         sin, cos, tanh = math.sin, math.cos, math.tanh
         dform = _d_formula
@@ -620,7 +619,7 @@ class FastPlant:
                 c = cos(th)
                 fr = bx * xd
                 if Fc != 0.0:
-                    fr += Fc * tanh(xd / V_EPS)
+                    fr += Fc * tanh(xd / v_eps)
                 xdd = ((F + dform(prof, br, t) - fr + m * s * (g * c + l * thd * thd))
                        / (M + m * s * s))
                 return xdd, -(xdd * c + g * s) / l

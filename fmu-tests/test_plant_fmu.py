@@ -251,7 +251,7 @@ def _random_plant_case(i):
 
 @pytest.mark.parametrize("i", range(N_RANDOM_PLANTS))
 def test_random_plant_vs_dop853(plant_fmu, i):
-    """A random crane (M, m, l, g, initial state, viscous b_x and Coulomb F_c > 0,
+    """A random crane (M, m, l, g, initial state, viscous b_x and Coulomb F_c > 0 with a random v_eps,
     a disturbance profile, continuous or held) under a random force, against
     DOP853 (rtol = atol = 1e-12). The same run without the Coulomb term, and for
     held d the profile sampled at t + h instead of t, would be far outside the
@@ -263,7 +263,7 @@ def test_random_plant_vs_dop853(plant_fmu, i):
     eth = np.max(np.abs(out[:, 2] - Y[:, 2]))
     REPORT.setdefault(f"plant FMU vs DOP853, random cranes with friction, h = 10 ms, "
                       f"{T_RANDOM_PLANT:g} s", []).append(
-        f"crane {i}: F_c {pp.F_c:.2f} N, b_x {pp.b_x:.2f}, disturbance {pp.disturbance}, "
+        f"crane {i}: F_c {pp.F_c:.2f} N, v_eps {pp.v_eps:.4f} m/s, b_x {pp.b_x:.2f}, disturbance {pp.disturbance}, "
         f"hold {pp.disturbance_hold}: max|dx| {ex:.1e} m, max|dtheta| {eth:.1e} rad")
     assert ex < 1e-6 and eth < 1e-7, (ex, eth)
     t = np.arange(len(out)) * H_RANDOM
@@ -271,6 +271,9 @@ def test_random_plant_vs_dop853(plant_fmu, i):
     # the bounds would see a plant without Coulomb friction (mutant 7) ...
     Y0 = R.ivp_simulate(F, H_RANDOM, replace(pp, F_c=0.0))
     assert np.max(np.abs(Y0[:, 0] - Y[:, 0])) > 100 * 1e-6  # 100 x the bound
+    # ... a plant that ignored the random v_eps and kept its default 0.01 m/s ...
+    Yv = R.ivp_simulate(F, H_RANDOM, replace(pp, v_eps=0.01))
+    assert np.max(np.abs(Yv[:, 0] - Y[:, 0])) > 1e-6
     # ... and a held disturbance sampled at t + h (mutant 9): the held plant is the
     # undisturbed one driven by F_k + d(t_k); the mutant by F_k + d(t_k + h)
     if pp.disturbance_hold == 1:

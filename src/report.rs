@@ -329,7 +329,7 @@ fn axis_title(name: &str) -> String {
         "m" | "M" => "kg",
         "l" | "p_d" | "x0" => "m",
         "h" | "t_end" | "settle_from" => "s",
-        "x_dot0" => "m/s",
+        "x_dot0" | "v_eps" => "m/s",
         "theta0" => "rad",
         "theta_dot0" => "rad/s",
         "g" => "m/s²",
