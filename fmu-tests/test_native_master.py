@@ -79,3 +79,36 @@ def test_hold_changes_the_signals(tmp_path, controller_fmu, plant_fmu):
     b = _native(tmp_path, controller_fmu, plant_fmu, 0)
     assert not np.array_equal(a["x"], b["x"])
     assert np.max(np.abs(a["x"] - b["x"])) < 1e-2
+
+
+def test_default_fmus_are_found_next_to_a_copied_binary_then_below_the_cwd(tmp_path,
+                                                                          controller_fmu,
+                                                                          plant_fmu):
+    """Without --controller-fmu/--plant-fmu the master looks next to its binary first, then in
+    <cwd>/target/fmu, before the build machine's folder: a copied binary uses the FMUs copied
+    with it, and a binary alone uses the ones of the folder it is run from."""
+    import shutil
+
+    def first_line(exe: Path, cwd: Path) -> str:
+        done = subprocess.run([str(exe), "paper", "--out", str(tmp_path / "out")],
+                              capture_output=True, text=True, timeout=60, cwd=cwd)
+        assert done.returncode == 0, done.stdout + done.stderr
+        return next(l for l in done.stdout.splitlines() if l.startswith("FMUs: "))
+
+    installed = tmp_path / "installed"
+    installed.mkdir()
+    shutil.copy(_binary(), installed)
+    for fmu in (controller_fmu, plant_fmu):
+        shutil.copy(fmu, installed)
+    assert first_line(installed / BINARY.name, Path("/")) == (
+        f"FMUs: {installed / 'CraneController.fmu'} and {installed / 'CranePlant.fmu'}")
+
+    alone, work = tmp_path / "alone", tmp_path / "work"
+    (work / "target" / "fmu").mkdir(parents=True)
+    alone.mkdir()
+    shutil.copy(_binary(), alone)
+    for fmu in (controller_fmu, plant_fmu):
+        shutil.copy(fmu, work / "target" / "fmu")
+    found = work / "target" / "fmu"
+    assert first_line(alone / BINARY.name, work) == (
+        f"FMUs: {found / 'CraneController.fmu'} and {found / 'CranePlant.fmu'}")
