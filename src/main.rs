@@ -465,6 +465,7 @@ const FIGURE_ROWS: u64 = 200_000;
 /// Free bytes on the file system of `dir` (None if it cannot be asked).
 fn free_bytes(dir: &Path) -> Option<u64> {
     let c = std::ffi::CString::new(dir.as_os_str().as_encoded_bytes()).ok()?;
+    // SAFETY: statvfs is a plain C struct of integers, for which all-zero bytes are a valid value.
     let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
     // SAFETY: `c` is a NUL-terminated path and `st` a writable statvfs.
     let r = unsafe { libc::statvfs(c.as_ptr(), &mut st) };
