@@ -132,7 +132,25 @@ pub fn golden_state<M: Model>(
         .join("tests/golden")
         .join(format!("{}.state.hex", M::info().model_identifier));
     assert_eq!(versions(&blob).1, M::STATE_VERSION, "the blob header moved");
-    golden_blob(&path, &blob);
+    // Whether a state saved by the build that made the golden file still reads: it is
+    // accepted, serializes back to the same bytes, and gives back the parameters it was made
+    // with. A layout change fails this; a change of only the computed numbers does not.
+    let still_reads = |old: &[u8]| {
+        let d = Driver::<M>::new();
+        let (st, state) = d.deserialize(old);
+        let Some(state) = state.filter(|_| st == Fmi2Status::Ok) else {
+            return false;
+        };
+        let same_bytes = d.serialize(&state) == old;
+        let restored = d.restore(&state) == Fmi2Status::Ok;
+        d.free_state(state);
+        same_bytes
+            && restored
+            && reals
+                .iter()
+                .all(|&(vr, x)| d.real(vr).to_bits() == x.to_bits())
+    };
+    golden_blob(&path, &blob, still_reads);
     let fresh = Driver::<M>::new();
     let (st, restored) = fresh.deserialize(&blob);
     assert_eq!(
@@ -177,11 +195,15 @@ fn versions(blob: &[u8]) -> (u32, u32) {
 
 /// Compares `blob`, a state serialized by `fmi2SerializeFMUstate` after a fixed call sequence,
 /// with the golden file at `path` (hex text, its first line naming the `BLOB_FORMAT` and
-/// `STATE_VERSION` it was made with). A different blob under the same versions fails: the
-/// layout changed without a bump, and old states would be misread. After a bump the test
-/// fails until the file is regenerated with `UPDATE_GOLDEN=1`, which refuses to overwrite a
-/// file of the same versions.
-pub fn golden_blob(path: &Path, blob: &[u8]) {
+/// `STATE_VERSION` it was made with). A different blob under the same versions fails:
+/// - if the golden bytes no longer read (`still_reads` is false), the layout changed without a
+///   bump, and old states would be misread or refused: `UPDATE_GOLDEN=1` refuses to overwrite;
+/// - if they still read, only values changed (the model computes other numbers, or two fields
+///   of one type were swapped, which no decoder can tell): the message says both, and
+///   `UPDATE_GOLDEN=1` may regenerate the file under the same versions.
+///
+/// After a bump the test fails until the file is regenerated with `UPDATE_GOLDEN=1`.
+pub fn golden_blob(path: &Path, blob: &[u8], still_reads: impl Fn(&[u8]) -> bool) {
     let update = std::env::var_os(UPDATE_GOLDEN).is_some_and(|v| v == "1");
     let golden = std::fs::read_to_string(path)
         .ok()
@@ -192,17 +214,30 @@ pub fn golden_blob(path: &Path, blob: &[u8]) {
     );
     match golden {
         Some((v, bytes)) if v == now && bytes == blob => {}
+        Some((v, bytes)) if v == now && still_reads(&bytes) => {
+            if update {
+                write_golden(path, now, blob);
+            } else {
+                panic!(
+                    "{}: the serialized state changed under the same versions ({}), but the \
+                     golden state still reads (accepted, same bytes back, same parameters): the \
+                     model computes other numbers. If that is intended and no field was \
+                     reordered, {how}; if fields of one type were reordered, bump \
+                     STATE_VERSION first",
+                    path.display(),
+                    shown(now)
+                )
+            }
+        }
         Some((v, _)) if v == now => panic!(
-            "{}: the serialized state changed but its versions did not ({}), so a state saved by \
-             the previous build would be misread: bump STATE_VERSION in the model's `impl Model` \
+            "{}: the serialized state changed but its versions did not ({}), and a state saved \
+             by the previous build no longer reads (refused, other bytes back, or other \
+             parameters): bump STATE_VERSION in the model's `impl Model` \
              (or BLOB_FORMAT in the export layer, if the layer's part changed), then {how}",
             path.display(),
             shown(now)
         ),
-        _ if update => {
-            std::fs::write(path, golden_text(now, blob))
-                .unwrap_or_else(|e| panic!("{}: cannot write: {e}", path.display()));
-        }
+        _ if update => write_golden(path, now, blob),
         Some((v, _)) => panic!(
             "{}: made with {}, the FMU is at {}: {how}",
             path.display(),
@@ -211,6 +246,11 @@ pub fn golden_blob(path: &Path, blob: &[u8]) {
         ),
         None => panic!("{}: no golden state yet: {how}", path.display()),
     }
+}
+
+fn write_golden(path: &Path, now: (u32, u32), blob: &[u8]) {
+    std::fs::write(path, golden_text(now, blob))
+        .unwrap_or_else(|e| panic!("{}: cannot write: {e}", path.display()));
 }
 
 fn shown((format, version): (u32, u32)) -> String {
