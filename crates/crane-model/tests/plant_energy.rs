@@ -33,7 +33,6 @@ fn equations_of_motion_keep_the_pendulum_constraint_and_the_energy_balance() {
             viscous_friction: rng.uniform(0.0, 5.0),
             coulomb_friction: rng.uniform(0.0, 8.0),
             coulomb_velocity: rng.uniform(0.002, 0.2),
-            ..PlantParams::default()
         };
         let x_dot = rng.uniform(-2.0, 2.0);
         let theta = rng.uniform(-1.2, 1.2);
