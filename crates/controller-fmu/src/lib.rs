@@ -76,14 +76,13 @@ impl Sampling {
     }
 }
 
-/// The law's parameters from the FMU's, refused (and logged) outside the XML's ranges or the
-/// law's own conditions.
+/// The law's parameters from the FMU's, refused (and logged) where they break the law's own
+/// conditions; the layer has refused any outside the XML's ranges before.
 fn validated(vars: &Variables, log: &mut Logger) -> Result<Controller, Reject> {
     let p = md::Parameters::read(vars);
     let invalid = |log: &mut Logger, e: &dyn std::fmt::Display| {
         log.error(format_args!("invalid parameter: {e}"))
     };
-    p.check().map_err(|e| invalid(log, &e))?;
     let selectors = (
         Law::try_from(p.law),
         ExponentRule::try_from(p.exponent_rule),

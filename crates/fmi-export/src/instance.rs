@@ -610,6 +610,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<(), Reject> {
+        self.check_declared_ranges("fmi2ExitInitializationMode")?;
         let core = &mut self.core;
         let t = core.clock.now;
         match self.interface {
@@ -633,6 +634,13 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    /// Refuses, with the variable and its range logged, a parameter outside its declared
+    /// `[min, max]`: the variable table is what the FMU accepts.
+    fn check_declared_ranges(&mut self, call: &str) -> Result<(), Reject> {
+        crate::variables::declared_ranges(M::info(), &self.core.vars)
+            .map_err(|e| self.logger.error(format_args!("{call}: invalid {e}")))
+    }
+
     pub fn terminate(&mut self) -> Result<(), Reject> {
         self.core.state = State::Terminated;
         Ok(())
@@ -648,6 +656,9 @@ impl<M: Model> Instance<M> {
     fn refresh_outputs(&mut self) -> Result<(), Reject> {
         if !self.core.outputs_dirty {
             return Ok(());
+        }
+        if self.core.state == State::InitializationMode {
+            self.check_declared_ranges("initial output")?;
         }
         let core = &mut self.core;
         let t = core.clock.now;

@@ -26,4 +26,4 @@ pub use instance::{Clock, Core, EventUpdate, Instance, Model, Snapshot, fnv1a};
 pub use logger::{Category, Discard, EvalError, Failure, Logger, Reject};
 pub use state::{Call, Interface, State};
 pub use types::Fmi2Status;
-pub use variables::Variables;
+pub use variables::{OutOfRange, Variables, declared_ranges};

@@ -148,13 +148,12 @@ const GROUPS: [(&str, Causality, &str); 4] = [
     ),
 ];
 
-/// Rust source: `OutOfRange`, and for each causality with variables a plain `Copy` struct
-/// (`f64`/`i32`/`bool` fields, so reading and writing allocate nothing) with `read` and
-/// `write`; where every variable has a start value, `START`; for parameters, `check`, which
-/// enforces every declared `[min, max]`.
+/// Rust source: for each causality with variables a plain `Copy` struct (`f64`/`i32`/`bool`
+/// fields, so reading and writing allocate nothing) with `read` and `write`; where every
+/// variable has a start value, `START`. The declared `[min, max]` of the parameters are
+/// enforced by the layer from the variable table (`fmi_export::declared_ranges`).
 fn typed_access(md: &CheckedDescription) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{OUT_OF_RANGE}");
     for (name, causality, doc) in GROUPS {
         let vars: Vec<&Variable> = md
             .variables
@@ -167,50 +166,6 @@ fn typed_access(md: &CheckedDescription) -> String {
     }
     s
 }
-
-const OUT_OF_RANGE: &str = r#"/// A parameter outside the closed range `[min, max]` its model description declares.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OutOfRange {
-    pub name: &'static str,
-    /// The value (an Integer's converts exactly).
-    pub value: f64,
-    pub min: Option<f64>,
-    pub max: Option<f64>,
-}
-
-impl ::core::fmt::Display for OutOfRange {
-    fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
-        write!(f, "parameter {} = {} violates ", self.name, Number(self.value))?;
-        match (self.min, self.max) {
-            (Some(lo), Some(hi)) => write!(f, "{} <= {} <= {}", Number(lo), self.name, Number(hi))?,
-            (Some(lo), None) => write!(f, "{} >= {}", self.name, Number(lo))?,
-            (None, Some(hi)) => write!(f, "{} <= {}", self.name, Number(hi))?,
-            (None, None) => {}
-        }
-        f.write_str(" (its range in the model description)")
-    }
-}
-
-/// A number as a user writes it: whole ones without a fraction (`-1`, `3`), others in the
-/// shortest form that reads back (`1e-6`, `5e-324`, `0.999999`), never hundreds of digits.
-struct Number(f64);
-
-impl ::core::fmt::Display for Number {
-    fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
-        if self.0.fract() == 0.0 && self.0.abs() < 1e15 {
-            write!(f, "{}", self.0)
-        } else {
-            write!(f, "{:?}", self.0)
-        }
-    }
-}
-
-/// `Err` unless `min <= value <= max` (NaN is outside any range).
-fn in_range(name: &'static str, value: f64, min: Option<f64>, max: Option<f64>) -> Result<(), OutOfRange> {
-    let inside = min.is_none_or(|lo| value >= lo) && max.is_none_or(|hi| value <= hi);
-    if inside { Ok(()) } else { Err(OutOfRange { name, value, min, max }) }
-}
-"#;
 
 fn typed_struct(s: &mut String, name: &str, doc: &str, vars: &[&Variable]) {
     let (mut fields, mut read, mut write) = (String::new(), String::new(), String::new());
@@ -260,27 +215,6 @@ fn typed_struct(s: &mut String, name: &str, doc: &str, vars: &[&Variable]) {
         s,
         "    /// Stores every field in its variable.\n    pub fn write(&self, vars: &mut ::fmi_export::Variables) {{\n{write}    }}\n"
     );
-    if name == "Parameters" {
-        let _ = writeln!(
-            s,
-            "\n    /// The first parameter outside its declared `[min, max]`, in XML order."
-        );
-        let _ = writeln!(s, "    pub fn check(&self) -> Result<(), OutOfRange> {{");
-        for v in vars.iter().filter(|v| v.min.is_some() || v.max.is_some()) {
-            let value = match v.var_type {
-                VarType::Real => format!("self.{}", v.name),
-                _ => format!("f64::from(self.{})", v.name),
-            };
-            let _ = writeln!(
-                s,
-                "        in_range({:?}, {value}, {}, {})?;",
-                v.name,
-                bound(v.min),
-                bound(v.max)
-            );
-        }
-        let _ = writeln!(s, "        Ok(())\n    }}");
-    }
     let _ = writeln!(s, "}}\n");
 }
 
@@ -291,15 +225,6 @@ fn bare_literal(v: Value) -> String {
         Value::Real(x) => format!("{x:?}_f64"),
         Value::Integer(i) => format!("{i}_i32"),
         Value::Boolean(b) => format!("{b}"),
-    }
-}
-
-/// A bound as an `Option<f64>` literal (Integer bounds convert exactly).
-fn bound(v: Option<Value>) -> String {
-    match v {
-        Some(Value::Real(x)) => format!("Some({x:?}_f64)"),
-        Some(Value::Integer(i)) => format!("Some({:?}_f64)", f64::from(i)),
-        _ => "None".to_string(),
     }
 }
 

@@ -267,12 +267,11 @@ fn generated_start_values_follow_the_xml() {
 }
 
 #[test]
-fn typed_access_enforces_the_declared_range() {
+fn typed_access_is_generated_and_min_max_only_on_parameters() {
     let code = codegen::generate_rust(&parse(&minimal(GOOD_VARS, GOOD_STRUCTURE)).unwrap());
     for needle in [
         "pub struct Parameters {",
         "pub k: i32,",
-        "in_range(\"k\", f64::from(self.k), Some(1.0_f64), Some(3.0_f64))?;",
         "pub struct Inputs {",
         "u: vars.real(vr::u),",
         "pub struct Outputs {",

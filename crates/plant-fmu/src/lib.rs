@@ -53,8 +53,7 @@ fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5)
     let invalid = |log: &mut Logger, e: &dyn std::fmt::Display| {
         log.error(format_args!("invalid parameter: {e}"))
     };
-    // The declared ranges cover rtol, |theta0| < pi/2 and the two selectors.
-    p.check().map_err(|e| invalid(log, &e))?;
+    // The layer has checked the declared ranges (rtol, |theta0| < pi/2, the two selectors).
     let params = PlantParams {
         trolley_mass: p.M,
         payload_mass: p.m,
@@ -341,12 +340,9 @@ impl Model for CranePlant {
             ));
         }
         // Both tolerances were rtol at initialization: the same declared range applies.
+        let rtol = &md::MODEL_INFO.reals[md::vr::rtol.0 as usize];
         for tolerance in [self.integrator.rtol, self.integrator.atol] {
-            let rtol = md::Parameters {
-                rtol: tolerance,
-                ..md::Parameters::START
-            };
-            rtol.check()
+            rtol.check_range(tolerance)
                 .map_err(|e| format!("integrator tolerance: {e}"))?;
         }
         match &self.setup {
