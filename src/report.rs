@@ -667,6 +667,20 @@ fn heatmap(
     present(&root, path)
 }
 
+/// The bin width and counts of `values` (within `range`) for a histogram drawn over `axis`: 20
+/// bins over the data's range, but none narrower than 1 % of the axis. The axis also spans the
+/// limit, and data close together far from it would otherwise be bars too thin to see.
+fn histogram(values: &[f64], range: &Range<f64>, axis: &Range<f64>) -> (f64, Vec<usize>) {
+    let width = ((range.end - range.start) / 20.0).max((axis.end - axis.start) / 100.0);
+    let bins = (((range.end - range.start) / width).ceil() as usize).clamp(1, 20);
+    let mut counts = vec![0usize; bins];
+    for v in values {
+        let b = (((v - range.start) / width).floor().max(0.0) as usize).min(bins - 1);
+        counts[b] += 1;
+    }
+    (width, counts)
+}
+
 /// A histogram of the metric and its scatter against every swept axis, in one figure.
 fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricInfo) -> Result<()> {
     let panels = 1 + table.axes.len();
@@ -701,16 +715,9 @@ fn distribution(path: &Path, table: &Table, col: &[Option<f64>], info: &MetricIn
     let range = value_range(col);
     let values: Vec<f64> = col.iter().flatten().copied().collect();
     let limit_color = RGBColor(214, 39, 40);
-    // Histogram, 20 bins over the range.
-    let bins = 20usize;
-    let width = (range.end - range.start) / bins as f64;
-    let mut counts = vec![0usize; bins];
-    for v in &values {
-        let b = (((v - range.start) / width).floor() as usize).min(bins - 1);
-        counts[b] += 1;
-    }
-    let top_count = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
     let x_range = around(&range, info.limit, 0.04);
+    let (width, counts) = histogram(&values, &range, &x_range);
+    let top_count = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
     let mut hist = ChartBuilder::on(&areas[0])
         .caption("histogram", ("sans-serif", 17))
         .margin(12)
@@ -791,3 +798,23 @@ const COLORS_DOT: RGBColor = RGBColor(31, 119, 180);
 
 /// The border of an envelope's pass region.
 const PASS_COLOR: RGBColor = RGBColor(214, 39, 40);
+
+#[cfg(test)]
+mod tests {
+    use super::histogram;
+
+    #[test]
+    fn histogram_bins_stay_visible_on_an_axis_that_reaches_a_far_limit() {
+        // Spread data on a narrow axis: 20 bins of a twentieth of the range, every value counted.
+        let values: Vec<f64> = (0..=100).map(|i| f64::from(i) / 100.0).collect();
+        let (width, counts) = histogram(&values, &(0.0..1.0), &(-0.04..1.04));
+        assert!((width - 0.05).abs() < 1e-15);
+        assert_eq!((counts.len(), counts.iter().sum::<usize>()), (20, 101));
+        // Four values within 5e-4 of each other, the axis reaching a limit at 0.5: one bin of
+        // 1 % of the axis holds them all (20 bins of 2.5e-5 would be under a pixel wide).
+        let values = [1.0466, 1.0468, 1.0469, 1.0471];
+        let (width, counts) = histogram(&values, &(1.0466..1.0471), &(0.48..1.07));
+        assert!((width - 0.0059).abs() < 1e-12, "{width}");
+        assert_eq!(counts, vec![4]);
+    }
+}
