@@ -812,9 +812,9 @@ mod tests {
         assert_eq!((counts.len(), counts.iter().sum::<usize>()), (20, 101));
         // Four values within 5e-4 of each other, the axis reaching a limit at 0.5: one bin of
         // 1 % of the axis holds them all (20 bins of 2.5e-5 would be under a pixel wide).
-        let values = [1.0466, 1.0468, 1.0469, 1.0471];
-        let (width, counts) = histogram(&values, &(1.0466..1.0471), &(0.48..1.07));
-        assert!((width - 0.0059).abs() < 1e-12, "{width}");
+        let values = [2.5661, 2.5663, 2.5664, 2.5666];
+        let (width, counts) = histogram(&values, &(2.5661..2.5666), &(0.48..2.68));
+        assert!((width - 0.022).abs() < 1e-12, "{width}");
         assert_eq!(counts, vec![4]);
     }
 }
