@@ -424,7 +424,7 @@ fn check_variable(index: usize, sv: &model::ScalarVariable) -> Result<Variable, 
     if min.is_some() || max.is_some() {
         if causality != Causality::Parameter {
             bail!(
-                "variable {name:?}: min/max are declared only on parameters, where the generated Parameters::check enforces them at initialization"
+                "variable {name:?}: min/max are declared only on parameters, where the export layer enforces them at initialization"
             );
         }
         if var_type == VarType::Boolean {
