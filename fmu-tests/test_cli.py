@@ -1,6 +1,7 @@
 """The CLI crane-dobc-fmu as a new user meets it: each refusal is an exit code 1 with a message
 that says what to do (no backtrace, no silent clamping), the outputs say their units and
-parameters, and the README's example commands run as written.
+parameters, and the README's `cargo test` commands name existing targets (the README's
+examples themselves run in test_readme_examples.py).
 """
 
 from __future__ import annotations
@@ -149,44 +150,6 @@ def test_settle_from_moves_the_residual_window(tmp_path):
     assert ten > got
     _refused(_run("simulate", "--settle-from", "25", "--out", str(tmp_path)),
              "settle_from = 25 s is not within the run")
-
-
-def _readme_blocks(lang: str) -> list[str]:
-    text = README.read_text()
-    return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
-
-
-def _readme_commands() -> list[str]:
-    cmds = []
-    for block in _readme_blocks("sh"):
-        joined = block.replace("\\\n", " ")
-        for line in joined.splitlines():
-            line = line.split(" #")[0].strip()
-            if line.startswith("target/release/crane-dobc-fmu "):
-                cmds.append(line)
-    return cmds
-
-
-def test_readme_has_binary_examples():
-    cmds = _readme_commands()
-    assert len(cmds) >= 5, cmds
-    assert any(" simulate " in c for c in cmds) and any(" sweep " in c for c in cmds)
-
-
-def test_readme_examples_run_as_written(tmp_path):
-    """In order, in one folder (a later example reads an earlier one's output), from the
-    repository root as the README says: the binary path relative to it."""
-    for block in _readme_blocks("toml"):
-        m = re.match(r"# (\S+\.toml)", block.splitlines()[0])
-        if m:
-            (tmp_path / m.group(1)).write_text(block)
-    (tmp_path / "target" / "release").mkdir(parents=True)
-    (tmp_path / "target" / "release" / "crane-dobc-fmu").symlink_to(_binary())
-    for cmd in _readme_commands():
-        done = subprocess.run(shlex.split(cmd), capture_output=True, text=True, timeout=600,
-                              cwd=tmp_path)
-        assert done.returncode == 0, f"{cmd}\n{done.stdout}\n{done.stderr}"
-        assert "wrote" in done.stdout, cmd
 
 
 def test_readme_cargo_test_commands_name_existing_targets():
