@@ -155,34 +155,57 @@ def test_the_checks_catch_a_broken_page(plant_fmu, tmp_path):
 
 def test_pages_are_rendered_from_their_latex(tmp_path):
     """Each page carries every equation's LaTeX as its MathML annotation, and the committed
-    MathML is scripts/render-docs.py's rendering of that LaTeX: an edited annotation whose MathML
-    was not rendered again, or a `$...$` left unrendered, fails --check."""
+    MathML is scripts/render-docs.py's rendering of that LaTeX, the displayed equations' LaTeX
+    copied by name from docs/: an edited annotation whose MathML was not rendered again, a `$...$`
+    left unrendered, a displayed equation without a name or with a name docs/ lacks, or an
+    equation edited in docs/ without rendering the pages again, fails --check."""
     repo = Path(__file__).resolve().parent.parent
     docs = repo / "modelDescription" / "documentation"
     script = repo / "scripts" / "render-docs.py"
 
-    def check(folder: Path) -> subprocess.CompletedProcess:
-        # The script renders the pages next to it; run a copy on a copy of the pages.
-        (folder / "scripts").mkdir(parents=True, exist_ok=True)
-        shutil.copy(script, folder / "scripts" / script.name)
-        return subprocess.run([sys.executable, str(folder / "scripts" / script.name), "--check"],
+    def check(name: str, broken_page: str | None = None,
+              broken_docs: tuple[str, str] | None = None) -> subprocess.CompletedProcess:
+        """--check of a copy of the script, the pages and docs/, one of them changed."""
+        work = tmp_path / "copy"
+        shutil.rmtree(work, ignore_errors=True)
+        (work / "scripts").mkdir(parents=True)
+        shutil.copy(script, work / "scripts" / script.name)
+        shutil.copytree(docs, work / "modelDescription" / "documentation")
+        shutil.copytree(repo / "docs", work / "docs")
+        if broken_page is not None:
+            (work / "modelDescription" / "documentation" / name).write_text(broken_page)
+        if broken_docs is not None:
+            md = work / "docs" / "controller.md"
+            text = md.read_text()
+            assert broken_docs[0] in text
+            md.write_text(text.replace(broken_docs[0], broken_docs[1], 1))
+        return subprocess.run([sys.executable, str(work / "scripts" / script.name), "--check"],
                               capture_output=True, text=True)
 
     r = subprocess.run([sys.executable, str(script), "--check"], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+    assert check("CranePlant.html").returncode == 0  # the copy itself is in order
     for name in ("CraneController.html", "CranePlant.html"):
         page = (docs / name).read_text()
         tex = re.findall(r'<annotation encoding="application/x-tex">(.*?)</annotation>', page, re.S)
         assert len(tex) == page.count("<math"), f"{name}: an equation without its LaTeX"
-        # Negative controls on a copy: an edited annotation, and an unrendered equation.
-        for broken in (page.replace(f">{tex[0]}</annotation>", f">{tex[0]} + 1</annotation>", 1),
-                       page.replace("</body>", "<p>$x^2$</p></body>", 1)):
-            work = tmp_path / "copy"
-            shutil.rmtree(work, ignore_errors=True)
-            (work / "modelDescription" / "documentation").mkdir(parents=True)
-            for other in docs.iterdir():
-                if other.is_file():
-                    shutil.copy(other, work / "modelDescription" / "documentation" / other.name)
-            (work / "modelDescription" / "documentation" / name).write_text(broken)
-            r = check(work)
-            assert r.returncode == 1 and name in r.stdout, r.stdout + r.stderr
+        named = re.findall(r'<math\b[^>]*\sdata-eq="([\w-]+)"', page)
+        assert named, f"{name}: no displayed equation comes from docs/"
+        first = f' data-eq="{named[0]}"'
+        # Negative controls on a copy: an edited annotation, an unrendered equation; on the
+        # smaller page also a displayed equation stripped of its name, a name docs/ does not
+        # define and a displayed equation written into the page.
+        broken_pages = [page.replace(f">{tex[0]}</annotation>", f">{tex[0]} + 1</annotation>", 1),
+                        page.replace("</body>", "<p>$x^2$</p></body>", 1)]
+        if name == "CranePlant.html":
+            broken_pages += [page.replace(first, "", 1),
+                             page.replace(first, ' data-eq="no-such-equation"', 1),
+                             page.replace("</body>", "<p>$$x^2$$</p></body>", 1)]
+        for broken in broken_pages:
+            assert broken != page
+            r = check(name, broken_page=broken)
+            assert r.returncode == 1, r.stdout + r.stderr
+    # An equation edited in docs/ but not rendered into the pages.
+    r = check("CranePlant.html", broken_docs=("\\ddot{\\theta} = -\\frac{\\ddot{x}\\cos\\theta",
+                                               "\\ddot{\\theta} = +\\frac{\\ddot{x}\\cos\\theta"))
+    assert r.returncode == 1 and "CranePlant.html" in r.stdout, r.stdout + r.stderr
