@@ -1,6 +1,7 @@
 """Independent Python reference of the crane controller and plant.
 
-Written from ``shared/spec/controller.md`` only (no Rust code was read):
+Written from the specification that ``docs/controller.md`` now holds (it was kept outside
+the repository then; same section numbers) only, no Rust code was read:
 
 * :class:`Controller` -- the sampled-data controller of section 5 (DOBC, law 1,
   with ``exponent_rule`` 1 = theory eq. (42) and 2 = published), plus the two

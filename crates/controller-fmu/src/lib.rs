@@ -5,8 +5,8 @@
 //! Co-Simulation: one `fmi2DoStep(t_k, h)` samples the inputs once, outputs the force F_k
 //! computed from them (held by the master over the step) and advances the observer and
 //! integral states over h, by the implicit consistent scheme (`discretization = 2`, the
-//! default) or by the explicit Euler of `../shared/spec/controller.md` §5
-//! (`discretization = 1`). The step size is the sample period: any h > 0 is accepted.
+//! default) or by explicit Euler (`discretization = 1`), both specified in
+//! `docs/controller.md` §5. The step size is the sample period: any h > 0 is accepted.
 //!
 //! Model Exchange: no continuous states; time events at t_k = startTime + k·sample_period. At
 //! each, `fmi2NewDiscreteStates` makes exactly the update one `fmi2DoStep(t_k, sample_period)`

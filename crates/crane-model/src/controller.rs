@@ -1,6 +1,6 @@
 //! The sampled-data anti-sway controllers: the paper's DOBC law (§2-§5: finite-time
 //! disturbance observer plus the (39)-(46) manifold law) and the reconstructed comparison laws
-//! EDC and PSCDC (§6).
+//! EDC and PSCDC (§6). Section numbers are those of `docs/controller.md`.
 
 pub use crate::error::ParamError;
 use crate::error::{require, require_all_finite, selector};
@@ -656,7 +656,9 @@ impl Controller {
     }
 
     /// One sample of §5 (steps 1–5): computes F_k from `m` and advances the internal states
-    /// over `h` by explicit Euler. On error `state` is left untouched.
+    /// over `h` by the scheme `discretization` selects (implicit and consistent by default,
+    /// explicit Euler with [`Discretization::Explicit`]; `docs/controller.md` §5.3, §5.4). On
+    /// error `state` is left untouched.
     pub fn step(
         &self,
         state: &mut ControllerState,
@@ -694,7 +696,7 @@ impl Controller {
         Ok(())
     }
 
-    /// Computes the output and, when `h` is given, the state after the Euler update.
+    /// Computes the output and, when `h` is given, the state after the update over `h`.
     fn evaluate(
         &self,
         state: &ControllerState,
@@ -755,7 +757,8 @@ impl Controller {
         };
 
         // Step 3: observer error and the sliding variable ed. The implicit scheme's ed adds the
-        // correction the last step really applied, which makes it consistent (see the FMU page).
+        // correction the last step really applied, which makes it consistent
+        // (docs/controller.md §5.4).
         let e = zeta - chi4;
         let fe = if implicit {
             0.0 // not needed: its ζ update solves for the new correction

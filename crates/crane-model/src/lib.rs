@@ -4,7 +4,8 @@
 //! that check them against the paper's Table 1.
 //!
 //! The FMU crates wrap these types; nothing here knows about FMI. Equations follow
-//! `shared/spec/controller.md` (section numbers in the docs refer to it).
+//! `docs/controller.md` in the repository (section numbers in the docs refer to it; "the spec"
+//! is that page).
 
 pub mod closed_loop;
 pub mod controller;

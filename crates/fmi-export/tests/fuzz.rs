@@ -1,6 +1,7 @@
 //! The layer's hardening checks on a small test model (`fmi_export_testkit::hardening`, which the
-//! FMU crates run on the real controller and plant): the state table as transcribed from the spec,
-//! every (state, call) pair, and seeded random call sequences with hostile arguments. The model is
+//! FMU crates run on the real controller and plant): the state table as transcribed from the
+//! FMI 2.0 standard, every (state, call) pair, and seeded random call sequences with hostile
+//! arguments. The model is
 //! `fmi_export_testkit::toy`, whose forced panic and fatal failure the fuzzer reaches too.
 //!
 //! `FUZZ_SEQUENCES=10000000 cargo test --release -p fmi-export --test fuzz` runs a long fuzz;
@@ -50,7 +51,9 @@ fn fixture() -> Fixture<Integrator> {
     }
 }
 
-/// Table B2 of `shared/spec/fmi2-cs.md`, transcribed by hand for the states this layer has
+/// The FMI 2.0 Co-Simulation table (section 4.2.4 of the standard), transcribed by hand from the
+/// specification whose notes `docs/fmi.md` now holds (its table B2, hence the name) for the
+/// states this layer has
 /// (stepFailed, stepCanceled and stepInProgress cannot be entered): instantiated,
 /// initializationMode, stepComplete, terminated, error. In the fatal state only
 /// fmi2FreeInstance remains.
@@ -124,7 +127,8 @@ fn random_call_sequences_on_the_test_model() {
     }
 }
 
-/// The FMI 2.0 Model Exchange table (section 3.2.3, as in `shared/spec/fmi2-me.md`),
+/// The FMI 2.0 Model Exchange table (section 3.2.3 of the standard, as the specification whose
+/// notes `docs/fmi.md` now holds gave it),
 /// transcribed by hand for the ME functions over instantiated, initializationMode, eventMode,
 /// continuousTimeMode, terminated, error; and the common functions that differ from CS.
 #[rustfmt::skip]
