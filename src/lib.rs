@@ -1,7 +1,19 @@
 //! crane-dobc-fmu: the disturbance-observer-based anti-sway controller of Wu, Xu & He (2020)
-//! and an overhead-crane plant as FMI 2.0 Co-Simulation FMUs, built and packed by `build.rs`,
-//! and a native co-simulation master that runs them through a real FMI importer (the `fmi`
-//! crate): the `paper`, `simulate` and `sweep` commands of the binary.
+//! and an overhead-crane plant as FMI 2.0 FMUs for Co-Simulation and Model Exchange, built and
+//! packed by `build.rs`, and a native co-simulation master that runs them through a real FMI
+//! importer (the `fmi` crate). The equations are specified in `docs/controller.md`, the layout
+//! is explained in `ARCHITECTURE.md`.
+//!
+//! # Commands
+//!
+//! The binary `crane-dobc-fmu` has these commands, each on the modules named:
+//!
+//! - `paper` ([`paper`]): the simulation part of the paper's Table 1 and its figures;
+//! - `simulate` ([`spec`], [`cosim`], [`plot`]): one closed-loop run, its CSV, figures and metrics;
+//! - `sweep` ([`sweep`], [`report`]): many runs over a grid or Monte Carlo samples, in parallel;
+//! - `envelope` ([`envelope`]): a two-parameter grid, heatmaps and the pass region;
+//! - `tune` ([`tune`]): gain optimization against the worst-case settling time;
+//! - `softstart` ([`softstart`]): Remark 4's soft cart start against the transfer distance.
 
 use std::path::PathBuf;
 

@@ -1,6 +1,8 @@
 //! `crane-dobc-fmu`: runs the packaged CraneController and CranePlant FMUs in closed loop
 //! through the rust-fmi importer: the paper's Table 1 and figures (`paper`), one run
-//! (`simulate`) or many (`sweep`).
+//! (`simulate`) or many (`sweep`), the operating envelope of a gain set (`envelope`), tuned
+//! gains (`tune`) and the soft cart start (`softstart`). The library's docs list the modules
+//! behind each; the test below keeps every list equal to the `Command` enum.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -960,4 +962,85 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
         .then(|| report::figures(&a.out, table, &limits))
         .transpose()?;
     finish_batch("sweep", &a.out, figures, results, &path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Cli;
+    use clap::CommandFactory;
+
+    /// The subcommands clap knows, in declaration order.
+    fn commands() -> Vec<String> {
+        Cli::command()
+            .get_subcommands()
+            .map(|c| c.get_name().to_string())
+            .collect()
+    }
+
+    /// The `` `name` `` items of a list: each line that starts (after `prefix`) with a
+    /// backquoted word.
+    fn listed(text: &str, prefix: &str) -> Vec<String> {
+        text.lines()
+            .filter_map(|l| l.strip_prefix(prefix))
+            .filter_map(|l| l.strip_prefix('`'))
+            .filter_map(|l| l.split_once('`'))
+            .map(|(name, _)| name.to_string())
+            .collect()
+    }
+
+    /// The backquoted words in the first parenthesis after `marker` in `text`.
+    fn named_after(text: &str, marker: &str) -> Vec<String> {
+        let start = text
+            .find(marker)
+            .unwrap_or_else(|| panic!("{marker:?} not found"));
+        let rest = &text[start + marker.len()..];
+        let open = rest.find('(').expect("a parenthesis after the marker");
+        let close = open + rest[open..].find(')').expect("a closing parenthesis");
+        rest[open + 1..close]
+            .split(',')
+            .map(|w| w.trim().trim_matches('`').to_string())
+            .collect()
+    }
+
+    #[test]
+    fn commands_are_documented() {
+        let commands = commands();
+        assert_eq!(commands.len(), 6, "{commands:?}");
+        let lib = include_str!("lib.rs");
+        assert_eq!(listed(lib, "//! - "), commands, "the command list in src/lib.rs's docs");
+        let readme = include_str!("../README.md");
+        assert_eq!(
+            named_after(readme, "the binary `crane-dobc-fmu`"),
+            commands,
+            "the README's layout row for src/"
+        );
+        let table: Vec<String> = readme
+            .lines()
+            .filter_map(|l| l.strip_prefix("| `crane-dobc-fmu "))
+            .filter_map(|l| l.split([' ', '`']).next())
+            .map(str::to_string)
+            .collect();
+        assert_eq!(table, commands, "the README's command table");
+        let own = include_str!("main.rs");
+        let doc: String = own
+            .lines()
+            .take_while(|l| l.starts_with("//!"))
+            .collect::<Vec<_>>()
+            .join(" ");
+        for c in &commands {
+            assert!(doc.contains(&format!("(`{c}`)")), "src/main.rs's docs do not name `{c}`");
+        }
+    }
+
+    #[test]
+    fn the_help_names_both_interfaces() {
+        let about = Cli::command()
+            .get_about()
+            .map(|a| a.to_string())
+            .unwrap_or_default();
+        assert!(
+            about.contains("Co-Simulation") && about.contains("Model Exchange"),
+            "{about}"
+        );
+    }
 }
