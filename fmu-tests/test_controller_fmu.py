@@ -1,4 +1,5 @@
-"""CraneController.fmu against interface.md, fmi2-cs.md and reference.py."""
+"""CraneController.fmu against the interface and FMI rules of the specification (now
+docs/interface.md, generated from the XML, and docs/fmi.md) and reference.py."""
 
 from __future__ import annotations
 
@@ -16,8 +17,9 @@ from metrics import REPORT
 
 H = 1e-3
 
-# interface.md's variable table (the spec, typed from it: the packed description must say
-# the same; model_defaults.py reads the XML instead, and test_model_defaults.py checks it)
+# The specification's variable table, typed from it by hand (docs/interface.md is now
+# generated from the XML, so this copy is what checks the packed description independently;
+# model_defaults.py reads the XML instead, and test_model_defaults.py checks it)
 INTERFACE_REALS = interface_reals(
     inputs=dict(x=0.0, x_dot=0.0, theta=0.0, theta_dot=0.0, p_d=15.0),
     outputs=("F", "phi_d_hat", "d_hat"), locals_=("w", "e"), variability="discrete",

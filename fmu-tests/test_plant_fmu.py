@@ -1,4 +1,5 @@
-"""CranePlant.fmu against interface.md, fmi2-cs.md and reference.py's ODE
+"""CranePlant.fmu against the specification's interface and FMI rules (now docs/interface.md
+and docs/fmi.md) and reference.py's ODE
 integrated with solve_ivp DOP853 (rtol = atol = 1e-12)."""
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from cosim import (PLANT_OUT, FMUInstance, assert_cs_interface, assert_exports_e
                    drive_plant, interface_reals)
 from metrics import REPORT
 
-# interface.md's variable table (the spec; see test_controller_fmu.py)
+# the specification's variable table, typed by hand (see test_controller_fmu.py)
 INTERFACE_REALS = interface_reals(
     inputs=dict(F=0.0, d_ext=0.0), outputs=PLANT_OUT,
     parameters=dict(M=24.0, m=12.0, l=2.0, g=9.8, x0=0.0, x_dot0=0.0, theta0=0.0,

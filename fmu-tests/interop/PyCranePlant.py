@@ -1,6 +1,6 @@
 """An independent crane plant as a pythonfmu FMU (built by the interop tests).
 
-Written from the equations of the 2-D overhead crane (controller.md section 1),
+Written from the equations of the 2-D overhead crane (docs/controller.md section 1),
 not from the Rust plant:
 
     (M + m sin^2 th) x'' = F + d + m sin th (g cos th + l th'^2)
