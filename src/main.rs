@@ -1007,7 +1007,11 @@ mod tests {
         let commands = commands();
         assert_eq!(commands.len(), 6, "{commands:?}");
         let lib = include_str!("lib.rs");
-        assert_eq!(listed(lib, "//! - "), commands, "the command list in src/lib.rs's docs");
+        assert_eq!(
+            listed(lib, "//! - "),
+            commands,
+            "the command list in src/lib.rs's docs"
+        );
         let readme = include_str!("../README.md");
         assert_eq!(
             named_after(readme, "the binary `crane-dobc-fmu`"),
@@ -1028,7 +1032,10 @@ mod tests {
             .collect::<Vec<_>>()
             .join(" ");
         for c in &commands {
-            assert!(doc.contains(&format!("(`{c}`)")), "src/main.rs's docs do not name `{c}`");
+            assert!(
+                doc.contains(&format!("(`{c}`)")),
+                "src/main.rs's docs do not name `{c}`"
+            );
         }
     }
 

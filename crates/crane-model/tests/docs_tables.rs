@@ -2,7 +2,9 @@
 //! the numbers live: every cell must equal the data (a changed cell or a dropped row fails).
 
 use crane_model::controller::Law;
-use crane_model::scenario::{ReferenceRow, ReferenceSource, Scenario, equations_table, paper_table1};
+use crane_model::scenario::{
+    ReferenceRow, ReferenceSource, Scenario, equations_table, paper_table1,
+};
 
 const DOC: &str = include_str!("../../../docs/controller.md");
 
@@ -48,7 +50,10 @@ fn cell(text: &str) -> Option<f64> {
 #[test]
 fn table_1_in_the_docs_is_the_scenario_data() {
     let rows = table_after("### 7.3 Table 1");
-    let data: Vec<ReferenceRow> = paper_table1().into_iter().chain(equations_table()).collect();
+    let data: Vec<ReferenceRow> = paper_table1()
+        .into_iter()
+        .chain(equations_table())
+        .collect();
     assert_eq!(rows.len(), data.len(), "one docs row per reference row");
     for row in &data {
         let want = label(row);
@@ -75,7 +80,10 @@ fn scenario_table_in_the_docs_is_the_scenario_data() {
     assert_eq!(rows.len(), Scenario::ALL.len());
     for (doc, s) in rows.iter().zip(Scenario::ALL) {
         assert_eq!(doc[0], s.name());
-        assert_eq!(doc[1].split(',').next(), Some(&*i32::from(s.profile()).to_string()));
+        assert_eq!(
+            doc[1].split(',').next(),
+            Some(&*i32::from(s.profile()).to_string())
+        );
         assert_eq!(cell(&doc[2]), Some(s.payload_mass()), "{}", s.name());
         assert_eq!(cell(&doc[3]), Some(s.target()), "{}", s.name());
     }
