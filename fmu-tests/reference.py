@@ -9,7 +9,8 @@ the repository then; same section numbers) only, no Rust code was read:
   ``integral of sin(theta) dt`` state. ``discretization`` 1 is the explicit
   section-5 algorithm (unchanged); 2 (the default, like the FMU) is the
   implicit consistent observer written from the "Discretization" section of
-  modelDescription/documentation/CraneController.html (its root
+  modelDescription/documentation/CraneController.html (now also docs/controller.md
+  section 5.4, the home of its equations; its root
   e* + h fe(e*) = r found by scipy's brentq on |e*| in [0, |r|], not by the
   FMU's Newton iteration). ``force_limit`` > 0 clamps F with the anti-windup
   of the "Force limit and anti-windup" section; the ``antiwindup`` argument of
