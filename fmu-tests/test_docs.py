@@ -203,7 +203,8 @@ def test_nothing_cites_the_outside_specification():
     """The specification this project was written from now lives in docs/; no tracked file
     points to the folder it came from."""
     folder = "shared"  # spelled apart so that this file does not match itself
-    r = subprocess.run(["git", "grep", "-n", "-I", "-F", "-e", f"{folder}/spec", "-e", f"../{folder}"],
+    r = subprocess.run(["git", "grep", "-n", "-I", "-F",
+                        "-e", f"{folder}/spec", "-e", f"../{folder}"],
                        cwd=ROOT, capture_output=True, text=True)
     if r.returncode not in (0, 1):
         pytest.skip(f"not a git checkout: {r.stderr.strip()}")
