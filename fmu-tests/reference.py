@@ -1,6 +1,7 @@
 """Independent Python reference of the crane controller and plant.
 
-Written from ``shared/spec/controller.md`` only (no Rust code was read):
+Written from the specification that ``docs/controller.md`` now holds (it was kept outside
+the repository then; same section numbers) only, no Rust code was read:
 
 * :class:`Controller` -- the sampled-data controller of section 5 (DOBC, law 1,
   with ``exponent_rule`` 1 = theory eq. (42) and 2 = published), plus the two
@@ -8,7 +9,8 @@ Written from ``shared/spec/controller.md`` only (no Rust code was read):
   ``integral of sin(theta) dt`` state. ``discretization`` 1 is the explicit
   section-5 algorithm (unchanged); 2 (the default, like the FMU) is the
   implicit consistent observer written from the "Discretization" section of
-  modelDescription/documentation/CraneController.html (its root
+  modelDescription/documentation/CraneController.html (now also docs/controller.md
+  section 5.4, the home of its equations; its root
   e* + h fe(e*) = r found by scipy's brentq on |e*| in [0, |r|], not by the
   FMU's Newton iteration). ``force_limit`` > 0 clamps F with the anti-windup
   of the "Force limit and anti-windup" section; the ``antiwindup`` argument of
