@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use crane_dobc_fmu::cosim::{Config, Master, Outcome, Row};
 use crane_dobc_fmu::fmu::Value;
-use crane_dobc_fmu::output::{CsvWriter, create_dir, params_toml};
+use crane_dobc_fmu::output::{CsvWriter, create_dir, free_bytes, params_toml};
 use crane_dobc_fmu::paper::{self, TABLE_HOLD};
 use crane_dobc_fmu::plot::{self, Series};
 use crane_dobc_fmu::report::{self, Limits, Table};
@@ -462,16 +462,6 @@ const CSV_BYTES_PER_ROW: u64 = 10 * 25;
 /// has all of them).
 const FIGURE_ROWS: u64 = 200_000;
 
-/// Free bytes on the file system of `dir` (None if it cannot be asked).
-fn free_bytes(dir: &Path) -> Option<u64> {
-    let c = std::ffi::CString::new(dir.as_os_str().as_encoded_bytes()).ok()?;
-    // SAFETY: statvfs is a plain C struct of integers, for which all-zero bytes are a valid value.
-    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
-    // SAFETY: `c` is a NUL-terminated path and `st` a writable statvfs.
-    let r = unsafe { libc::statvfs(c.as_ptr(), &mut st) };
-    (r == 0).then(|| st.f_bavail.saturating_mul(st.f_frsize))
-}
-
 fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
     let master = a.run.fmus.load()?;
     let cfg = a.run.spec()?.resolve(&master)?;
@@ -503,26 +493,41 @@ fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
     };
     let mut kept: Vec<Row> = Vec::new();
     let mut k = 0u64;
+    let mut last_t = None;
     let mut write_error = None;
     let start = Instant::now();
-    let outcome = master
-        .run(&cfg, "", |r| {
-            if write_error.is_none()
-                && let Err(e) = writer.row(r)
-            {
-                write_error = Some(e);
-            }
-            if k.is_multiple_of(stride) || k == n {
-                kept.push(*r);
-            }
-            k += 1;
-        })
-        .map_err(|e| anyhow::anyhow!("the run failed: {e}"))?;
+    let outcome = master.run(&cfg, "", |r| {
+        if write_error.is_none()
+            && let Err(e) = writer.row(r)
+        {
+            write_error = Some(e);
+        }
+        if k.is_multiple_of(stride) || k == n {
+            kept.push(*r);
+        }
+        last_t = Some(r.t);
+        k += 1;
+    });
     let wall = start.elapsed();
     if let Some(e) = write_error {
         return Err(e);
     }
+    let rows = writer.rows();
     writer.finish()?;
+    let outcome = outcome.map_err(|e| {
+        let partial = match last_t {
+            Some(t) => format!(
+                "{} is partial: {rows} rows, the last at t = {t} s, the last accepted \
+                 communication point",
+                csv.display()
+            ),
+            None => format!(
+                "{} holds the header only: the run failed before its first communication point",
+                csv.display()
+            ),
+        };
+        anyhow::anyhow!("the run failed: {e}\n{partial}")
+    })?;
     say!(
         "{} steps in {:.2} ms (co-simulation loop, both FMUs, writing the CSV)",
         outcome.steps,
@@ -593,7 +598,7 @@ fn finish_batch(
     what: &str,
     out: &Path,
     figures: Option<Vec<PathBuf>>,
-    results: &[sweep::RunResult],
+    table: &Table,
     summary: &Path,
 ) -> Result<()> {
     if let Some(files) = figures {
@@ -608,10 +613,10 @@ fn finish_batch(
                 .join(", ")
         );
     }
-    if results.iter().all(|r| r.result.is_err()) {
+    if table.failure.iter().all(Option::is_some) {
         bail!(
             "all {} runs of the {what} failed (see {})",
-            results.len(),
+            table.run.len(),
             summary.display()
         );
     }
@@ -621,35 +626,78 @@ fn finish_batch(
 /// The runs of a sweep-like command, and what they took.
 struct Batch {
     sweep: Sweep,
+    /// Every run's result, when the command asked to keep them (else empty).
     results: Vec<sweep::RunResult>,
     table: Table,
     wall: std::time::Duration,
     threads: usize,
 }
 
-/// Loads the FMUs of `run`, prepares the plan over its base run with `prepare`, says what
-/// runs (`"{what}: N {unit} over A{sep}B on T threads; base: ..."`), runs it on `jobs` threads
-/// (a progress bar unless `quiet`) and creates `out`.
+/// Where a batch's per-run rows go: streamed to a runs table as the chunks finish (nothing
+/// kept but the [`Table`]), or kept whole for a command that needs them after the run.
+enum Rows<'a> {
+    Stream(&'a Path),
+    Keep(&'a Path),
+}
+
+/// Loads the FMUs of `run`, prepares the plan over its base run with `prepare`, refuses a plan
+/// whose result table cannot fit in memory or whose CSV cannot fit on the disk
+/// ([`sweep::check_size`]), creates `out`, says what runs (`"{what}: N {unit} over A{sep}B on
+/// T threads; base: ..."`) and runs it on `jobs` threads (a progress bar unless `quiet`).
 fn run_batch(
     run: &RunArgs,
     (jobs, quiet, out): (Option<usize>, bool, &Path),
     (what, unit, sep): (&str, &str, &str),
+    rows: Rows<'_>,
     prepare: impl FnOnce(&Master, RunSpec) -> Result<Sweep>,
 ) -> Result<Batch> {
     let master = run.fmus.load()?;
     let base = run.spec()?;
     let base_cfg = base.resolve(&master)?;
     let sweep = prepare(&master, base)?;
+    let n = sweep.plan.len();
+    let csv = match rows {
+        Rows::Stream(p) | Rows::Keep(p) => p,
+    };
+    sweep::check_size(n, sweep.params.len(), csv)?;
     let (pool, threads) = pool(jobs)?;
+    create_dir(out)?;
     say!(
-        "{what}: {} {unit} over {} on {threads} threads; base: {}",
-        sweep.plan.len(),
+        "{what}: {n} {unit} over {} on {threads} threads; base: {}",
         sweep.columns().join(sep),
         describe(&base_cfg)
     );
-    let (results, wall) = pool.install(|| sweep::run(&master, &sweep, quiet));
-    create_dir(out)?;
-    let table = Table::of(&sweep.params, &results);
+    let mut table = Table::with_capacity(&sweep.params, n);
+    let mut results = Vec::new();
+    let mut stream = match rows {
+        Rows::Stream(path) => {
+            let mut f = std::fs::File::create(path)
+                .with_context(|| format!("cannot create {}", path.display()))?;
+            std::io::Write::write_all(&mut f, sweep::runs_csv_header(&sweep.params).as_bytes())
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            Some((f, path, String::new()))
+        }
+        Rows::Keep(_) => None,
+    };
+    let wall = pool.install(|| {
+        sweep::run(&master, &sweep, quiet, |chunk| {
+            for r in chunk {
+                table.push(r);
+            }
+            match &mut stream {
+                // Each chunk's rows reach the file when the chunk is done: a sweep that is
+                // stopped keeps the runs it finished.
+                Some((f, path, text)) => {
+                    text.clear();
+                    sweep::push_runs_csv_rows(text, chunk);
+                    std::io::Write::write_all(f, text.as_bytes())
+                        .with_context(|| format!("cannot write {}", path.display()))?;
+                }
+                None => results.extend_from_slice(chunk),
+            }
+            Ok(())
+        })
+    })?;
     Ok(Batch {
         sweep,
         results,
@@ -672,6 +720,7 @@ fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
         &a.run,
         batch,
         ("envelope", "cells", " × "),
+        Rows::Keep(&a.out.join("envelope.csv")),
         |master, base| Sweep::prepare(master, base, &axes, &[], 1, 0),
     )?;
     let limits = Limits {
@@ -695,7 +744,7 @@ fn cmd_envelope(a: &EnvelopeArgs) -> Result<()> {
     let figures = (!a.no_figures)
         .then(|| report::envelope_figures(&a.out, &table, &limits))
         .transpose()?;
-    finish_batch("envelope", &a.out, figures, &results, &path)
+    finish_batch("envelope", &a.out, figures, &table, &path)
 }
 
 fn cmd_tune(a: &TuneArgs) -> Result<()> {
@@ -939,25 +988,35 @@ fn cmd_softstart(a: &SoftstartArgs) -> Result<()> {
 
 fn cmd_sweep(a: &SweepArgs) -> Result<()> {
     let batch = (a.jobs, a.quiet, a.out.as_path());
-    let b = run_batch(&a.run, batch, ("sweep", "runs", ", "), |master, base| {
-        Sweep::prepare(master, base, &a.grid, &a.random, a.samples, a.seed)
-    })?;
-    let (sweep, results, table) = (&b.sweep, &b.results, &b.table);
     let runs = a.out.join("runs.csv");
-    std::fs::write(&runs, sweep::runs_csv(&sweep.params, results))
-        .with_context(|| format!("cannot write {}", runs.display()))?;
+    let b = run_batch(
+        &a.run,
+        batch,
+        ("sweep", "runs", ", "),
+        Rows::Stream(&runs),
+        |master, base| Sweep::prepare(master, base, &a.grid, &a.random, a.samples, a.seed),
+    )?;
+    let table = &b.table;
     let limits = Limits {
         theta_res_max: a.theta_res_max,
         e_max: a.e_max,
         ..Limits::default()
     };
+    let axes = a.out.join(sweep::AXES_FILE);
+    std::fs::write(&axes, sweep::axes_json(&b.sweep, table))
+        .with_context(|| format!("cannot write {}", axes.display()))?;
     let summary = report::summary(table, &limits, Some((b.wall.as_secs_f64(), b.threads)));
     let path = a.out.join("summary.txt");
     std::fs::write(&path, &summary).with_context(|| format!("cannot write {}", path.display()))?;
     say!("{summary}");
-    say!("wrote {} and {}", runs.display(), path.display());
+    say!(
+        "wrote {}, {} and {}",
+        runs.display(),
+        axes.display(),
+        path.display()
+    );
     let figures = (!a.no_figures)
         .then(|| report::figures(&a.out, table, &limits))
         .transpose()?;
-    finish_batch("sweep", &a.out, figures, results, &path)
+    finish_batch("sweep", &a.out, figures, table, &path)
 }

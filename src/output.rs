@@ -2,7 +2,7 @@
 //! round-trip decimal), so that another tool reading them sees the same doubles.
 
 use std::fmt::Write as _;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::Path;
 
 use anyhow::{Context, Result};
@@ -37,12 +37,24 @@ pub fn csv_header() -> String {
         .join(",")
 }
 
+/// Wall time after which buffered rows are written to the file even if the buffer is not full,
+/// so that a process killed mid-run loses at most the rows of that long.
+pub const FLUSH_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// Bytes of rows gathered before one write.
+const WRITE_BYTES: usize = 1 << 16;
+
 /// Writes rows to a CSV file as they come, so a run of any length needs no memory for its
-/// trajectory.
+/// trajectory. Rows are gathered into one write of 64 KiB, or written as soon as
+/// [`FLUSH_INTERVAL`] has passed since the last write (the clock is read once per row, a
+/// vDSO call, against the microseconds a row's step and formatting take): the file always
+/// ends with a whole row, and holds every row older than 0.1 s of wall time at the next row.
 pub struct CsvWriter {
     path: std::path::PathBuf,
-    w: BufWriter<std::fs::File>,
+    file: std::fs::File,
     line: String,
+    last_write: std::time::Instant,
+    rows: u64,
 }
 
 impl CsvWriter {
@@ -50,14 +62,18 @@ impl CsvWriter {
     pub fn create(path: &Path) -> Result<CsvWriter> {
         let file = std::fs::File::create(path)
             .with_context(|| format!("cannot create {}", path.display()))?;
-        let mut line = String::with_capacity(1 << 17);
+        let mut line = String::with_capacity(WRITE_BYTES + 1024);
         line.push_str(&csv_header());
         line.push('\n');
-        Ok(CsvWriter {
+        let mut w = CsvWriter {
             path: path.to_owned(),
-            w: BufWriter::new(file),
+            file,
             line,
-        })
+            last_write: std::time::Instant::now(),
+            rows: 0,
+        };
+        w.flush()?;
+        Ok(w)
     }
 
     /// Appends one row.
@@ -69,20 +85,41 @@ impl CsvWriter {
             push_exact(&mut self.line, *v);
         }
         self.line.push('\n');
-        if self.line.len() > 1 << 16 {
-            self.w
-                .write_all(self.line.as_bytes())
-                .with_context(|| format!("cannot write {}", self.path.display()))?;
-            self.line.clear();
+        self.rows += 1;
+        if self.line.len() > WRITE_BYTES || self.last_write.elapsed() >= FLUSH_INTERVAL {
+            self.flush()?;
         }
         Ok(())
     }
 
-    /// Writes what is buffered and closes the file.
+    /// Writes the gathered rows to the file (to the operating system: a killed process
+    /// keeps them; a power cut may not).
+    pub fn flush(&mut self) -> Result<()> {
+        if !self.line.is_empty() {
+            self.file
+                .write_all(self.line.as_bytes())
+                .with_context(|| format!("cannot write {}", self.path.display()))?;
+            self.line.clear();
+        }
+        self.last_write = std::time::Instant::now();
+        Ok(())
+    }
+
+    /// Rows appended so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// The file written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes what is gathered and closes the file.
     pub fn finish(mut self) -> Result<()> {
-        self.w
-            .write_all(self.line.as_bytes())
-            .and_then(|()| self.w.flush())
+        self.flush()?;
+        self.file
+            .flush()
             .with_context(|| format!("cannot write {}", self.path.display()))
     }
 }
@@ -126,6 +163,36 @@ fn toml_number(v: f64) -> String {
     } else {
         format!("{s}.0")
     }
+}
+
+/// Bytes of memory available to a new allocation (`MemAvailable` of /proc/meminfo; None where
+/// the system does not say).
+pub fn memory_available() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb.saturating_mul(1024))
+}
+
+/// Free bytes on the file system of `dir`, or of its nearest existing ancestor when `dir`
+/// is still to be created (None if it cannot be asked).
+pub fn free_bytes(dir: &Path) -> Option<u64> {
+    let dir = dir
+        .ancestors()
+        .find(|d| d.as_os_str().is_empty() || d.exists())
+        .map(|d| {
+            if d.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                d
+            }
+        })?;
+    let c = std::ffi::CString::new(dir.as_os_str().as_encoded_bytes()).ok()?;
+    // SAFETY: statvfs is a plain C struct of integers, for which all-zero bytes are a valid value.
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: `c` is a NUL-terminated path and `st` a writable statvfs.
+    let r = unsafe { libc::statvfs(c.as_ptr(), &mut st) };
+    (r == 0).then(|| st.f_bavail.saturating_mul(st.f_frsize))
 }
 
 /// Creates `dir` (and parents) with a clear error.
@@ -190,6 +257,47 @@ mod tests {
         assert_eq!(f.controller["k1"].to_string(), format!("{:?}", 0.1 + 0.2));
         assert_eq!(f.controller["law"].to_string(), "2");
         assert_eq!(f.plant["disturbance_hold"].to_string(), "1");
+    }
+
+    /// Rows that come slowly (1 per 2 ms, 0.4 s in all, far less than one 64 KiB write)
+    /// reach the file within the flush interval: at every row, the file holds every row older
+    /// than 0.1 s plus a margin for the clock and a loaded machine, and ends with a whole line.
+    #[test]
+    fn slow_rows_reach_the_file_within_the_flush_interval() {
+        use super::{CsvWriter, FLUSH_INTERVAL};
+        use crate::cosim::Row;
+        use std::time::{Duration, Instant};
+        let path = std::env::temp_dir().join(format!("csv-flush-{}.csv", std::process::id()));
+        let mut w = CsvWriter::create(&path).unwrap();
+        let start = Instant::now();
+        let mut times: Vec<Instant> = Vec::new();
+        let mut checked = 0;
+        for k in 0..200 {
+            let row = Row {
+                t: k as f64,
+                ..Row::default()
+            };
+            w.row(&row).unwrap();
+            times.push(Instant::now());
+            std::thread::sleep(Duration::from_millis(2));
+            let text = std::fs::read_to_string(&path).unwrap();
+            assert!(text.ends_with('\n'), "a torn last line");
+            let in_file = text.lines().count() - 1;
+            // every row written more than the interval (+ 50 ms margin) ago is in the file
+            let due = times
+                .iter()
+                .filter(|t| t.elapsed() > FLUSH_INTERVAL + Duration::from_millis(50))
+                .count();
+            assert!(
+                in_file >= due,
+                "row {k}: {in_file} rows in the file, {due} due"
+            );
+            checked += usize::from(due > 0);
+        }
+        assert!(start.elapsed() > 3 * FLUSH_INTERVAL && checked > 50);
+        w.finish().unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap().lines().count(), 201);
+        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]

@@ -106,39 +106,53 @@ pub struct Table {
 impl Table {
     /// The table of a CLI sweep.
     pub fn of(params: &[Param], results: &[RunResult]) -> Table {
-        let axes = params
-            .iter()
-            .enumerate()
-            .map(|(i, p)| TableAxis {
-                name: p.column(),
-                grid: matches!(p.axis, sweep::Axis::List(_)),
-                values: results.iter().map(|r| r.values[i]).collect(),
-            })
-            .collect();
-        let mut metrics = vec![Vec::with_capacity(results.len()); sweep::METRIC_COLUMNS.len()];
+        let mut table = Table::with_capacity(params, results.len());
         for r in results {
-            let v = match &r.result {
-                Ok(o) => sweep::metric_values(o),
-                Err(_) => [None; 7],
-            };
-            for (col, x) in metrics.iter_mut().zip(v) {
-                col.push(x);
-            }
+            table.push(r);
         }
+        table
+    }
+
+    /// An empty table over `params` with room for `runs` runs, reserved to that length so
+    /// that filling it run by run ([`Table::push`]) needs no more than [`sweep::table_bytes`].
+    pub fn with_capacity(params: &[Param], runs: usize) -> Table {
         Table {
-            run: results.iter().map(|r| r.index).collect(),
-            axes,
-            metrics,
-            failure: results
+            run: Vec::with_capacity(runs),
+            axes: params
                 .iter()
-                .map(|r| {
-                    r.result
-                        .as_ref()
-                        .err()
-                        .map(|e| (sweep::failure_cause(e), sweep::table_reason(e)))
+                .map(|p| TableAxis {
+                    name: p.column(),
+                    grid: p.axis.is_grid(),
+                    values: Vec::with_capacity(runs),
                 })
                 .collect(),
+            // (not vec![..; n], whose clones would not keep the capacity)
+            metrics: (0..sweep::METRIC_COLUMNS.len())
+                .map(|_| Vec::with_capacity(runs))
+                .collect(),
+            failure: Vec::with_capacity(runs),
         }
+    }
+
+    /// Appends the run `r` (its values in the order of the table's axes).
+    pub fn push(&mut self, r: &RunResult) {
+        self.run.push(r.index);
+        for (axis, v) in self.axes.iter_mut().zip(&r.values) {
+            axis.values.push(*v);
+        }
+        let v = match &r.result {
+            Ok(o) => sweep::metric_values(o),
+            Err(_) => [None; 7],
+        };
+        for (col, x) in self.metrics.iter_mut().zip(v) {
+            col.push(x);
+        }
+        self.failure.push(
+            r.result
+                .as_ref()
+                .err()
+                .map(|e| (sweep::failure_cause(e), sweep::table_reason(e))),
+        );
     }
 
     fn ok(&self, i: usize) -> bool {

@@ -17,8 +17,18 @@ use crate::spec::{RunSpec, Setting, Which, parse_name, qualified};
 /// How an axis takes its values.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Axis {
-    /// Every listed value (a grid axis).
+    /// Every listed value (a grid axis given as `V1,V2,...`).
     List(Vec<f64>),
+    /// `count` evenly spaced values from `start` to `stop`, ends included (a grid axis given
+    /// as `START:STOP:COUNT`), computed on demand so that no axis length costs memory.
+    Linspace {
+        /// First value.
+        start: f64,
+        /// Last value.
+        stop: f64,
+        /// Number of values (at least 1).
+        count: u64,
+    },
     /// Uniform samples in [lo, hi] (a Monte Carlo axis; whole numbers for Integer variables).
     Uniform {
         /// Lower bound.
@@ -26,6 +36,37 @@ pub enum Axis {
         /// Upper bound.
         hi: f64,
     },
+}
+
+impl Axis {
+    /// Whether this is a grid axis (its values are enumerated, not drawn).
+    pub fn is_grid(&self) -> bool {
+        !matches!(self, Axis::Uniform { .. })
+    }
+
+    /// Number of grid values (1 for a Monte Carlo axis, which does not multiply the grid).
+    pub fn count(&self) -> u64 {
+        match self {
+            Axis::List(v) => v.len() as u64,
+            Axis::Linspace { count, .. } => *count,
+            Axis::Uniform { .. } => 1,
+        }
+    }
+
+    /// Grid value `i` (< [`Axis::count`]); `start + (stop − start)·i/(count − 1)`, the
+    /// formula the materialized list used, so lazy and listed values are the same doubles.
+    pub fn value(&self, i: u64) -> f64 {
+        match self {
+            Axis::List(v) => v[i as usize],
+            Axis::Linspace {
+                start, count: 1, ..
+            } => *start,
+            Axis::Linspace { start, stop, count } => {
+                start + (stop - start) * i as f64 / (count - 1) as f64
+            }
+            Axis::Uniform { lo, .. } => *lo,
+        }
+    }
 }
 
 /// One swept parameter.
@@ -46,10 +87,22 @@ impl Param {
     }
 }
 
-fn number(s: &str) -> Result<f64> {
-    s.trim()
-        .parse::<f64>()
-        .map_err(|_| anyhow!("`{}` is not a number", s.trim()))
+/// The forms of a grid axis, for messages.
+const GRID_FORMS: &str = "NAME=START:STOP:COUNT or NAME=V1,V2,... (e.g. m=1:50:50 or m=10,12,14)";
+/// The form of a Monte Carlo axis, for messages.
+const RANDOM_FORM: &str = "NAME=LO..HI (e.g. m=10..14)";
+
+/// `part` of the axis `axis` (`--grid`, `--random`) as a number; the message names the axis
+/// and the form it takes.
+fn number(flag: &str, axis: &str, part: &str, forms: &str) -> Result<f64> {
+    let t = part.trim();
+    t.parse::<f64>().map_err(|_| {
+        if t.is_empty() {
+            anyhow!("{flag} `{axis}`: a value is missing; expected {forms}")
+        } else {
+            anyhow!("{flag} `{axis}`: `{t}` is not a number; expected {forms}")
+        }
+    })
 }
 
 /// Parses a grid axis: `NAME=START:STOP:COUNT` (COUNT values, ends included) or
@@ -57,26 +110,32 @@ fn number(s: &str) -> Result<f64> {
 pub fn parse_grid(s: &str) -> Result<Param> {
     let (name, values) = s
         .split_once('=')
-        .ok_or_else(|| anyhow!("--grid `{s}`: expected NAME=START:STOP:COUNT or NAME=V1,V2,..."))?;
+        .ok_or_else(|| anyhow!("--grid `{s}`: expected {GRID_FORMS}"))?;
     let (which, name) = parse_name(name)?;
+    let num = |part: &str| number("--grid", s, part, GRID_FORMS);
     let parts: Vec<&str> = values.split(':').collect();
     let list = match parts.as_slice() {
         [a, b, n] => {
-            let (a, b) = (number(a)?, number(b)?);
-            let n: usize = n
+            let (a, b) = (num(a)?, num(b)?);
+            let count: u64 = n
                 .trim()
                 .parse()
                 .map_err(|_| anyhow!("--grid `{s}`: COUNT must be a whole number"))?;
-            match n {
-                0 => bail!("--grid `{s}`: COUNT must be at least 1"),
-                1 => vec![a],
-                _ => (0..n)
-                    .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
-                    .collect(),
+            if count == 0 {
+                bail!("--grid `{s}`: COUNT must be at least 1");
             }
+            return Ok(Param {
+                which,
+                name,
+                axis: Axis::Linspace {
+                    start: a,
+                    stop: b,
+                    count,
+                },
+            });
         }
-        [one] => one.split(',').map(number).collect::<Result<Vec<_>>>()?,
-        _ => bail!("--grid `{s}`: expected START:STOP:COUNT or a comma-separated list"),
+        [one] => one.split(',').map(num).collect::<Result<Vec<_>>>()?,
+        _ => bail!("--grid `{s}`: expected {GRID_FORMS}"),
     };
     Ok(Param {
         which,
@@ -89,12 +148,13 @@ pub fn parse_grid(s: &str) -> Result<Param> {
 pub fn parse_random(s: &str) -> Result<Param> {
     let (name, range) = s
         .split_once('=')
-        .ok_or_else(|| anyhow!("--random `{s}`: expected NAME=LO..HI"))?;
+        .ok_or_else(|| anyhow!("--random `{s}`: expected {RANDOM_FORM}"))?;
     let (which, name) = parse_name(name)?;
     let (lo, hi) = range
         .split_once("..")
-        .ok_or_else(|| anyhow!("--random `{s}`: expected NAME=LO..HI"))?;
-    let (lo, hi) = (number(lo)?, number(hi)?);
+        .ok_or_else(|| anyhow!("--random `{s}`: expected {RANDOM_FORM}"))?;
+    let num = |part: &str| number("--random", s, part, RANDOM_FORM);
+    let (lo, hi) = (num(lo)?, num(hi)?);
     // Finite, ordered bounds (NaN fails too).
     if !lo.is_finite() || !hi.is_finite() || lo > hi {
         bail!("--random `{s}`: LO and HI must be finite with LO <= HI");
@@ -121,51 +181,94 @@ fn unit(state: &mut u64) -> f64 {
     (splitmix64(state) >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// The list of runs: the cartesian product of the grid axes, each point repeated `samples`
-/// times with fresh draws of the Monte Carlo axes (once if there are none). Each entry holds
-/// one value per parameter, in `params` order. `integer[i]` says whether parameter i is an
-/// Integer variable (its draws are whole numbers, both bounds included).
-pub fn plan(params: &[Param], integer: &[bool], samples: usize, seed: u64) -> Vec<Vec<f64>> {
-    let grid: Vec<usize> = (0..params.len())
-        .filter(|&i| matches!(params[i].axis, Axis::List(_)))
-        .collect();
-    let has_random = grid.len() < params.len();
-    let repeats = if has_random { samples.max(1) } else { 1 };
-    let points: usize = grid
-        .iter()
-        .map(|&i| match &params[i].axis {
-            Axis::List(v) => v.len(),
-            Axis::Uniform { .. } => 1,
+/// The runs of a sweep, enumerated lazily: run `index` ↦ its values, computed on demand, so a
+/// plan of any size costs the memory of its axes only. The runs are the cartesian product of the
+/// grid axes (the first varying slowest), each point repeated `samples` times with fresh draws
+/// of the Monte Carlo axes (once if there are none); the draws of a run depend only on the seed
+/// and its index.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// Per parameter: its axis and whether it is an Integer variable (whole-number draws).
+    axes: Vec<(Axis, bool)>,
+    /// Draws per grid point.
+    repeats: u64,
+    seed: u64,
+    len: u64,
+}
+
+impl Plan {
+    /// The plan of `params` (`integer[i]`: parameter i is an Integer variable, its draws are
+    /// whole numbers, both bounds included); refuses a run count beyond 2⁶⁴.
+    pub fn new(params: &[Param], integer: &[bool], samples: usize, seed: u64) -> Result<Plan> {
+        let has_random = params.iter().any(|p| !p.axis.is_grid());
+        let repeats = if has_random { samples.max(1) as u64 } else { 1 };
+        let mut len = repeats;
+        for p in params {
+            len = len.checked_mul(p.axis.count()).ok_or_else(|| {
+                anyhow!(
+                    "the sweep has more than 2^64 runs (the product of the grid axes' counts{}):                      use fewer values per axis",
+                    if has_random { " times --samples" } else { "" }
+                )
+            })?;
+        }
+        Ok(Plan {
+            axes: params
+                .iter()
+                .zip(integer)
+                .map(|(p, &i)| (p.axis.clone(), i))
+                .collect(),
+            repeats,
+            seed,
+            len,
         })
-        .product();
-    let mut runs = Vec::with_capacity(points * repeats);
-    for p in 0..points {
-        // Mixed-radix digits of p, the first grid axis varying slowest.
-        let mut values = vec![0.0; params.len()];
-        let mut rest = p;
-        for &i in grid.iter().rev() {
-            if let Axis::List(v) = &params[i].axis {
-                values[i] = v[rest % v.len()];
-                rest /= v.len();
+    }
+
+    /// Number of runs.
+    pub fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    /// Whether the plan has no run (a grid axis without values).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Whether parameter `i` is an Integer variable (its values are whole numbers).
+    pub fn is_integer(&self, i: usize) -> bool {
+        self.axes[i].1
+    }
+
+    /// The values of run `index` (< [`Plan::len`]), one per parameter.
+    pub fn point(&self, index: usize) -> Vec<f64> {
+        let mut v = vec![0.0; self.axes.len()];
+        self.point_into(index, &mut v);
+        v
+    }
+
+    /// [`Plan::point`] into `out` (one slot per parameter), without allocating.
+    pub fn point_into(&self, index: usize, out: &mut [f64]) {
+        let index = index as u64;
+        // Mixed-radix digits of the grid point, the first grid axis varying slowest.
+        let mut rest = index / self.repeats;
+        for ((axis, _), slot) in self.axes.iter().zip(out.iter_mut()).rev() {
+            if axis.is_grid() {
+                let n = axis.count();
+                *slot = axis.value(rest % n);
+                rest /= n;
             }
         }
-        for _ in 0..repeats {
-            let mut state = seed ^ ((runs.len() as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93));
-            let mut v = values.clone();
-            for (i, param) in params.iter().enumerate() {
-                if let Axis::Uniform { lo, hi } = param.axis {
-                    let u = unit(&mut state);
-                    v[i] = if integer[i] {
-                        (lo.ceil() + (u * (hi.floor() - lo.ceil() + 1.0)).floor()).min(hi.floor())
-                    } else {
-                        lo + u * (hi - lo)
-                    };
-                }
+        let mut state = self.seed ^ index.wrapping_mul(0xD6E8_FEB8_6659_FD93);
+        for ((axis, integer), slot) in self.axes.iter().zip(out.iter_mut()) {
+            if let Axis::Uniform { lo, hi } = *axis {
+                let u = unit(&mut state);
+                *slot = if *integer {
+                    (lo.ceil() + (u * (hi.floor() - lo.ceil() + 1.0)).floor()).min(hi.floor())
+                } else {
+                    lo + u * (hi - lo)
+                };
             }
-            runs.push(v);
         }
     }
-    runs
 }
 
 /// The result of one run of a sweep.
@@ -186,8 +289,8 @@ pub struct Sweep {
     pub base: RunSpec,
     /// The axes, grid axes first, in the order given.
     pub params: Vec<Param>,
-    /// One entry per run, one value per parameter in `params` order.
-    pub plan: Vec<Vec<f64>>,
+    /// The runs, one value per parameter in `params` order, enumerated on demand.
+    pub plan: Plan,
 }
 
 /// Names that set the run's time grid or metrics rather than an FMU variable.
@@ -237,7 +340,7 @@ impl Sweep {
                         .any(|v| v.ty == VarType::Integer)
             })
             .collect();
-        let plan = plan(&params, &integer, samples, seed);
+        let plan = Plan::new(&params, &integer, samples, seed)?;
         let sweep = Sweep { base, params, plan };
         base_check(master, &sweep)?;
         Ok(sweep)
@@ -250,7 +353,7 @@ impl Sweep {
 
     /// The run description of run `index`.
     pub fn spec(&self, index: usize) -> RunSpec {
-        with_values(&self.base, &self.params, &self.plan[index])
+        with_values(&self.base, &self.params, &self.plan.point(index))
     }
 
     /// Runs run `index` on the calling thread. A run that cannot be set up or whose FMU
@@ -268,7 +371,7 @@ impl Sweep {
         };
         RunResult {
             index,
-            values: self.plan[index].clone(),
+            values: self.plan.point(index),
             result,
         }
     }
@@ -279,18 +382,40 @@ fn is_grid_name(p: &Param) -> bool {
 }
 
 fn base_check(master: &Master, sweep: &Sweep) -> Result<()> {
-    match sweep.plan.first() {
-        Some(_) => sweep.spec(0).resolve(master).map(|_| ()),
-        None => sweep.base.resolve(master).map(|_| ()),
+    if sweep.plan.is_empty() {
+        sweep.base.resolve(master).map(|_| ())
+    } else {
+        sweep.spec(0).resolve(master).map(|_| ())
     }
 }
 
-/// Runs the whole plan on the current rayon pool with a progress bar (hidden if `quiet`).
-pub fn run(master: &Master, sweep: &Sweep, quiet: bool) -> (Vec<RunResult>, Duration) {
-    let bar = if quiet {
+/// Runs per thread in one chunk of [`run`]: long enough that the pool's idle tail at the end
+/// of a chunk costs little, short enough that a chunk's results take little memory and the
+/// first progress line comes soon.
+const RUNS_PER_THREAD_PER_CHUNK: usize = 64;
+
+/// Seconds between two plain progress lines (stderr not a terminal).
+const PROGRESS_EVERY: f64 = 2.0;
+
+/// Runs the whole plan on the current rayon pool, one chunk of runs after the other in index
+/// order; each chunk's results go to `on_chunk` in run order and are then dropped, so the
+/// memory a sweep holds is one chunk of results whatever its length (what `on_chunk` keeps
+/// is its own). Progress: a bar on a terminal, else a plain `sweep progress: ...` line on
+/// stderr after the first chunk and then every 2 s; nothing if `quiet`. Stops at the first
+/// error of `on_chunk`.
+pub fn run(
+    master: &Master,
+    sweep: &Sweep,
+    quiet: bool,
+    mut on_chunk: impl FnMut(&[RunResult]) -> Result<()>,
+) -> Result<Duration> {
+    use std::io::IsTerminal as _;
+    let total = sweep.plan.len();
+    let terminal = std::io::stderr().is_terminal();
+    let bar = if quiet || !terminal {
         ProgressBar::hidden()
     } else {
-        ProgressBar::new(sweep.plan.len() as u64)
+        ProgressBar::new(total as u64)
     };
     bar.set_style(
         ProgressStyle::with_template(
@@ -298,21 +423,49 @@ pub fn run(master: &Master, sweep: &Sweep, quiet: bool) -> (Vec<RunResult>, Dura
         )
         .expect("valid progress template"),
     );
+    // The first chunks are short (one run per thread, doubling), so that the first
+    // progress line comes after about one run's time.
+    let threads = rayon::current_num_threads().max(1);
+    let mut chunk = threads;
     let start = Instant::now();
-    let results: Vec<RunResult> = (0..sweep.plan.len())
-        .into_par_iter()
-        .map(|index| {
-            let r = sweep.run_one(master, index);
-            if r.result.is_err() {
-                bar.set_message("(some runs failed)");
-            }
-            bar.inc(1);
-            r
-        })
-        .collect();
+    let mut printed: Option<Instant> = None;
+    let mut failed = 0usize;
+    let mut done = 0usize;
+    while done < total {
+        let end = total.min(done + chunk);
+        let results: Vec<RunResult> = (done..end)
+            .into_par_iter()
+            .map(|index| {
+                let r = sweep.run_one(master, index);
+                if r.result.is_err() {
+                    bar.set_message("(some runs failed)");
+                }
+                bar.inc(1);
+                r
+            })
+            .collect();
+        failed += results.iter().filter(|r| r.result.is_err()).count();
+        on_chunk(&results)?;
+        done = end;
+        chunk = (2 * chunk).min(threads * RUNS_PER_THREAD_PER_CHUNK);
+        if !quiet
+            && !terminal
+            && printed.is_none_or(|t| t.elapsed().as_secs_f64() >= PROGRESS_EVERY)
+        {
+            let secs = start.elapsed().as_secs_f64();
+            let rate = done as f64 / secs.max(1e-9);
+            eprintln!(
+                "sweep progress: {done}/{total} runs ({:.1} %), {failed} failed, {secs:.1} s, \
+                 {rate:.1} runs/s, eta {:.0} s",
+                100.0 * done as f64 / total as f64,
+                (total - done) as f64 / rate
+            );
+            printed = Some(Instant::now());
+        }
+    }
     let wall = start.elapsed();
     bar.finish_and_clear();
-    (results, wall)
+    Ok(wall)
 }
 
 fn with_values(base: &RunSpec, params: &[Param], values: &[f64]) -> RunSpec {
@@ -352,8 +505,49 @@ pub fn metric_values(o: &Outcome) -> [Option<f64>; 7] {
     o.metrics.cells(o.observer)
 }
 
-/// The runs table: one row per run with the swept values, status, metrics and reason.
-pub fn runs_csv(params: &[Param], results: &[RunResult]) -> String {
+/// File name of the axes sidecar that `sweep` writes beside `runs.csv`.
+pub const AXES_FILE: &str = "runs.axes.json";
+
+/// The axes sidecar of `runs.csv` (what a table reloaded from the CSV needs to be reported
+/// again, e.g. by `crane_dobc.report(pd.read_csv(...), axes=folder)`): per swept column its
+/// kind (`grid` or `random`) and type (`Integer` or `Real`), the run count, and the failed
+/// runs grouped by cause (the CSV holds each failed run's reason, not its cause).
+pub fn axes_json(sweep: &Sweep, table: &crate::report::Table) -> String {
+    let axes: Vec<serde_json::Value> = sweep
+        .params
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            serde_json::json!({
+                "name": p.column(),
+                "kind": if p.axis.is_grid() { "grid" } else { "random" },
+                "type": if sweep.plan.is_integer(i) { "Integer" } else { "Real" },
+            })
+        })
+        .collect();
+    let mut causes = serde_json::Map::new();
+    for (run, failure) in table.run.iter().zip(&table.failure) {
+        if let Some((cause, _)) = failure {
+            causes
+                .entry(cause.clone())
+                .or_insert_with(|| serde_json::Value::Array(Vec::new()))
+                .as_array_mut()
+                .expect("an array")
+                .push((*run).into());
+        }
+    }
+    let doc = serde_json::json!({
+        "runs": table.run.len(),
+        "axes": axes,
+        "failure_causes": causes,
+    });
+    let mut text = serde_json::to_string_pretty(&doc).expect("JSON of plain values");
+    text.push('\n');
+    text
+}
+
+/// The header line of the runs table (`run,<axes>,status,<metrics>,reason`).
+pub fn runs_csv_header(params: &[Param]) -> String {
     let mut out = String::from("run");
     for p in params {
         let _ = write!(out, ",{}", p.column());
@@ -363,6 +557,12 @@ pub fn runs_csv(params: &[Param], results: &[RunResult]) -> String {
         let _ = write!(out, ",{c}");
     }
     out.push_str(",reason\n");
+    out
+}
+
+/// Appends the rows of `results` to the runs table text `out`: the swept values, status,
+/// metrics and reason.
+pub fn push_runs_csv_rows(out: &mut String, results: &[RunResult]) {
     for r in results {
         let _ = write!(out, "{}", r.index);
         for v in &r.values {
@@ -381,7 +581,76 @@ pub fn runs_csv(params: &[Param], results: &[RunResult]) -> String {
             }
         }
     }
+}
+
+/// The runs table: one row per run with the swept values, status, metrics and reason.
+pub fn runs_csv(params: &[Param], results: &[RunResult]) -> String {
+    let mut out = runs_csv_header(params);
+    push_runs_csv_rows(&mut out, results);
     out
+}
+
+/// Bytes the shortest round-trip text of a double takes at most (`-2.2250738585072014e-308`).
+const NUMBER_BYTES: u128 = 24;
+
+/// Bytes of memory the result table of `runs` runs over `params` axes takes
+/// ([`crate::report::Table`], reserved to its length: the run id, one value per axis, the
+/// seven metric cells and the failure cell of each run), not counting the text of failed
+/// runs' reasons; the results themselves are held one chunk at a time ([`run`]).
+pub fn table_bytes(runs: usize, params: usize) -> u128 {
+    use std::mem::size_of;
+    let per_run = size_of::<usize>()
+        + params * size_of::<f64>()
+        + METRIC_COLUMNS.len() * size_of::<Option<f64>>()
+        + size_of::<Option<(String, String)>>();
+    runs as u128 * per_run as u128
+}
+
+/// Bytes of `runs.csv` for `runs` runs over `params` axes, at most, if every run completes
+/// (each number at its longest; a failed run's row holds its reason instead of the metrics).
+pub fn runs_csv_bytes(runs: usize, params: usize) -> u128 {
+    let header = 64 + 32 * params as u128;
+    let per_row = 20 // run id
+        + (1 + NUMBER_BYTES) * params as u128
+        + ",failed".len() as u128
+        + (1 + NUMBER_BYTES) * METRIC_COLUMNS.len() as u128
+        + 2; // ",\n"
+    header + runs as u128 * per_row
+}
+
+/// Refuses, before anything runs, a sweep of `runs` runs over `params` axes whose result
+/// table ([`table_bytes`]) exceeds half of the available memory or whose `csv` file (in the
+/// folder `out`, [`runs_csv_bytes`]) exceeds the free disk, naming the run count and the
+/// bytes needed and available. A machine that does not say what it has is not refused.
+pub fn check_size(runs: usize, params: usize, csv: &std::path::Path) -> Result<()> {
+    let gb = |b: u128| b as f64 / 1e9;
+    let table = table_bytes(runs, params);
+    if let Some(avail) = crate::output::memory_available()
+        && table > avail as u128 / 2
+    {
+        bail!(
+            "the sweep has {runs} runs: its result table needs {:.1} GB ({table} bytes) of \
+             memory, more than half of the {:.1} GB available (MemAvailable {avail} bytes): use \
+             fewer grid values or --samples, or split the sweep",
+            gb(table),
+            gb(avail as u128)
+        );
+    }
+    let need = runs_csv_bytes(runs, params);
+    let dir = csv.parent().unwrap_or(std::path::Path::new("."));
+    if let Some(free) = crate::output::free_bytes(dir)
+        && need > free as u128
+    {
+        bail!(
+            "the sweep has {runs} runs: {} needs up to {:.1} GB ({need} bytes), and {} has \
+             {:.1} GB ({free} bytes) free: use fewer grid values or --samples, or another --out",
+            csv.display(),
+            gb(need),
+            dir.display(),
+            gb(free as u128)
+        );
+    }
+    Ok(())
 }
 
 /// A failed run's reason as the runs table holds it: one line, `"` replaced by `'` so the CSV
@@ -419,7 +688,10 @@ mod tests {
     #[test]
     fn grid_and_random_axes_parse() {
         let p = parse_grid("plant.m=1:50:3").unwrap();
-        assert_eq!(p.axis, Axis::List(vec![1.0, 25.5, 50.0]));
+        assert_eq!(
+            (0..3).map(|i| p.axis.value(i)).collect::<Vec<_>>(),
+            [1.0, 25.5, 50.0]
+        );
         assert_eq!(p.column(), "plant.m");
         let p = parse_grid("disturbance=0,1,2,3").unwrap();
         assert_eq!(p.axis, Axis::List(vec![0.0, 1.0, 2.0, 3.0]));
@@ -438,17 +710,227 @@ mod tests {
             parse_random("disturbance=0..3").unwrap(),
         ];
         let integer = [false, false, false, true];
-        let a = plan(&params, &integer, 5, 42);
+        let a = lazy(&params, &integer, 5, 42);
         assert_eq!(a.len(), 2 * 3 * 5);
-        assert_eq!(a, plan(&params, &integer, 5, 42));
-        assert_ne!(a, plan(&params, &integer, 5, 43));
+        assert_eq!(a, lazy(&params, &integer, 5, 42));
+        assert_ne!(a, lazy(&params, &integer, 5, 43));
         assert_eq!((a[0][0], a[0][1]), (1.0, 1.0));
         assert_eq!((a[5][0], a[5][1]), (1.0, 2.0));
         assert_eq!((a[29][0], a[29][1]), (2.0, 3.0));
         assert!(a.iter().all(|v| (1.0..=30.0).contains(&v[2])));
         assert!(a.iter().all(|v| [0.0, 1.0, 2.0, 3.0].contains(&v[3])));
         // Without Monte Carlo axes each grid point runs once.
-        assert_eq!(plan(&params[..2], &integer[..2], 5, 1).len(), 6);
+        assert_eq!(lazy(&params[..2], &integer[..2], 5, 1).len(), 6);
+    }
+
+    /// The materialized plan of the sweep before it was enumerated lazily (kept as the reference
+    /// of [`Plan`]): the cartesian product of the grid axes, each point repeated `samples`
+    /// times with fresh draws of the Monte Carlo axes (once if there are none). Each entry holds
+    /// one value per parameter, in `params` order. `integer[i]` says whether parameter i is an
+    /// Integer variable (its draws are whole numbers, both bounds included).
+    fn materialized_plan(
+        params: &[Param],
+        integer: &[bool],
+        samples: usize,
+        seed: u64,
+    ) -> Vec<Vec<f64>> {
+        let grid: Vec<usize> = (0..params.len())
+            .filter(|&i| params[i].axis.is_grid())
+            .collect();
+        let has_random = grid.len() < params.len();
+        let repeats = if has_random { samples.max(1) } else { 1 };
+        let points: usize = grid
+            .iter()
+            .map(|&i| match &params[i].axis {
+                Axis::List(v) => v.len(),
+                Axis::Linspace { count, .. } => *count as usize,
+                Axis::Uniform { .. } => 1,
+            })
+            .product();
+        let mut runs = Vec::with_capacity(points * repeats);
+        for p in 0..points {
+            // Mixed-radix digits of p, the first grid axis varying slowest.
+            let mut values = vec![0.0; params.len()];
+            let mut rest = p;
+            for &i in grid.iter().rev() {
+                let v = list(&params[i].axis);
+                values[i] = v[rest % v.len()];
+                rest /= v.len();
+            }
+            for _ in 0..repeats {
+                let mut state = seed ^ ((runs.len() as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93));
+                let mut v = values.clone();
+                for (i, param) in params.iter().enumerate() {
+                    if let Axis::Uniform { lo, hi } = param.axis {
+                        let u = unit(&mut state);
+                        v[i] = if integer[i] {
+                            (lo.ceil() + (u * (hi.floor() - lo.ceil() + 1.0)).floor())
+                                .min(hi.floor())
+                        } else {
+                            lo + u * (hi - lo)
+                        };
+                    }
+                }
+                runs.push(v);
+            }
+        }
+        runs
+    }
+
+    /// A grid axis's values as the old parser listed them.
+    fn list(axis: &Axis) -> Vec<f64> {
+        match axis {
+            Axis::List(v) => v.clone(),
+            Axis::Linspace { start, stop, count } => {
+                let (a, b, n) = (*start, *stop, *count as usize);
+                match n {
+                    1 => vec![a],
+                    _ => (0..n)
+                        .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+                        .collect(),
+                }
+            }
+            Axis::Uniform { .. } => unreachable!("a Monte Carlo axis has no list"),
+        }
+    }
+
+    fn lazy(params: &[Param], integer: &[bool], samples: usize, seed: u64) -> Vec<Vec<f64>> {
+        let plan = Plan::new(params, integer, samples, seed).unwrap();
+        (0..plan.len()).map(|i| plan.point(i)).collect()
+    }
+
+    #[test]
+    fn the_lazy_plan_is_the_materialized_one_in_the_same_order() {
+        type Case<'a> = (Vec<&'a str>, Vec<&'a str>, Vec<bool>, usize);
+        let cases: Vec<Case> = vec![
+            (vec!["m=1:50:7"], vec![], vec![false], 3),
+            (
+                vec!["m=1:50:7", "l=0.5,1,2.5"],
+                vec![],
+                vec![false, false],
+                1,
+            ),
+            (
+                vec!["law=1,2,3", "l=1:10:4", "h=0.001:0.002:1"],
+                vec![],
+                vec![true, false, false],
+                9,
+            ),
+            (
+                vec!["m=10:14:3"],
+                vec!["pd=1..30", "disturbance=0..3"],
+                vec![false, false, true],
+                5,
+            ),
+            (vec![], vec!["m=1..50"], vec![false], 11),
+            (
+                vec!["m=-3:3:5", "l=2:1:3"],
+                vec!["k1=0.5..2"],
+                vec![false, false, false],
+                4,
+            ),
+        ];
+        for (grid, random, integer, samples) in cases {
+            let mut params: Vec<Param> = grid.iter().map(|g| parse_grid(g).unwrap()).collect();
+            params.extend(random.iter().map(|r| parse_random(r).unwrap()));
+            for seed in [1, 42] {
+                let old = materialized_plan(&params, &integer, samples, seed);
+                let new = lazy(&params, &integer, samples, seed);
+                assert!(!old.is_empty());
+                // bit for bit, order included
+                let bits = |p: &[Vec<f64>]| {
+                    p.iter()
+                        .map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(bits(&new), bits(&old), "{grid:?} {random:?} seed {seed}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_huge_plan_costs_nothing_until_asked() {
+        let params = [
+            parse_grid("m=1:50:100000").unwrap(),
+            parse_grid("l=1:10:100000").unwrap(),
+        ];
+        let plan = Plan::new(&params, &[false, false], 100, 1).unwrap();
+        assert_eq!(plan.len(), 10_000_000_000);
+        assert_eq!(plan.point(0), vec![1.0, 1.0]);
+        assert_eq!(plan.point(plan.len() - 1), vec![50.0, 10.0]);
+        // run 100001: the second m, the second l
+        let i = 100_000 + 1;
+        assert_eq!(
+            plan.point(i),
+            vec![1.0 + 49.0 / 99_999.0, 1.0 + 9.0 / 99_999.0]
+        );
+        let too_many = [
+            parse_grid("m=1:50:4294967296").unwrap(),
+            parse_grid("l=1:10:4294967296").unwrap(),
+        ];
+        let e = Plan::new(&too_many, &[false, false], 1, 1).unwrap_err();
+        assert!(e.to_string().contains("more than 2^64 runs"), "{e}");
+    }
+
+    #[test]
+    fn the_table_estimate_is_what_the_table_reserves() {
+        use crate::report::Table;
+        use std::mem::size_of;
+        let params = [
+            parse_grid("m=1,2").unwrap(),
+            parse_random("l=1..2").unwrap(),
+        ];
+        let runs = 1000;
+        let t = Table::with_capacity(&params, runs);
+        let reserved = t.run.capacity() * size_of::<usize>()
+            + t.axes
+                .iter()
+                .map(|a| a.values.capacity() * size_of::<f64>())
+                .sum::<usize>()
+            + t.metrics
+                .iter()
+                .map(|c| c.capacity() * size_of::<Option<f64>>())
+                .sum::<usize>()
+            + t.failure.capacity() * size_of::<Option<(String, String)>>();
+        assert_eq!(table_bytes(runs, params.len()), reserved as u128);
+    }
+
+    #[test]
+    fn an_oversized_sweep_is_refused_with_the_bytes() {
+        let dir = std::env::temp_dir();
+        let e = check_size(10_000_000_000, 2, &dir.join("runs.csv"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("10000000000 runs"), "{e}");
+        assert!(
+            e.contains(&format!("({} bytes)", table_bytes(10_000_000_000, 2))),
+            "{e}"
+        );
+        assert!(e.contains("MemAvailable"), "{e}");
+        check_size(1000, 2, &dir.join("runs.csv")).unwrap();
+    }
+
+    #[test]
+    fn axis_errors_name_the_axis_and_the_form() {
+        for (text, want) in [
+            (
+                "m=",
+                "--grid `m=`: a value is missing; expected NAME=START:STOP:COUNT",
+            ),
+            (
+                "m=1,x",
+                "--grid `m=1,x`: `x` is not a number; expected NAME=START:STOP:COUNT",
+            ),
+            ("m=1:y:3", "--grid `m=1:y:3`: `y` is not a number"),
+        ] {
+            let e = parse_grid(text).unwrap_err().to_string();
+            assert!(e.contains(want), "{e}");
+        }
+        let e = parse_random("m=..2").unwrap_err().to_string();
+        assert!(
+            e.contains("--random `m=..2`: a value is missing; expected NAME=LO..HI"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use crane_dobc_fmu::cosim::{Master, Row};
+use crane_dobc_fmu::cosim::{Master, Row, RunError};
 use crane_dobc_fmu::fmu::Value;
 use crane_dobc_fmu::report::{Limits, Table, TableAxis};
 use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting};
@@ -119,10 +119,7 @@ fn fmus(d: &Bound<'_, PyDict>) -> PyResult<(String, String)> {
 
 /// Bytes available for a trajectory in memory: half of MemAvailable (None if unknown).
 fn memory_budget() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024 / 2)
+    output::memory_available().map(|b| b / 2)
 }
 
 /// One closed-loop run: returns a dict with `metrics` (runs.csv names), `signals` (raw
@@ -169,21 +166,17 @@ fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Boun
         });
         (r, data, start.elapsed().as_secs_f64())
     });
-    let outcome = outcome.map_err(|e| FmuError::new_err(format!("the run failed: {e}")))?;
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(e) => return Err(run_error(py, &e, keep.then_some(&data[..]))),
+    };
     let out = PyDict::new(py);
     let metrics = PyDict::new(py);
     for (name, v) in METRIC_COLUMNS.iter().zip(sweep::metric_values(&outcome)) {
         metrics.set_item(*name, v)?;
     }
     out.set_item("metrics", metrics)?;
-    // The doubles as native-endian bytes (little-endian on every platform the wheel is built
-    // for), copied once into the bytes object numpy reads without a further copy.
-    #[cfg(not(target_endian = "little"))]
-    compile_error!("the signals buffer is read as little-endian doubles");
-    // SAFETY: any f64 slice is a valid byte slice of 8 × its length, aligned for u8.
-    let bytes: &[u8] =
-        unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), data.len() * 8) };
-    out.set_item("signals", PyBytes::new(py, bytes))?;
+    out.set_item("signals", signal_bytes(py, &data))?;
     out.set_item("columns", Row::COLUMNS.to_vec())?;
     out.set_item("units", Row::UNITS.to_vec())?;
     let params = PyDict::new(py);
@@ -208,6 +201,62 @@ fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Boun
     Ok(out)
 }
 
+/// The rows' doubles as native-endian bytes (little-endian on every platform the wheel is
+/// built for), copied once into the bytes object numpy reads without a further copy.
+fn signal_bytes<'py>(py: Python<'py>, data: &[f64]) -> Bound<'py, PyBytes> {
+    #[cfg(not(target_endian = "little"))]
+    compile_error!("the signals buffer is read as little-endian doubles");
+    // SAFETY: any f64 slice is a valid byte slice of 8 × its length, aligned for u8.
+    let bytes: &[u8] =
+        unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), data.len() * 8) };
+    PyBytes::new(py, bytes)
+}
+
+/// The FmuError of a failed run, with what the Python layer turns into attributes: `call`,
+/// `side` ("controller", "plant" or None), `time` (the communication point of the refused
+/// step, None before the loop), `stage` ("setup", "initialization" or "step"), `messages`
+/// (what the FMUs logged) and, if the rows were kept, `_signals` (the raw rows up to the last
+/// accepted communication point, as `simulate` returns them) and `_last_time`.
+fn run_error(py: Python<'_>, e: &RunError, rows: Option<&[f64]>) -> PyErr {
+    let last = rows.and_then(|d| d.chunks_exact(Row::COLUMNS.len()).last().map(|r| r[0]));
+    let partial = match (rows, last) {
+        (None, _) => String::new(),
+        (Some(_), Some(t)) => format!(
+            "\nthe signals are partial: they end at t = {t} s, the last accepted communication \
+             point"
+        ),
+        (Some(_), None) => "\nthe run failed before its first communication point".into(),
+    };
+    let err = FmuError::new_err(format!("the run failed: {e}{partial}"));
+    // "setup" and "initialization" are a refused parameter (the Python layer's
+    // ParameterError); the rest is an FMU that could not run.
+    let stage = match (e.side, e.t, e.call.as_str()) {
+        (_, Some(_), _) => "step",
+        (None, None, _) => "setup",
+        (Some(_), None, "fmi2Instantiate") => "instantiate",
+        (Some(_), None, "fmi2Terminate") => "terminate",
+        (Some(_), None, _) => "initialization",
+    };
+    let value = err.value(py);
+    let set = || -> PyResult<()> {
+        value.setattr("call", &e.call)?;
+        value.setattr("side", e.side.map(|s| s.to_string()))?;
+        value.setattr("time", e.t)?;
+        value.setattr("stage", stage)?;
+        value.setattr("status", &e.status)?;
+        value.setattr("messages", e.messages.clone())?;
+        value.setattr("_last_time", last)?;
+        value.setattr("_signals", rows.map(|d| signal_bytes(py, d)))?;
+        value.setattr("_columns", Row::COLUMNS.to_vec())?;
+        value.setattr("_units", Row::UNITS.to_vec())?;
+        Ok(())
+    };
+    match set() {
+        Ok(()) => err,
+        Err(e) => e,
+    }
+}
+
 fn prepare(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<(Arc<Master>, Sweep)> {
     let (c, p) = fmus(options)?;
     let req = request(options)?;
@@ -224,51 +273,97 @@ fn prepare(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<(Arc<Master>
     Ok((m, sweep))
 }
 
-/// Plans a sweep (same planner as the CLI): returns (swept columns, values per run). Raises
-/// ValueError for a bad option or axis before anything runs.
+/// Plans a sweep (same planner as the CLI, enumerated lazily): returns (swept columns, number
+/// of grid columns, whether each column is an Integer variable, run count). Raises ValueError
+/// for a bad option or axis before anything runs.
 #[pyfunction]
-fn plan(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<(Vec<String>, Vec<Vec<f64>>)> {
+fn plan(
+    py: Python<'_>,
+    options: &Bound<'_, PyDict>,
+) -> PyResult<(Vec<String>, usize, Vec<bool>, usize)> {
     let (_, sweep) = prepare(py, options)?;
-    Ok((sweep.columns(), sweep.plan))
+    let grid = sweep.params.iter().filter(|p| p.axis.is_grid()).count();
+    let integer = (0..sweep.params.len())
+        .map(|i| sweep.plan.is_integer(i))
+        .collect();
+    Ok((sweep.columns(), grid, integer, sweep.plan.len()))
 }
 
-/// Runs the sweep's runs `indices` one after the other on this thread with the GIL released;
-/// returns one tuple per run: (run, status, the seven metrics, reason, cause). A failed run is a row
-/// with status "failed" and the FMU's reason, never an exception.
+fn check_range(sweep: &Sweep, start: usize, stop: usize) -> PyResult<()> {
+    if start > stop || stop > sweep.plan.len() {
+        return Err(PyValueError::new_err(format!(
+            "runs {start}..{stop} are not in the sweep ({} runs)",
+            sweep.plan.len()
+        )));
+    }
+    Ok(())
+}
+
+/// The swept values of runs `start..stop`: little-endian doubles, one row of the columns of
+/// `plan` per run.
+#[pyfunction]
+fn points<'py>(
+    py: Python<'py>,
+    options: &Bound<'py, PyDict>,
+    start: usize,
+    stop: usize,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let (_, sweep) = prepare(py, options)?;
+    check_range(&sweep, start, stop)?;
+    let width = sweep.params.len();
+    let mut data = vec![0.0; (stop - start) * width];
+    if width > 0 {
+        for (i, row) in (start..stop).zip(data.chunks_exact_mut(width)) {
+            sweep.plan.point_into(i, row);
+        }
+    }
+    Ok(signal_bytes(py, &data))
+}
+
+/// Runs the sweep's runs `start..stop` one after the other on this thread with the GIL
+/// released; returns (ok: one byte per run, 1 if it completed; metrics: little-endian doubles,
+/// the seven metrics per run, NaN where the CLI leaves the cell empty; failures: (run, reason,
+/// cause) per failed run). A failed run is a row with its reason, never an exception.
 #[pyfunction]
 fn run_chunk<'py>(
     py: Python<'py>,
     options: &Bound<'py, PyDict>,
-    indices: Vec<usize>,
-) -> PyResult<Bound<'py, PyList>> {
+    start: usize,
+    stop: usize,
+) -> PyResult<(
+    Bound<'py, PyBytes>,
+    Bound<'py, PyBytes>,
+    Vec<(usize, String, String)>,
+)> {
     let (m, sweep) = prepare(py, options)?;
-    if let Some(bad) = indices.iter().find(|&&i| i >= sweep.plan.len()) {
-        return Err(PyValueError::new_err(format!(
-            "run {bad} is not in the sweep ({} runs)",
-            sweep.plan.len()
-        )));
-    }
-    let results = py.detach(|| {
-        indices
-            .iter()
-            .map(|&i| sweep.run_one(&m, i))
-            .collect::<Vec<_>>()
+    check_range(&sweep, start, stop)?;
+    let (ok, metrics, failures) = py.detach(|| {
+        let mut ok = Vec::with_capacity(stop - start);
+        let mut metrics = Vec::with_capacity((stop - start) * METRIC_COLUMNS.len());
+        let mut failures = Vec::new();
+        for i in start..stop {
+            let r = sweep.run_one(&m, i);
+            match &r.result {
+                Ok(o) => {
+                    ok.push(1u8);
+                    metrics.extend(sweep::metric_values(o).map(|v| v.unwrap_or(f64::NAN)));
+                }
+                Err(e) => {
+                    ok.push(0u8);
+                    metrics.extend([f64::NAN; 7]);
+                    failures.push((i, sweep::table_reason(e), sweep::failure_cause(e)));
+                }
+            }
+        }
+        (ok, metrics, failures)
     });
-    let rows = PyList::empty(py);
-    for r in results {
-        let (status, metrics, reason, cause) = match &r.result {
-            Ok(o) => ("ok", sweep::metric_values(o), None, None),
-            Err(e) => (
-                "failed",
-                [None; 7],
-                Some(sweep::table_reason(e)),
-                Some(sweep::failure_cause(e)),
-            ),
-        };
-        let row = (r.index, status, metrics.to_vec(), reason, cause);
-        rows.append(row)?;
-    }
-    Ok(rows)
+    Ok((PyBytes::new(py, &ok), signal_bytes(py, &metrics), failures))
+}
+
+/// Bytes of memory available (MemAvailable; None where the system does not say).
+#[pyfunction]
+fn memory_available() -> Option<u64> {
+    output::memory_available()
 }
 
 /// Draws a run's figures with the CLI's code: `path` (position, swing, force) and, for a law
@@ -412,6 +507,8 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(run_chunk, m)?)?;
+    m.add_function(wrap_pyfunction!(points, m)?)?;
+    m.add_function(wrap_pyfunction!(memory_available, m)?)?;
     m.add_function(wrap_pyfunction!(metric_columns, m)?)?;
     m.add_function(wrap_pyfunction!(report, m)?)?;
     m.add_function(wrap_pyfunction!(plot_run, m)?)?;
