@@ -243,3 +243,92 @@ def test_a_monte_carlo_sweep_draws_histograms_and_scatters(tmp_path):
     assert "24 runs: 12 ok, 12 failed" in summary
     assert ("12 × controller fmi2ExitInitializationMode failed, e.g. run 12 "
             "(--set force_limit=-1 --set m=") in summary
+
+
+# --- a failed run keeps its rows; a killed run loses at most the last 0.1 s ---------------
+
+FAILING_RUNS = [
+    # (options, refused step's time, last accepted point): the controller refuses the step at
+    # t_k because |theta(t_k)| passed theta_limit, so the last complete row is t_k - h
+    (("--set", "m=50", "--set", "plant.m=1"), "7.509", "7.508"),
+    (("--pd=1e9",), "0.008", "0.007"),
+]
+
+
+@pytest.mark.parametrize("options,refused,last", FAILING_RUNS)
+def test_a_failed_run_keeps_every_row_to_its_last_accepted_point(tmp_path, options, refused,
+                                                                  last):
+    done = _run("simulate", *options, "--exponent-rule", "1", "--no-figures",
+                "--out", str(tmp_path / "failed"))
+    csv = tmp_path / "failed" / "run.csv"
+    rows = len(csv.read_text().splitlines()) - 1
+    _refused(done, f"controller fmi2DoStep at t = {refused} s",
+             f"{csv} is partial: {rows} rows, the last at t = {last} s, the last accepted "
+             "communication point")
+    failed = pd.read_csv(csv)
+    assert failed["t [s]"].iloc[-1] == float(last) and rows == round(float(last) / 1e-3) + 1
+    # independent of the failure path: the same run stopped at that point (it completes)
+    # has the same rows, byte for byte
+    ok = _run("simulate", *options, "--exponent-rule", "1", "--no-figures", "--t-end", last,
+              "--settle-from", "0", "--out", str(tmp_path / "stopped"))
+    assert ok.returncode == 0, ok.stderr
+    assert (tmp_path / "stopped" / "run.csv").read_bytes() == csv.read_bytes()
+
+
+def _last_row_time(path: Path) -> float | None:
+    """t of the last whole line of a growing CSV (None before the first row)."""
+    with open(path, "rb") as f:
+        f.seek(0, 2)
+        size = f.tell()
+        f.seek(max(0, size - 4096))
+        tail = f.read()
+    lines = tail.split(b"\n")[:-1]  # the part after the last newline may be torn
+    if not lines or lines[-1].startswith(b"t ["):
+        return None
+    return float(lines[-1].split(b",")[0])
+
+
+def test_a_killed_run_loses_at_most_the_last_tenth_of_a_second(tmp_path):
+    """SIGKILL about 1 s into a long run (1e8 steps): the CSV holds the header and whole rows
+    from t = 0 on, contiguous, up to within 0.1 s of wall time (plus the kill's latency and a
+    margin for a loaded machine) of where the run was when it was killed. The run's rate comes
+    from polling the file while it runs. A line torn by a kill inside a write would be dropped
+    and reported; none has been seen (rows are written in whole lines)."""
+    import os
+    import signal
+    import time
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([str(_binary()), "simulate", "--t-end", "1e5", "--no-figures",
+                             "--exponent-rule", "2", "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    csv = out / "run.csv"
+    seen: list[tuple[float, float]] = []  # (wall time, last row's t)
+    start = time.monotonic()
+    while time.monotonic() - start < 1.2:
+        if csv.exists():
+            t = _last_row_time(csv)
+            if t is not None:
+                seen.append((time.monotonic(), t))
+        time.sleep(0.01)
+    assert proc.poll() is None, proc.stderr.read()
+    killed_at = time.monotonic()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    data = csv.read_bytes()
+    torn = not data.endswith(b"\n")
+    lines = data.split(b"\n")[:-1]
+    print(f"after the kill: {len(lines) - 1} whole rows, torn last line: {torn}")
+    assert lines[0].startswith(b"t [s],x [m]")
+    t = np.array([float(line.split(b",")[0]) for line in lines[1:]])
+    assert len(t) > 1000 and all(len(line.split(b",")) == 10 for line in lines[1:])
+    assert np.allclose(t, np.arange(len(t)) * 1e-3, rtol=0, atol=1e-9)  # contiguous from 0
+    # the run's rate (simulated s per wall s) over the polls, and where it was at the kill
+    (w0, t0), (w1, t1) = seen[len(seen) // 3], seen[-1]
+    rate = (t1 - t0) / (w1 - w0)
+    assert rate > 0
+    at_kill = t1 + rate * (killed_at - w1)
+    lost_wall = (at_kill - t[-1]) / rate
+    print(f"rate {rate:.1f} s/s; at the kill t = {at_kill:.3f} s, last row {t[-1]:.3f} s: "
+          f"{lost_wall * 1e3:.0f} ms of wall time lost")
+    assert lost_wall < 0.1 + 0.15

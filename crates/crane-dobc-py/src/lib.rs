@@ -221,6 +221,8 @@ fn run_error(py: Python<'_>, e: &RunError, rows: Option<&[f64]>) -> PyErr {
     let last = rows.and_then(|d| d.chunks_exact(Row::COLUMNS.len()).last().map(|r| r[0]));
     let partial = match (rows, last) {
         (None, _) => String::new(),
+        // refused before the loop: no signals to speak of
+        _ if e.t.is_none() => String::new(),
         (Some(_), Some(t)) => format!(
             "\nthe signals are partial: they end at t = {t} s, the last accepted communication \
              point"

@@ -71,11 +71,11 @@ class SweepStopped(RuntimeError):
 
 # The CLI's flags in the native layer's messages, and the keyword arguments they are here.
 _FLAGS = {
-    "--controller-fmu": "controller_fmu=", "--plant-fmu": "plant_fmu=", "--grid": "grid=",
-    "--random": "random=", "--samples": "samples=", "--settle-from": "settle_from=",
-    "--set": "set=", "--t-end": "t_end=", "--h": "h=", "--pd": "pd=", "--law": "law=",
-    "--exponent-rule": "exponent_rule=", "--hold": "hold=", "--scenario": "scenario=",
-    "--config": "config=", "--disturbance": "disturbance=", "--seed": "seed=",
+    "--controller-fmu": "controller_fmu=", "--plant-fmu": "plant_fmu=", "--grid": "grid",
+    "--random": "random", "--samples": "samples", "--settle-from": "settle_from",
+    "--set": "set", "--t-end": "t_end", "--h": "h", "--pd": "pd", "--law": "law",
+    "--exponent-rule": "exponent_rule", "--hold": "hold", "--scenario": "scenario",
+    "--config": "config", "--disturbance": "disturbance", "--seed": "seed",
 }
 _FLAG_RE = re.compile(r"(?<![\w-])(" + "|".join(sorted(map(re.escape, _FLAGS), key=len,
                                                       reverse=True)) + r")(?![\w-])")
