@@ -332,3 +332,87 @@ def test_a_killed_run_loses_at_most_the_last_tenth_of_a_second(tmp_path):
     print(f"rate {rate:.1f} s/s; at the kill t = {at_kill:.3f} s, last row {t[-1]:.3f} s: "
           f"{lost_wall * 1e3:.0f} ms of wall time lost")
     assert lost_wall < 0.1 + 0.15
+
+
+# --- oversized sweeps are refused before anything runs; a large feasible one starts --------
+
+TIME = Path("/usr/bin/time")
+
+
+def _run_measured(args: list[str], tmp_path: Path, timeout: float = 30):
+    """Runs `args` under GNU time; returns (exit code, peak RSS in MB, wall s, out, err). Not
+    os.wait4 of our own child: a child forked from this Python process counts the parent's
+    pages it had before exec in its peak RSS."""
+    import time
+    if not TIME.is_file():
+        pytest.skip("GNU time (/usr/bin/time, Debian package `time`) measures the peak RSS")
+    report = tmp_path / "rss.txt"
+    start = time.monotonic()
+    done = subprocess.run([str(TIME), "-f", "%M", "-o", str(report), *args],
+                          capture_output=True, text=True, timeout=timeout)
+    wall = time.monotonic() - start
+    rss = int(report.read_text().split()[-1]) / 1024
+    return done.returncode, rss, wall, done.stdout, done.stderr
+
+
+def test_a_sweep_of_1e10_runs_is_refused_at_once_in_little_memory(tmp_path):
+    code, rss, wall, out, err = _run_measured(
+        [str(_binary()), "sweep", "--grid", "m=1:50:100000", "--grid", "l=1:10:100000",
+         "--out", str(tmp_path / "big")], tmp_path)
+    print(f"refused in {wall:.3f} s, peak RSS {rss:.1f} MB")
+    assert code == 1, out + err
+    assert "memory allocation" not in err
+    # run id, 2 axes, 7 Option<f64> (16 bytes), failure cell Option<(String, String)> (48)
+    table = 10**10 * (8 + 2 * 8 + 7 * 16 + 48)
+    assert f"the sweep has 10000000000 runs: its result table needs {table / 1e9:.1f} GB " \
+           f"({table} bytes) of memory, more than half of the" in err, err
+    assert "GB available (MemAvailable" in err and "use fewer grid values or --samples" in err
+    assert wall < 1.0 and rss < 100
+    assert not (tmp_path / "big").exists()
+
+
+def test_a_feasible_sweep_of_2e6_runs_starts_and_streams_its_rows(tmp_path):
+    import os
+    import signal
+    out = tmp_path / "large"
+    proc = subprocess.Popen([str(_binary()), "sweep", "--grid", "m=1:50:2000", "--grid",
+                             "l=1:10:1000", "--t-end", "1", "--settle-from", "0.5",
+                             "--exponent-rule", "2", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = proc.stdout.readline()
+        assert first.startswith("sweep: 2000000 runs over m, l on "), first
+        line = proc.stderr.readline()
+        assert line.startswith("sweep progress: "), line
+        assert re.match(r"sweep progress: \d+/2000000 runs", line), line
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.communicate()
+    # the finished chunks are already in runs.csv, in run order, from run 0
+    runs = pd.read_csv(out / "runs.csv")
+    assert len(runs) >= int(line.split()[2].split("/")[0])
+    assert list(runs["run"]) == list(range(len(runs)))
+    assert (runs["m"] == 1).all() and runs["l"].iloc[0] == 1
+
+
+def test_grid_and_random_axes_without_a_value_name_the_axis_and_the_form(tmp_path):
+    done = _run("sweep", "--grid", "m=", "--out", str(tmp_path))
+    _refused(done, "--grid `m=`: a value is missing; expected NAME=START:STOP:COUNT or "
+                   "NAME=V1,V2,...")
+    done = _run("sweep", "--grid", "m=1,,3", "--out", str(tmp_path))
+    _refused(done, "--grid `m=1,,3`: a value is missing")
+    done = _run("sweep", "--random", "m=1..x", "--out", str(tmp_path))
+    _refused(done, "--random `m=1..x`: `x` is not a number; expected NAME=LO..HI")
+
+
+def test_a_sweep_writes_its_axes_beside_runs_csv(tmp_path):
+    import json
+    done = _run("sweep", "--grid", "plant.m=8,20", "--grid", "law=1,2", "--random",
+                "l=1..3", "--samples", "2", "--t-end", "12", "--quiet", "--no-figures",
+                "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    side = json.loads((tmp_path / "runs.axes.json").read_text())
+    assert side["runs"] == 8
+    assert side["axes"] == [{"name": "plant.m", "kind": "grid", "type": "Real"},
+                            {"name": "law", "kind": "grid", "type": "Integer"},
+                            {"name": "l", "kind": "random", "type": "Real"}]
