@@ -23,7 +23,7 @@ HERE = Path(__file__).resolve().parent
 def timed_chunk(opts, indices):
     t = time.perf_counter()
     out = crane_dobc._run_chunk(opts, indices)
-    return time.perf_counter() - t, len(out)
+    return time.perf_counter() - t, len(out[0])  # one status byte per run
 
 
 def main() -> None:

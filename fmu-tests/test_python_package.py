@@ -335,3 +335,186 @@ def test_readme_python_example_runs_as_written(tmp_path):
     assert (tmp_path / "g1.png").is_file() and (tmp_path / "g1_observer.png").is_file()
     assert "169 runs: 169 ok, 0 failed" in done.stdout
     assert (tmp_path / "out" / "py-sweep" / "heatmap_theta_res_deg.png").is_file()
+
+
+# --- failed runs keep their signals; refused parameters are ValueErrors --------------------
+
+@pytest.mark.parametrize("options,cli,refused,last", [
+    (dict(set={"m": 50, "plant.m": 1}), ["--set", "m=50", "--set", "plant.m=1"], 7.509, 7.508),
+    (dict(pd=1e9), ["--pd=1e9"], 0.008, 0.007),
+])
+def test_a_failed_run_raises_fmu_error_with_the_cli_partial_csv(tmp_path, options, cli,
+                                                                refused, last):
+    with pytest.raises(crane_dobc.FmuError) as info:
+        crane_dobc.simulate(exponent_rule=1, **options)
+    e = info.value
+    assert not isinstance(e, crane_dobc.ParameterError)
+    assert (e.call, e.side, e.time, e.stage) == ("fmi2DoStep", "controller", refused, "step")
+    assert any("is not below theta_limit" in m for m in e.messages), e.messages
+    assert f"the signals are partial: they end at t = {last!r} s, the last accepted " \
+           "communication point" in str(e)
+    done = _cli("simulate", *cli, "--exponent-rule", "1", *_fmu_args(), "--no-figures",
+                "--out", str(tmp_path))
+    assert done.returncode == 1 and f"the last at t = {last!r} s" in done.stderr
+    csv = pd.read_csv(tmp_path / "run.csv")
+    # the CLI's partial CSV is the partial signals, bit for bit, ending at the last point
+    assert np.array_equal(e.signals.to_numpy(), csv.to_numpy())
+    assert e.signals["t"].iloc[-1] == last
+    assert list(e.signals.columns) == list(crane_dobc.UNITS)
+    assert e.signals.attrs["units"] == crane_dobc.UNITS
+
+
+@pytest.mark.parametrize("options,message", [
+    (dict(law=7), "law = 7 violates 1 <= law <= 3"),
+    (dict(set={"k1": -1}), "k1 = -1 violates k1 > 0"),
+    (dict(set={"k1": float("nan")}), "k1 = NaN violates finite"),
+    (dict(pd=float("nan")), "input p_d is not finite"),
+])
+def test_a_refused_parameter_is_a_value_error(options, message):
+    with pytest.raises(ValueError, match=re.escape(message)) as info:
+        crane_dobc.simulate(exponent_rule=2, **options)
+    e = info.value
+    assert isinstance(e, crane_dobc.ParameterError) and isinstance(e, crane_dobc.FmuError)
+    assert e.stage == "initialization" and e.time is None and e.side == "controller"
+    assert "partial" not in str(e)
+
+
+def test_bad_axes_name_the_axis_and_the_form_in_keyword_terms():
+    with pytest.raises(ValueError, match=r"grid axis `m` has no values: expected "
+                                         r"grid=\{'m': \[V1, V2, \.\.\.\]\}"):
+        crane_dobc.sweep(grid={"m": []})
+    with pytest.raises(ValueError, match=r"grid axis `m`: 'x' is not a number"):
+        crane_dobc.sweep(grid={"m": [1, "x"]})
+    with pytest.raises(ValueError, match=r"random axis `m`: expected random=\{'m': \(LO, HI\)\}"
+                                         r", two numbers .* not \(1, 2, 3\)"):
+        crane_dobc.sweep(random={"m": (1, 2, 3)})
+    # the CLI's strings: the native message, naming the keyword, not the flag
+    with pytest.raises(ValueError) as info:
+        crane_dobc.sweep(grid=["m="])
+    assert "grid `m=`: a value is missing; expected NAME=START:STOP:COUNT" in str(info.value)
+    assert "--grid" not in str(info.value)
+    with pytest.raises(ValueError) as info:
+        crane_dobc.sweep(random=["m=5..1"])
+    assert str(info.value).startswith("random `m=5..1`:"), info.value
+
+
+def test_messages_name_keyword_arguments_not_cli_flags(tmp_path):
+    with pytest.raises(crane_dobc.FmuError) as info:
+        crane_dobc.simulate(controller_fmu=tmp_path / "missing.fmu")
+    text = str(info.value)
+    assert "controller_fmu= / plant_fmu=" in text and "--controller-fmu" not in text, text
+    with pytest.raises(ValueError) as info:
+        crane_dobc.simulate(t_end=5.0)
+    text = str(info.value)
+    assert "settle_from" in text and "--settle-from" not in text, text
+    assert crane_dobc._pythonic("pass --grid or --random; --samples, --t-end") == \
+        "pass grid or random; samples, t_end"
+
+
+def test_report_refuses_what_is_not_a_runs_table():
+    with pytest.raises(TypeError, match="report\\(\\) takes a pandas DataFrame of runs .* "
+                                        "not list"):
+        crane_dobc.report([1, 2, 3])
+    with pytest.raises(ValueError, match="pass the DataFrame returned by crane_dobc.sweep or "
+                                         "crane_dobc.read_runs, or axes="):
+        crane_dobc.report(pd.DataFrame({"run": [0]}))
+
+
+def test_report_of_a_reloaded_cli_sweep_is_the_cli_summary(tmp_path):
+    out = tmp_path / "cli"
+    done = _cli("sweep", *SWEEP_CLI, "--grid", "law=1,2", "--samples", "2", "--seed", "7",
+                "--exponent-rule", "2", "--hold", "1", "--t-end", "12", *_fmu_args(),
+                "--quiet", "--no-figures", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    cli = (out / "summary.txt").read_text().splitlines()
+    assert "failed runs by cause:" in cli
+    for text in (crane_dobc.report(pd.read_csv(out / "runs.csv"), axes=out),
+                 crane_dobc.report(pd.read_csv(out / "runs.csv"), axes=out / "runs.axes.json"),
+                 crane_dobc.report(crane_dobc.read_runs(out))):
+        lines = text.splitlines()
+        assert cli[0].startswith(lines[0] + "; wall time")
+        assert lines[1:] == cli[1:]
+    runs = crane_dobc.read_runs(out)
+    assert runs["law"].dtype == np.int64 and runs["h"].dtype == np.float64
+    assert runs.attrs["grid"] == ["h", "controller.force_limit", "law"]
+    assert runs.attrs["random"] == ["m"]
+    # the same sweep from Python: Integer axes are int64 there too, values equal
+    ours = crane_dobc.sweep(grid={**SWEEP_GRID, "law": [1, 2]}, random=SWEEP_RANDOM,
+                            samples=2, seed=7, exponent_rule=2, hold=1, t_end=12.0)
+    assert ours["law"].dtype == np.int64
+    _same_frame(ours, _read_runs(out / "runs.csv"))
+
+
+def test_version_type_hints_and_docstring():
+    import importlib.metadata
+    import tomllib
+    import typing
+    version = tomllib.loads((REPO_ROOT / "Cargo.toml").read_text())["workspace"]["package"][
+        "version"]
+    assert crane_dobc.__version__ == version == importlib.metadata.version("crane_dobc")
+    hints = typing.get_type_hints(crane_dobc.simulate)
+    for name in ("controller_fmu", "plant_fmu", "config"):
+        assert set(typing.get_args(hints[name])) == {str, os.PathLike[str], type(None)}, name
+    doc = crane_dobc.simulate.__doc__
+    import inspect
+    for name in inspect.signature(crane_dobc.simulate).parameters:
+        assert f"    {name}: " in doc, name
+    for part in ("Returns:", "Raises:", "ParameterError", "FmuError", "Example:"):
+        assert part in doc, part
+    # the keyword-only limits of report, as the README gives its signature
+    params = inspect.signature(crane_dobc.report).parameters
+    assert [n for n, p in params.items() if p.kind is p.KEYWORD_ONLY] == \
+        ["axes", "theta_res_max", "e_max", "figures"]
+    readme = (REPO_ROOT / "README.md").read_text()
+    assert "crane_dobc.report(runs, out=None, *, axes=None, theta_res_max=0.5, e_max=0.05, " \
+           "figures=True)" in readme.replace("\n  ", " ")
+
+
+# --- oversized sweeps are refused at once; a large feasible one starts and can be stopped ----
+
+def test_a_sweep_of_1e10_runs_raises_value_error_at_once_in_little_memory(tmp_path):
+    time_bin = Path("/usr/bin/time")
+    if not time_bin.is_file():
+        pytest.skip("GNU time (/usr/bin/time, Debian package `time`) measures the peak RSS")
+    code = ("import time, crane_dobc\n"
+            "t = time.monotonic()\n"
+            "try:\n"
+            "    crane_dobc.sweep(grid={'m': '1:50:100000', 'l': '1:10:100000'})\n"
+            "except ValueError as e:\n"
+            "    print(f'{time.monotonic() - t:.3f}')\n"
+            "    print(e)\n")
+    report = tmp_path / "rss.txt"
+    done = subprocess.run([str(time_bin), "-f", "%M", "-o", str(report), sys.executable, "-c",
+                           code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    seconds, message = done.stdout.split("\n", 1)
+    rss = int(report.read_text().split()[-1]) / 1024
+    print(f"refused in {seconds} s, peak RSS of the whole interpreter {rss:.1f} MB")
+    assert float(seconds) < 1.0 and rss < 100
+    assert "the sweep has 10000000000 runs: its DataFrame needs" in message
+    assert "more than half of the" in message and "MemAvailable" in message
+    assert "samples=" in message and "--samples" not in message
+
+
+def test_a_sweep_of_2e6_runs_starts_and_its_progress_callback_stops_it():
+    calls = []
+
+    def progress(done, total):
+        calls.append((done, total))
+        return False
+
+    t = time.monotonic()
+    with pytest.raises(crane_dobc.SweepStopped) as info:
+        crane_dobc.sweep(grid={"m": "1:50:2000", "l": "1:10:1000"}, t_end=1.0,
+                         settle_from=0.5, exponent_rule=2, jobs=2, progress=progress)
+    assert calls and calls[0][1] == 2_000_000 and 1 <= calls[0][0] <= crane_dobc.MAX_CHUNK
+    assert info.value.total == 2_000_000 and info.value.done == calls[-1][0]
+    assert time.monotonic() - t < 60
+
+
+def test_a_progress_callback_sees_every_run_and_changes_nothing():
+    calls = []
+    df = crane_dobc.sweep(grid={"m": [11.0, 12.0, 13.0]}, jobs=2, chunk=1, t_end=12.0,
+                          progress=lambda done, total: calls.append((done, total)))
+    assert calls[-1] == (3, 3) and [c[0] for c in calls] == sorted(c[0] for c in calls)
+    _same_frame(df, crane_dobc.sweep(grid={"m": [11.0, 12.0, 13.0]}, t_end=12.0))
