@@ -483,8 +483,11 @@ def sweep(grid=None, random=None, samples: int = 100, seed: int = 1, client=None
     """
     opts = _options(options)
     opts.update(grid=_axes(grid, "grid"), random=_axes(random, "random"))
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
-        raise ValueError(f"samples must be a whole number of at least 1, not {samples!r}")
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)):
+        raise ValueError(f"samples must be a whole number (Monte Carlo draws per grid point), "
+                         f"not {samples!r}")
+    if samples < 1:
+        raise ValueError(f"samples must be at least 1, not {samples}")
     opts.update(samples=int(samples), seed=int(seed))
     columns, n_grid, integer, n = _native_call(_native.plan, _with_fmus(opts))
     _check_size(n, len(columns))
