@@ -656,10 +656,11 @@ fn run_batch(
     let base_cfg = base.resolve(&master)?;
     let sweep = prepare(&master, base)?;
     let n = sweep.plan.len();
-    let csv = match rows {
-        Rows::Stream(p) | Rows::Keep(p) => p,
+    let (csv, keep) = match rows {
+        Rows::Stream(p) => (p, false),
+        Rows::Keep(p) => (p, true),
     };
-    sweep::check_size(n, sweep.params.len(), csv)?;
+    sweep::check_size(n, sweep.params.len(), csv, keep)?;
     let (pool, threads) = pool(jobs)?;
     create_dir(out)?;
     say!(

@@ -618,13 +618,31 @@ pub fn runs_csv_bytes(runs: usize, params: usize) -> u128 {
     header + runs as u128 * per_row
 }
 
+/// Bytes of memory a command that keeps every run's result (`envelope`) needs beyond the
+/// table: the results (each with its values) and its CSV text, built whole.
+pub fn kept_results_bytes(runs: usize, params: usize) -> u128 {
+    let per_run = std::mem::size_of::<RunResult>() + params * std::mem::size_of::<f64>();
+    runs as u128 * per_run as u128 + runs_csv_bytes(runs, params)
+}
+
 /// Refuses, before anything runs, a sweep of `runs` runs over `params` axes whose result
-/// table ([`table_bytes`]) exceeds half of the available memory or whose `csv` file (in the
-/// folder `out`, [`runs_csv_bytes`]) exceeds the free disk, naming the run count and the
-/// bytes needed and available. A machine that does not say what it has is not refused.
-pub fn check_size(runs: usize, params: usize, csv: &std::path::Path) -> Result<()> {
+/// table ([`table_bytes`], plus [`kept_results_bytes`] if `keep_results`) exceeds half of the
+/// available memory or whose `csv` file ([`runs_csv_bytes`]) exceeds the free disk of its
+/// folder, naming the run count and the bytes needed and available. A machine that does not
+/// say what it has is not refused.
+pub fn check_size(
+    runs: usize,
+    params: usize,
+    csv: &std::path::Path,
+    keep_results: bool,
+) -> Result<()> {
     let gb = |b: u128| b as f64 / 1e9;
-    let table = table_bytes(runs, params);
+    let table = table_bytes(runs, params)
+        + if keep_results {
+            kept_results_bytes(runs, params)
+        } else {
+            0
+        };
     if let Some(avail) = crate::output::memory_available()
         && table > avail as u128 / 2
     {
@@ -898,7 +916,7 @@ mod tests {
     #[test]
     fn an_oversized_sweep_is_refused_with_the_bytes() {
         let dir = std::env::temp_dir();
-        let e = check_size(10_000_000_000, 2, &dir.join("runs.csv"))
+        let e = check_size(10_000_000_000, 2, &dir.join("runs.csv"), false)
             .unwrap_err()
             .to_string();
         assert!(e.contains("10000000000 runs"), "{e}");
@@ -907,7 +925,12 @@ mod tests {
             "{e}"
         );
         assert!(e.contains("MemAvailable"), "{e}");
-        check_size(1000, 2, &dir.join("runs.csv")).unwrap();
+        check_size(1000, 2, &dir.join("runs.csv"), false).unwrap();
+        let kept = check_size(10_000_000_000, 2, &dir.join("envelope.csv"), true)
+            .unwrap_err()
+            .to_string();
+        let need = table_bytes(10_000_000_000, 2) + kept_results_bytes(10_000_000_000, 2);
+        assert!(kept.contains(&format!("({need} bytes)")), "{kept}");
     }
 
     #[test]

@@ -17,7 +17,7 @@ use crane_dobc_fmu::{capture, output};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyList};
+use pyo3::types::{PyBytes, PyDict};
 
 create_exception!(
     crane_dobc,
@@ -322,6 +322,13 @@ fn points<'py>(
     Ok(signal_bytes(py, &data))
 }
 
+/// What [`run_chunk`] returns: status bytes, metric doubles, failures (run, reason, cause).
+type ChunkResult<'py> = (
+    Bound<'py, PyBytes>,
+    Bound<'py, PyBytes>,
+    Vec<(usize, String, String)>,
+);
+
 /// Runs the sweep's runs `start..stop` one after the other on this thread with the GIL
 /// released; returns (ok: one byte per run, 1 if it completed; metrics: little-endian doubles,
 /// the seven metrics per run, NaN where the CLI leaves the cell empty; failures: (run, reason,
@@ -332,11 +339,7 @@ fn run_chunk<'py>(
     options: &Bound<'py, PyDict>,
     start: usize,
     stop: usize,
-) -> PyResult<(
-    Bound<'py, PyBytes>,
-    Bound<'py, PyBytes>,
-    Vec<(usize, String, String)>,
-)> {
+) -> PyResult<ChunkResult<'py>> {
     let (m, sweep) = prepare(py, options)?;
     check_range(&sweep, start, stop)?;
     let (ok, metrics, failures) = py.detach(|| {
