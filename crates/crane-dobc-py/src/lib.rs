@@ -24,7 +24,9 @@ create_exception!(
     FmuError,
     PyRuntimeError,
     "An FMU refused a call (or could not be loaded); the message carries the call, the time \
-     and what the FMU logged."
+     and what the FMU logged. The error of a failed run has .call, .side, .time (the \
+     communication point of the refused step; None before the loop), .stage, .messages (the \
+     FMUs' log lines) and .signals (the rows up to the last accepted communication point)."
 );
 
 type Key = (PathBuf, PathBuf);
