@@ -389,17 +389,21 @@ fn base_check(master: &Master, sweep: &Sweep) -> Result<()> {
     }
 }
 
-/// Runs per thread in one chunk of [`run`]: long enough that the pool's idle tail at the end
-/// of a chunk costs little, short enough that a chunk's results take little memory and the
-/// first progress line comes soon.
-const RUNS_PER_THREAD_PER_CHUNK: usize = 64;
+/// Largest chunk of [`run`] (runs): its results take a few MB.
+const MAX_CHUNK: usize = 1 << 16;
+
+/// Wall time a chunk of [`run`] should last at least: the chunk grows until it does, so that
+/// the pool's wait for its slowest thread at the end of each chunk (long on a loaded machine,
+/// where a thread may wait a time slice to run) stays a small share.
+const CHUNK_SECONDS: f64 = 1.0;
 
 /// Seconds between two plain progress lines (stderr not a terminal).
 const PROGRESS_EVERY: f64 = 2.0;
 
 /// Runs the whole plan on the current rayon pool, one chunk of runs after the other in index
-/// order; each chunk's results go to `on_chunk` in run order and are then dropped, so the
-/// memory a sweep holds is one chunk of results whatever its length (what `on_chunk` keeps
+/// order (chunks that grow to a second's work, at most 65 536 runs); each chunk's results go
+/// to `on_chunk` in run order and are then dropped, so the memory a sweep holds is one chunk
+/// of results whatever its length (what `on_chunk` keeps
 /// is its own). Progress: a bar on a terminal, else a plain `sweep progress: ...` line on
 /// stderr after the first chunk and then every 2 s; nothing if `quiet`. Stops at the first
 /// error of `on_chunk`.
@@ -423,8 +427,8 @@ pub fn run(
         )
         .expect("valid progress template"),
     );
-    // The first chunks are short (one run per thread, doubling), so that the first
-    // progress line comes after about one run's time.
+    // The first chunk is one run per thread, so that the first progress line comes after
+    // about one run's time; the next ones double until one lasts CHUNK_SECONDS.
     let threads = rayon::current_num_threads().max(1);
     let mut chunk = threads;
     let start = Instant::now();
@@ -433,6 +437,7 @@ pub fn run(
     let mut done = 0usize;
     while done < total {
         let end = total.min(done + chunk);
+        let chunk_start = Instant::now();
         let results: Vec<RunResult> = (done..end)
             .into_par_iter()
             .map(|index| {
@@ -445,9 +450,11 @@ pub fn run(
             })
             .collect();
         failed += results.iter().filter(|r| r.result.is_err()).count();
+        if chunk_start.elapsed().as_secs_f64() < CHUNK_SECONDS {
+            chunk = (2 * chunk).min(MAX_CHUNK);
+        }
         on_chunk(&results)?;
         done = end;
-        chunk = (2 * chunk).min(threads * RUNS_PER_THREAD_PER_CHUNK);
         if !quiet
             && !terminal
             && printed.is_none_or(|t| t.elapsed().as_secs_f64() >= PROGRESS_EVERY)
