@@ -518,3 +518,21 @@ def test_a_progress_callback_sees_every_run_and_changes_nothing():
                           progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (3, 3) and [c[0] for c in calls] == sorted(c[0] for c in calls)
     _same_frame(df, crane_dobc.sweep(grid={"m": [11.0, 12.0, 13.0]}, t_end=12.0))
+
+
+def test_a_progress_callback_stops_a_sweep_on_a_dask_cluster(dask_client):
+    calls = []
+
+    def progress(done, total):
+        calls.append((done, total))
+        return done < 4  # stop once 4 runs are done
+
+    with pytest.raises(crane_dobc.SweepStopped) as info:
+        crane_dobc.sweep(grid={"m": list(np.linspace(10.0, 14.0, 40))}, client=dask_client,
+                         chunk=2, t_end=12.0, progress=progress)
+    assert info.value.total == 40 and 4 <= info.value.done < 40
+    assert calls[-1] == (info.value.done, 40)
+    # the cluster is still usable: a full sweep after the stopped one
+    df = crane_dobc.sweep(grid={"m": [11.0, 12.0]}, client=dask_client, t_end=12.0,
+                          progress=lambda d, t: None)
+    assert (df["status"] == "ok").all() and len(df) == 2
