@@ -206,3 +206,176 @@ def test_a_monte_carlo_sweep_draws_histograms_and_scatters(tmp_path):
     assert "24 runs: 12 ok, 12 failed" in summary
     assert ("12 × controller fmi2ExitInitializationMode failed, e.g. run 12 "
             "(--set force_limit=-1 --set m=") in summary
+
+
+# --- a failed run keeps its rows; a killed run loses at most the last 0.1 s ---------------
+
+FAILING_RUNS = [
+    # (options, refused step's time, last accepted point): the controller refuses the step at
+    # t_k because |theta(t_k)| passed theta_limit, so the last complete row is t_k - h
+    (("--set", "m=50", "--set", "plant.m=1"), "7.509", "7.508"),
+    (("--pd=1e9",), "0.008", "0.007"),
+]
+
+
+@pytest.mark.parametrize("options,refused,last", FAILING_RUNS)
+def test_a_failed_run_keeps_every_row_to_its_last_accepted_point(tmp_path, options, refused,
+                                                                  last):
+    done = _run("simulate", *options, "--exponent-rule", "1", "--no-figures",
+                "--out", str(tmp_path / "failed"))
+    csv = tmp_path / "failed" / "run.csv"
+    rows = len(csv.read_text().splitlines()) - 1
+    _refused(done, f"controller fmi2DoStep at t = {refused} s",
+             f"{csv} is partial: {rows} rows, the last at t = {last} s, the last accepted "
+             "communication point")
+    failed = pd.read_csv(csv)
+    assert failed["t [s]"].iloc[-1] == float(last) and rows == round(float(last) / 1e-3) + 1
+    # independent of the failure path: the same run stopped at that point (it completes)
+    # has the same rows, byte for byte
+    ok = _run("simulate", *options, "--exponent-rule", "1", "--no-figures", "--t-end", last,
+              "--settle-from", "0", "--out", str(tmp_path / "stopped"))
+    assert ok.returncode == 0, ok.stderr
+    assert (tmp_path / "stopped" / "run.csv").read_bytes() == csv.read_bytes()
+
+
+def _last_row_time(path: Path) -> float | None:
+    """t of the last whole line of a growing CSV (None before the first row)."""
+    with open(path, "rb") as f:
+        f.seek(0, 2)
+        size = f.tell()
+        f.seek(max(0, size - 4096))
+        tail = f.read()
+    lines = tail.split(b"\n")[:-1]  # the part after the last newline may be torn
+    if not lines or lines[-1].startswith(b"t ["):
+        return None
+    return float(lines[-1].split(b",")[0])
+
+
+def test_a_killed_run_loses_at_most_the_last_tenth_of_a_second(tmp_path):
+    """SIGKILL about 1 s into a long run (1e8 steps): the CSV holds the header and whole rows
+    from t = 0 on, contiguous, up to within 0.1 s of wall time (plus the kill's latency and a
+    margin for a loaded machine) of where the run was when it was killed. The run's rate comes
+    from polling the file while it runs. A line torn by a kill inside a write would be dropped
+    and reported; none has been seen (rows are written in whole lines)."""
+    import os
+    import signal
+    import time
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([str(_binary()), "simulate", "--t-end", "1e5", "--no-figures",
+                             "--exponent-rule", "2", "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    csv = out / "run.csv"
+    seen: list[tuple[float, float]] = []  # (wall time, last row's t)
+    start = time.monotonic()
+    while time.monotonic() - start < 1.2:
+        if csv.exists():
+            t = _last_row_time(csv)
+            if t is not None:
+                seen.append((time.monotonic(), t))
+        time.sleep(0.01)
+    assert proc.poll() is None, proc.stderr.read()
+    killed_at = time.monotonic()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    data = csv.read_bytes()
+    torn = not data.endswith(b"\n")
+    lines = data.split(b"\n")[:-1]
+    print(f"after the kill: {len(lines) - 1} whole rows, torn last line: {torn}")
+    assert lines[0].startswith(b"t [s],x [m]")
+    t = np.array([float(line.split(b",")[0]) for line in lines[1:]])
+    assert len(t) > 1000 and all(len(line.split(b",")) == 10 for line in lines[1:])
+    assert np.allclose(t, np.arange(len(t)) * 1e-3, rtol=0, atol=1e-9)  # contiguous from 0
+    # the run's rate (simulated s per wall s) over the polls, and where it was at the kill
+    (w0, t0), (w1, t1) = seen[len(seen) // 3], seen[-1]
+    rate = (t1 - t0) / (w1 - w0)
+    assert rate > 0
+    at_kill = t1 + rate * (killed_at - w1)
+    lost_wall = (at_kill - t[-1]) / rate
+    print(f"rate {rate:.1f} s/s; at the kill t = {at_kill:.3f} s, last row {t[-1]:.3f} s: "
+          f"{lost_wall * 1e3:.0f} ms of wall time lost")
+    assert lost_wall < 0.1 + 0.15
+
+
+# --- oversized sweeps are refused before anything runs; a large feasible one starts --------
+
+TIME = Path("/usr/bin/time")
+
+
+def _run_measured(args: list[str], tmp_path: Path, timeout: float = 30):
+    """Runs `args` under GNU time; returns (exit code, peak RSS in MB, wall s, out, err). Not
+    os.wait4 of our own child: a child forked from this Python process counts the parent's
+    pages it had before exec in its peak RSS."""
+    import time
+    if not TIME.is_file():
+        pytest.skip("GNU time (/usr/bin/time, Debian package `time`) measures the peak RSS")
+    report = tmp_path / "rss.txt"
+    start = time.monotonic()
+    done = subprocess.run([str(TIME), "-f", "%M", "-o", str(report), *args],
+                          capture_output=True, text=True, timeout=timeout)
+    wall = time.monotonic() - start
+    rss = int(report.read_text().split()[-1]) / 1024
+    return done.returncode, rss, wall, done.stdout, done.stderr
+
+
+def test_a_sweep_of_1e10_runs_is_refused_at_once_in_little_memory(tmp_path):
+    code, rss, wall, out, err = _run_measured(
+        [str(_binary()), "sweep", "--grid", "m=1:50:100000", "--grid", "l=1:10:100000",
+         "--out", str(tmp_path / "big")], tmp_path)
+    print(f"refused in {wall:.3f} s, peak RSS {rss:.1f} MB")
+    assert code == 1, out + err
+    assert "memory allocation" not in err
+    # run id, 2 axes, 7 Option<f64> (16 bytes), failure cell Option<(String, String)> (48)
+    table = 10**10 * (8 + 2 * 8 + 7 * 16 + 48)
+    assert f"the sweep has 10000000000 runs: its result table needs {table / 1e9:.1f} GB " \
+           f"({table} bytes) of memory, more than half of the" in err, err
+    assert "GB available (MemAvailable" in err and "use fewer grid values or --samples" in err
+    assert wall < 1.0 and rss < 100
+    assert not (tmp_path / "big").exists()
+
+
+def test_a_feasible_sweep_of_2e6_runs_starts_and_streams_its_rows(tmp_path):
+    import os
+    import signal
+    out = tmp_path / "large"
+    proc = subprocess.Popen([str(_binary()), "sweep", "--grid", "m=1:50:2000", "--grid",
+                             "l=1:10:1000", "--t-end", "1", "--settle-from", "0.5",
+                             "--exponent-rule", "2", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = proc.stdout.readline()
+        assert first.startswith("sweep: 2000000 runs over m, l on "), first
+        line = proc.stderr.readline()
+        assert line.startswith("sweep progress: "), line
+        assert re.match(r"sweep progress: \d+/2000000 runs", line), line
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.communicate()
+    # the finished chunks are already in runs.csv, in run order, from run 0
+    runs = pd.read_csv(out / "runs.csv")
+    assert len(runs) >= int(line.split()[2].split("/")[0])
+    assert list(runs["run"]) == list(range(len(runs)))
+    assert (runs["m"] == 1).all() and runs["l"].iloc[0] == 1
+
+
+def test_grid_and_random_axes_without_a_value_name_the_axis_and_the_form(tmp_path):
+    done = _run("sweep", "--grid", "m=", "--out", str(tmp_path))
+    _refused(done, "--grid `m=`: a value is missing; expected NAME=START:STOP:COUNT or "
+                   "NAME=V1,V2,...")
+    done = _run("sweep", "--grid", "m=1,,3", "--out", str(tmp_path))
+    _refused(done, "--grid `m=1,,3`: a value is missing")
+    done = _run("sweep", "--random", "m=1..x", "--out", str(tmp_path))
+    _refused(done, "--random `m=1..x`: `x` is not a number; expected NAME=LO..HI")
+
+
+def test_a_sweep_writes_its_axes_beside_runs_csv(tmp_path):
+    import json
+    done = _run("sweep", "--grid", "plant.m=8,20", "--grid", "law=1,2", "--random",
+                "l=1..3", "--samples", "2", "--t-end", "12", "--quiet", "--no-figures",
+                "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    side = json.loads((tmp_path / "runs.axes.json").read_text())
+    assert side["runs"] == 8
+    assert side["axes"] == [{"name": "plant.m", "kind": "grid", "type": "Real"},
+                            {"name": "law", "kind": "grid", "type": "Integer"},
+                            {"name": "l", "kind": "random", "type": "Real"}]
