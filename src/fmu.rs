@@ -106,6 +106,8 @@ pub struct Fmu {
     import: Fmi2Import,
     vars: BTreeMap<String, VarInfo>,
     model_identifier: String,
+    /// Keeps the extraction folder while this FMU can be instantiated (dropped last).
+    _scratch: crate::scratch::Use,
 }
 
 impl fmt::Debug for Fmu {
@@ -128,6 +130,8 @@ impl Fmu {
                 path.display()
             );
         }
+        // The importer extracts into a folder of this process's own (see `scratch`).
+        let (_, scratch) = crate::scratch::enter()?;
         let import: Fmi2Import = fmi::import::from_path(path)
             .with_context(|| format!("cannot import {} as an FMI 2.0 FMU", path.display()))?;
         let md = import.model_description();
@@ -136,6 +140,25 @@ impl Fmu {
             .as_ref()
             .map(|cs| cs.model_identifier.clone())
             .ok_or_else(|| anyhow!("{} has no Co-Simulation interface", path.display()))?;
+        // The binary is loaded at the first instantiation; a damaged one would crash the
+        // process inside dlopen, so it is checked now.
+        let lib = import.shared_lib_path(&model_identifier)?;
+        let extracted = import.archive_path().join(&lib);
+        if !extracted.is_file() {
+            bail!(
+                "{} has no binary for this platform: {} is missing from the archive",
+                path.display(),
+                lib.display()
+            );
+        }
+        if let Err(e) = crate::elf::check_file(&extracted) {
+            bail!(
+                "{}: its binary {} cannot be loaded: it is {e}; nothing was loaded (rebuild the \
+                 FMU, or copy it again)",
+                path.display(),
+                lib.display()
+            );
+        }
         let mut vars = BTreeMap::new();
         for v in &md.model_variables.variables {
             let start = match &v.elem {
@@ -168,6 +191,7 @@ impl Fmu {
             import,
             vars,
             model_identifier,
+            _scratch: scratch,
         })
     }
 

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 pub mod capture;
 pub mod cosim;
+pub mod elf;
 pub mod envelope;
 pub mod fmu;
 pub mod locate;
@@ -14,6 +15,7 @@ pub mod output;
 pub mod paper;
 pub mod plot;
 pub mod report;
+pub mod scratch;
 pub mod softstart;
 pub mod spec;
 pub mod sweep;

@@ -48,12 +48,16 @@ fn master(py: Python<'_>, controller: &str, plant: &str) -> PyResult<Arc<Master>
     .map_err(|e: anyhow::Error| FmuError::new_err(format!("{e:#}")))
 }
 
-/// Unloads every cached FMU pair, so that their extracted archives are deleted; the package
-/// calls it at interpreter exit, since a static is never dropped.
+/// Unloads every cached FMU pair and removes this process's extraction folder (with the
+/// archives extracted into it; `crane_dobc_fmu::scratch`); the package calls it at interpreter
+/// exit, since a static is never dropped. A later run loads the FMUs again.
 #[pyfunction]
 fn release_fmus(py: Python<'_>) {
     let cached = MASTERS.lock().unwrap_or_else(|e| e.into_inner()).take();
-    py.detach(move || drop(cached));
+    py.detach(move || {
+        drop(cached);
+        crane_dobc_fmu::scratch::remove();
+    });
 }
 
 /// Number of FMU pairs this process has loaded (the tests check the cache with it).
