@@ -277,9 +277,107 @@ fn status(e: Fmi2Error) -> String {
     format!("returned fmi2{e}")
 }
 
+/// What the master exchanges with the FMU of one role: the Real inputs it sets and the Real
+/// outputs it reads at every step. Any FMU that has them can take the role (e.g. a plant
+/// written with PythonFMU); the rest of its variables are its own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Role {
+    /// `controller` or `plant`.
+    pub name: &'static str,
+    /// Inputs the master sets.
+    pub inputs: &'static [&'static str],
+    /// Outputs the master reads.
+    pub outputs: &'static [&'static str],
+}
+
+/// The controller's interface: the plant's measurements and the target in, F and the
+/// observer's estimates out.
+pub const CONTROLLER: Role = Role {
+    name: "controller",
+    inputs: &["x", "x_dot", "theta", "theta_dot", "p_d"],
+    outputs: &["F", "phi_d_hat", "d_hat"],
+};
+
+/// The plant's interface: the force in, the state, the disturbance and φd out.
+pub const PLANT: Role = Role {
+    name: "plant",
+    inputs: &["F"],
+    outputs: &["x", "x_dot", "theta", "theta_dot", "d", "phi_d"],
+};
+
+impl Role {
+    /// How `fmu` differs from this interface: one line per variable that is missing, is not
+    /// Real or has another causality (empty: it fits).
+    pub fn mismatches(&self, fmu: &Fmu) -> Vec<String> {
+        let want = self
+            .inputs
+            .iter()
+            .map(|n| (*n, "input"))
+            .chain(self.outputs.iter().map(|n| (*n, "output")));
+        want.filter_map(|(name, causality)| match fmu.var(name) {
+            None => Some(format!("no {causality} `{name}`")),
+            Some(v) if v.causality != causality => Some(format!(
+                "`{name}` has causality {}, not {causality}",
+                v.causality
+            )),
+            Some(v) if v.ty != crate::fmu::VarType::Real => {
+                Some(format!("`{name}` is {:?}, not Real", v.ty))
+            }
+            Some(_) => None,
+        })
+        .collect()
+    }
+
+    /// Refuses `fmu` for this role unless it has the interface; when it has `other`'s
+    /// instead, says so, and when `partner` (the FMU given for `other`) has this one's, that
+    /// the two were swapped.
+    pub fn check(&self, fmu: &Fmu, other: &Role, partner: &Fmu) -> anyhow::Result<()> {
+        let missing = self.mismatches(fmu);
+        if missing.is_empty() {
+            return Ok(());
+        }
+        let who = format!(
+            "{} ({}) cannot be the {}",
+            fmu.path().display(),
+            fmu.model_identifier(),
+            self.name
+        );
+        let msg = if other.mismatches(fmu).is_empty() {
+            format!(
+                "{who}: this FMU has the {}'s outputs {}: it looks like the {}, expected the {}{}",
+                other.name,
+                other.outputs.join(", "),
+                other.name,
+                self.name,
+                if self.mismatches(partner).is_empty() {
+                    format!(
+                        " ({} fits the {}: the two FMUs look swapped)",
+                        partner.path().display(),
+                        self.name
+                    )
+                } else {
+                    String::new()
+                }
+            )
+        } else {
+            format!(
+                "{who} ({}); the master sets the {}'s inputs {} and reads its outputs {} (all \
+                 Real)",
+                missing.join("; "),
+                self.name,
+                self.inputs.join(", "),
+                self.outputs.join(", ")
+            )
+        };
+        anyhow::bail!(msg)
+    }
+}
+
 impl Master {
-    /// Checks that the two FMUs have the variables the loop couples.
+    /// Checks that each FMU has the interface of its role ([`CONTROLLER`], [`PLANT`]).
     pub fn new(controller: Fmu, plant: Fmu) -> anyhow::Result<Master> {
+        CONTROLLER.check(&controller, &PLANT, &plant)?;
+        PLANT.check(&plant, &CONTROLLER, &controller)?;
         Ok(Master {
             plant_out: plant.real_vrs(["x", "x_dot", "theta", "theta_dot", "d", "phi_d"])?,
             ctrl_in: controller.real_vrs(["x", "x_dot", "theta", "theta_dot", "p_d"])?,
