@@ -58,7 +58,7 @@ enum Command {
     /// table.
     Tune(TuneArgs),
     /// Remark 4's soft cart start: θmax and settling time against the transport distance,
-    /// with the paper's step target and with soft_start_time = 10 s·√(p_d/30 m) (G1, published
+    /// with the paper's step target and with soft_start_time = 10 s·√(|p_d − x0|/30 m) (G1, published
     /// rule); writes a table and a figure.
     Softstart(SoftstartArgs),
 }
@@ -94,7 +94,7 @@ struct PaperArgs {
     #[arg(long, default_value = "out/paper")]
     out: PathBuf,
     /// Communication step h (s)
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
     h: f64,
     #[command(flatten)]
     fmus: FmuArgs,
@@ -113,31 +113,31 @@ struct RunArgs {
     #[arg(long)]
     scenario: Option<String>,
     /// Control law: 1 = DOBC, 2 = EDC, 3 = PSCDC [default: FMU's, 1]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     law: Option<i32>,
     /// DOBC exponent rule: 1 = theory (eq. 42), 2 = published (reproduces Table 1) [default:
     /// FMU's, 1]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     exponent_rule: Option<i32>,
     /// Plant disturbance profile: 0 none, 1 G1, 2 G2.1, 3 G2.2 [default: the scenario's]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     disturbance: Option<i32>,
     /// Plant disturbance_hold: 0 = d follows time continuously (the physical plant), 1 = d
     /// sampled at each step start and held (what the paper's tables need) [default: 0]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     hold: Option<i32>,
     /// Target trolley position p_d (m) [default: the scenario's]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pd: Option<f64>,
     /// Communication step h (s) [default: 0.001]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     h: Option<f64>,
     /// Stop time (s) [default: 20]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     t_end: Option<f64>,
     /// Start of the residual window (s): θres and emax are the largest |θ| and |x − p_d| for
     /// t ≥ this [default: 10, the paper's]
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     settle_from: Option<f64>,
     /// Set any parameter or input by name: controller.NAME=V, plant.NAME=V, or NAME=V for
     /// every FMU that has it (e.g. --set controller.k1=1.2 --set plant.m=20 --set l=3)
@@ -208,23 +208,33 @@ struct SweepArgs {
     #[arg(long, value_name = "NAME=LO..HI")]
     random: Vec<String>,
     /// Monte Carlo draws per grid point (used when there is a --random axis)
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, allow_hyphen_values = true)]
     samples: usize,
     /// Seed of the Monte Carlo draws (a run's draws depend only on the seed and its index)
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     seed: u64,
     /// Worker threads [default: one per core]
-    #[arg(long, short = 'j')]
+    #[arg(long, short = 'j', allow_hyphen_values = true)]
     jobs: Option<usize>,
     /// Output folder (runs.csv, summary.txt, figures)
     #[arg(long, default_value = "out/sweep")]
     out: PathBuf,
     /// Limit on θres (deg) drawn on the figures and counted in the summary (the paper's G1
     /// run with the published rule has 0.38°)
-    #[arg(long, default_value_t = 0.5, value_name = "DEG")]
+    #[arg(
+        long,
+        default_value_t = 0.5,
+        value_name = "DEG",
+        allow_hyphen_values = true
+    )]
     theta_res_max: f64,
     /// Limit on emax (m) drawn on the figures and counted in the summary (G1: 0.036 m)
-    #[arg(long, default_value_t = 0.05, value_name = "M")]
+    #[arg(
+        long,
+        default_value_t = 0.05,
+        value_name = "M",
+        allow_hyphen_values = true
+    )]
     e_max: f64,
     /// Write only runs.csv and summary.txt (no PNG figures)
     #[arg(long)]
@@ -246,19 +256,29 @@ struct EnvelopeArgs {
     #[arg(long, value_name = "NAME=RANGE")]
     y: String,
     /// Limit on θres (deg)
-    #[arg(long, default_value_t = 0.5, value_name = "DEG")]
+    #[arg(
+        long,
+        default_value_t = 0.5,
+        value_name = "DEG",
+        allow_hyphen_values = true
+    )]
     theta_res_max: f64,
     /// Limit on emax (m)
-    #[arg(long, default_value_t = 0.05, value_name = "M")]
+    #[arg(
+        long,
+        default_value_t = 0.05,
+        value_name = "M",
+        allow_hyphen_values = true
+    )]
     e_max: f64,
     /// Limit on θmax (deg) [default: none]
-    #[arg(long, value_name = "DEG")]
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
     theta_max: Option<f64>,
     /// Limit on Fmax (N) [default: none]
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     max_force: Option<f64>,
     /// Worker threads [default: one per core]
-    #[arg(long, short = 'j')]
+    #[arg(long, short = 'j', allow_hyphen_values = true)]
     jobs: Option<usize>,
     /// Output folder (envelope.csv, envelope.txt, envelope_<metric>.png)
     #[arg(long, default_value = "out/envelope")]
@@ -278,51 +298,61 @@ struct TuneArgs {
     scenarios: Vec<String>,
     /// Cross the scenario set with payload masses m (both FMUs) from LO to HI (kg), sampled
     /// at --payload-points points, ends included
-    #[arg(long, value_name = "LO..HI")]
+    #[arg(long, value_name = "LO..HI", allow_hyphen_values = true)]
     payload_range: Option<String>,
     /// Number of payload masses of --payload-range
-    #[arg(long, default_value_t = 3, value_name = "N")]
+    #[arg(
+        long,
+        default_value_t = 3,
+        value_name = "N",
+        allow_hyphen_values = true
+    )]
     payload_points: usize,
     /// Decision variables: NAME or NAME=LO:HI, comma-separated or repeated [default: kappa,
     /// k1, k2, k3, k4, alpha, rho_d, k_d with the bounds of `tune::DEFAULT_FREE`]
     #[arg(long, value_name = "NAME[=LO:HI],...")]
     free: Vec<String>,
     /// Evaluations (candidate gain sets, each run on the whole scenario set)
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, allow_hyphen_values = true)]
     budget: u64,
     /// Particles of the swarm
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 20, allow_hyphen_values = true)]
     particles: usize,
     /// Seed of the swarm (same seed, same result)
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     seed: u64,
     /// Largest θmax over the set (deg) [default: the default gains' on the same set]
-    #[arg(long, value_name = "DEG")]
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
     theta_max: Option<f64>,
     /// Largest Fmax over the set (N) [default: the default gains' on the same set]
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     max_force: Option<f64>,
     /// Smallest Hurwitz margin of k1..k4: −max Re of the roots of s⁴ + k4 s³ + k3 s² + k2 s
     /// + k1 (1/s; the paper's gains have 0.2615)
-    #[arg(long, default_value_t = 0.2, value_name = "1/S")]
+    #[arg(
+        long,
+        default_value_t = 0.2,
+        value_name = "1/S",
+        allow_hyphen_values = true
+    )]
     margin: f64,
     /// DOBC exponent rule: 1 = theory, 2 = published [default: FMU's, 1]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     exponent_rule: Option<i32>,
     /// Plant disturbance_hold (0 continuous, 1 held per step) [default: 0]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     hold: Option<i32>,
     /// Communication step h (s) [default: 0.001]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     h: Option<f64>,
     /// Stop time (s) [default: 20]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     t_end: Option<f64>,
     /// Set any other parameter for every run (e.g. --set controller.force_limit=60)
     #[arg(long = "set", short = 's', value_name = "NAME=VALUE")]
     set: Vec<Setting>,
     /// Worker threads [default: one per core]
-    #[arg(long, short = 'j')]
+    #[arg(long, short = 'j', allow_hyphen_values = true)]
     jobs: Option<usize>,
     /// Output folder (gains.toml, tune.txt, convergence.png)
     #[arg(long, default_value = "out/tune")]
@@ -337,19 +367,24 @@ struct TuneArgs {
 #[derive(Args, Debug)]
 struct SoftstartArgs {
     /// Transport distances p_d (m), comma-separated
-    #[arg(long, value_delimiter = ',', default_value = "5,10,15,20,30")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "5,10,15,20,30",
+        allow_hyphen_values = true
+    )]
     pd: Vec<f64>,
     /// Communication step h (s)
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
     h: f64,
     /// Stop time (s), long enough for the longest transfer to settle
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     t_end: f64,
     /// Output folder (softstart.md, softstart.png)
     #[arg(long, default_value = "out/softstart")]
     out: PathBuf,
     /// Worker threads [default: one per core]
-    #[arg(long, short = 'j')]
+    #[arg(long, short = 'j', allow_hyphen_values = true)]
     jobs: Option<usize>,
     #[command(flatten)]
     fmus: FmuArgs,
@@ -366,6 +401,8 @@ fn main() -> ExitCode {
         Command::Tune(a) => cmd_tune(&a),
         Command::Softstart(a) => cmd_softstart(&a),
     };
+    // Every FMU is unloaded by now: the extracted archives go with this process's folder.
+    crane_dobc_fmu::scratch::remove();
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -474,6 +511,11 @@ fn free_bytes(dir: &Path) -> Option<u64> {
 
 fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
     let master = a.run.fmus.load()?;
+    say!(
+        "FMUs: {} and {}",
+        master.controller().path().display(),
+        master.plant().path().display()
+    );
     let cfg = a.run.spec()?.resolve(&master)?;
     let n = cfg.steps().map_err(|e| anyhow::anyhow!(e))?;
     create_dir(&a.out)?;
@@ -917,7 +959,7 @@ fn cmd_softstart(a: &SoftstartArgs) -> Result<()> {
     let (pool, threads) = pool(a.jobs)?;
     say!(
         "softstart: p_d ∈ {{{}}} m, G1 disturbance, published rule, h = {} s, t_end = {} s, \
-         Ts = 10 s·√(p_d/30 m); {threads} threads",
+         Ts = 10 s·√(|p_d − x0|/30 m); {threads} threads",
         a.pd.iter()
             .map(|v| v.to_string())
             .collect::<Vec<_>>()
@@ -960,4 +1002,70 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
         .then(|| report::figures(&a.out, table, &limits))
         .transpose()?;
     finish_batch("sweep", &a.out, figures, results, &path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Cli;
+    use clap::CommandFactory;
+    use clap::Parser;
+    use clap::error::ErrorKind;
+
+    /// Options whose value is a name, a path or a text: a leading `-` there is more likely a
+    /// forgotten value than a value, so clap keeps refusing it.
+    const TEXT: [&str; 14] = [
+        "config",
+        "scenario",
+        "set",
+        "coupling",
+        "controller_fmu",
+        "plant_fmu",
+        "out",
+        "name",
+        "grid",
+        "random",
+        "x",
+        "y",
+        "scenarios",
+        "free",
+    ];
+
+    #[test]
+    fn every_numeric_option_takes_a_negative_value() {
+        let cmd = Cli::command();
+        let mut checked = 0;
+        for sub in cmd.get_subcommands() {
+            for arg in sub.get_arguments() {
+                let id = arg.get_id().as_str();
+                if !arg.get_action().takes_values() || arg.is_positional() || TEXT.contains(&id) {
+                    continue;
+                }
+                let long = format!("--{}", arg.get_long().expect("options are long"));
+                for v in ["-5", "-0.001", "-1e-3", "-.5", "-inf"] {
+                    let mut argv = vec!["crane-dobc-fmu", sub.get_name(), &long, v];
+                    if sub.get_name() == "envelope" {
+                        argv.extend(["--x", "m=1,2", "--y", "l=1,2"]);
+                    }
+                    if let Err(e) = Cli::try_parse_from(&argv) {
+                        assert!(
+                            !matches!(e.kind(), ErrorKind::UnknownArgument),
+                            "{argv:?}: {e}"
+                        );
+                    }
+                }
+                checked += 1;
+            }
+        }
+        // every command's numeric options were seen (paper 1, runs 8 each, ...)
+        assert!(checked >= 36, "{checked}");
+        // a negative value reaches the value, not clap's "unexpected argument"
+        let cli = Cli::try_parse_from(["crane-dobc-fmu", "simulate", "--pd", "-5", "--h", "-1e-3"])
+            .expect("negative values parse");
+        match cli.command {
+            super::Command::Simulate(a) => {
+                assert_eq!((a.run.pd, a.run.h), (Some(-5.0), Some(-1e-3)));
+            }
+            _ => unreachable!(),
+        }
+    }
 }

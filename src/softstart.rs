@@ -1,6 +1,6 @@
 //! The `softstart` command: Remark 4's effect and its cure. θmax against the transport
 //! distance p_d with the paper's step target (soft_start_time = 0) and with the soft cart start
-//! (soft_start_time = Ts by the rule of the CraneController documentation, Ts = 10 s·√(p_d/30 m)),
+//! (soft_start_time = Ts by the rule of the CraneController documentation, Ts = 10 s·√(|p_d − x0|/30 m)),
 //! with the transfer (settling) time, so that the swing reduction is seen together with what it
 //! costs in time. G1 disturbance, published exponent rule, through the FMUs.
 
@@ -15,10 +15,11 @@ use crate::cosim::{Master, Outcome};
 use crate::plot::{ensure_font, labelled_line, legend, mesh, plot_err, present};
 use crate::spec::{Options, RunRequest, Setting, Which};
 
-/// The documented rule for Ts (s): 10 s·√(p_d/30 m), which keeps the reference acceleration's
-/// peak, and so the swing, about the same for every distance (trolley starting at x = 0).
-pub fn rule(pd: f64) -> f64 {
-    10.0 * (pd / 30.0).sqrt()
+/// The documented rule for Ts (s): 10 s·√(|p_d − x0|/30 m) for a trolley starting at `x0`,
+/// which keeps the reference acceleration's peak, and so the swing, about the same for every
+/// distance, in either direction.
+pub fn rule(pd: f64, x0: f64) -> f64 {
+    10.0 * ((pd - x0).abs() / 30.0).sqrt()
 }
 
 /// One distance: the run without and with soft start.
@@ -26,6 +27,8 @@ pub fn rule(pd: f64) -> f64 {
 pub struct Point {
     /// Target p_d (m).
     pub pd: f64,
+    /// The transport distance |p_d − x0| (m).
+    pub distance: f64,
     /// The soft start time used (s).
     pub ts: f64,
     /// Without soft start.
@@ -57,6 +60,12 @@ pub fn request(pd: f64, ts: f64, h: f64, t_end: f64) -> RunRequest {
 
 /// Runs every distance with and without soft start, in parallel on the current rayon pool.
 pub fn run(master: &Master, distances: &[f64], h: f64, t_end: f64) -> Result<Vec<Point>> {
+    // The trolley starts where the plant's x0 puts it (the runs do not set it).
+    let x0 = master
+        .plant()
+        .var("x0")
+        .and_then(|v| v.start)
+        .unwrap_or(0.0);
     let jobs: Vec<(usize, bool)> = (0..distances.len())
         .flat_map(|i| [(i, false), (i, true)])
         .collect();
@@ -64,7 +73,7 @@ pub fn run(master: &Master, distances: &[f64], h: f64, t_end: f64) -> Result<Vec
         .par_iter()
         .map(|&(i, soft)| {
             let pd = distances[i];
-            let ts = if soft { rule(pd) } else { 0.0 };
+            let ts = if soft { rule(pd, x0) } else { 0.0 };
             let cfg = request(pd, ts, h, t_end).spec()?.resolve(master)?;
             master
                 .run(&cfg, "-softstart", |_| {})
@@ -76,7 +85,8 @@ pub fn run(master: &Master, distances: &[f64], h: f64, t_end: f64) -> Result<Vec
         .enumerate()
         .map(|(i, &pd)| Point {
             pd,
-            ts: rule(pd),
+            distance: (pd - x0).abs(),
+            ts: rule(pd, x0),
             plain: outcomes[2 * i],
             soft: outcomes[2 * i + 1],
         })
@@ -124,13 +134,13 @@ pub fn figure(path: &Path, points: &[Point], t_end: f64) -> Result<()> {
     root.fill(&WHITE).map_err(plot_err)?;
     let (top, body) = root.split_vertically(50);
     top.draw_text(
-        "Remark 4: the swing grows with the transport distance; the soft cart start (Ts = 10 s·√(p_d/30 m)) keeps it flat",
+        "Remark 4: the swing grows with the transport distance; the soft cart start (Ts = 10 s·√(|p_d − x0|/30 m)) keeps it flat",
         &("sans-serif", 19).into_text_style(&top),
         (20, 16),
     )
     .map_err(plot_err)?;
     let (left, right) = body.split_horizontally(600);
-    let xmax = points.iter().map(|p| p.pd).fold(1.0, f64::max) * 1.05;
+    let xmax = points.iter().map(|p| p.distance).fold(1.0, f64::max) * 1.05;
     let blue = RGBColor(31, 119, 180);
     let orange = RGBColor(255, 127, 14);
     let panels: [(&str, &str, Metric); 2] = [
@@ -162,19 +172,18 @@ pub fn figure(path: &Path, points: &[Point], t_end: f64) -> Result<()> {
             .y_label_area_size(64)
             .build_cartesian_2d(0.0..xmax, 0.0..ymax)
             .map_err(plot_err)?;
-        mesh(
-            &mut chart,
-            "transport distance p_d (m), trolley from x = 0",
-            ylabel,
-            15,
-        )?;
+        mesh(&mut chart, "transport distance |p_d − x0| (m)", ylabel, 15)?;
         for (soft, color, label) in [
             (false, blue, "step target (Ts = 0, the paper's law)"),
-            (true, orange, "soft cart start, Ts = 10 s·√(p_d/30 m)"),
+            (
+                true,
+                orange,
+                "soft cart start, Ts = 10 s·√(|p_d − x0|/30 m)",
+            ),
         ] {
             let pts: Vec<(f64, f64)> = points
                 .iter()
-                .filter_map(|p| f(p, soft).map(|v| (p.pd, v)))
+                .filter_map(|p| f(p, soft).map(|v| (p.distance, v)))
                 .collect();
             let style = color.stroke_width(3);
             labelled_line(&mut chart, &pts, style, label, (style, 20))?;
@@ -193,8 +202,17 @@ mod tests {
 
     #[test]
     fn the_rule_is_ten_seconds_at_thirty_metres_and_grows_with_the_root() {
-        assert_eq!(rule(30.0), 10.0);
-        assert!((rule(7.5) - 5.0).abs() < 1e-12);
-        assert!((rule(120.0) - 20.0).abs() < 1e-12);
+        assert_eq!(rule(30.0, 0.0), 10.0);
+        assert!((rule(7.5, 0.0) - 5.0).abs() < 1e-12);
+        assert!((rule(120.0, 0.0) - 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_rule_takes_the_distance_in_either_direction() {
+        // a move towards −x and one from x0 back to a smaller p_d: the same Ts as the mirror
+        assert_eq!(rule(-30.0, 0.0), 10.0);
+        assert!((rule(5.0, 20.0) - rule(20.0, 5.0)).abs() < 1e-15);
+        assert!((rule(-5.0, 2.5) - 5.0).abs() < 1e-12);
+        assert_eq!(rule(3.0, 3.0), 0.0);
     }
 }
