@@ -103,6 +103,19 @@ def test_the_same_seed_gives_the_same_gains(tuned, tmp_path):
     assert (other / "gains.toml").read_text() != (out / "gains.toml").read_text()
 
 
+def test_a_budget_too_small_to_beat_the_defaults_says_so_and_suggests_one(tuned, tmp_path):
+    # 2 populations of 20 on the default set find nothing better than the default gains (theory
+    # rule, set explicitly): the result is the defaults, and the output says so
+    done = _run("tune", "--budget", "40", "--exponent-rule", "1", "-q", "--out", str(tmp_path))
+    hint = ("no candidate beat the default gains within the budget of 40 evaluations "
+            "(2 populations of 20 particles): these are the default gains; try --budget 300")
+    assert hint in done.stdout, done.stdout
+    assert "(0.0 % lower)" in done.stdout
+    assert f"# {hint}" in (tmp_path / "gains.toml").read_text()
+    # a tune that found better gains has no such line
+    assert "no candidate beat" not in tuned[1]
+
+
 def test_limits_no_gain_set_meets_make_tune_fail(tmp_path):
     done = _run("tune", "--scenario", "G1", "--budget", "8", "--particles", "4", "--free", "kappa",
                 "--theta-max", "2", "-q", "--out", str(tmp_path), ok=False)

@@ -390,6 +390,8 @@ pub struct Tuned {
     pub history: Vec<(u64, f64)>,
     /// Evaluations made.
     pub evaluations: u64,
+    /// Particles of the swarm.
+    pub particles: usize,
 }
 
 fn uniform(rng: &mut Xoroshiro128PlusPlus) -> f64 {
@@ -501,6 +503,7 @@ pub fn run(
         after,
         history,
         evaluations: problem.evaluations(),
+        particles,
     })
 }
 
@@ -558,6 +561,18 @@ pub fn verdict(problem_constraints: &Constraints, t: &Tuned) -> String {
             _ => String::new(),
         }
     );
+    if t.after.cost.partial_cmp(&t.before.cost) != Some(std::cmp::Ordering::Less) {
+        // The swarm's best is the default gains (or no better): the result is not a tune.
+        let _ = writeln!(
+            out,
+            "no candidate beat the default gains within the budget of {} evaluations ({} \
+             populations of {} particles): these are the default gains; try --budget {}",
+            t.evaluations,
+            t.evaluations / t.particles.max(1) as u64,
+            t.particles,
+            suggested_budget(t.particles, t.evaluations)
+        );
+    }
     let yes = |ok: bool| if ok { "met" } else { "MISSED" };
     let e = &t.after;
     let _ = writeln!(
@@ -575,6 +590,12 @@ pub fn verdict(problem_constraints: &Constraints, t: &Tuned) -> String {
         if e.complete() { "yes" } else { "NO" }
     );
     out
+}
+
+/// The budget to suggest when a tune found nothing better than the defaults: 15 iterations of
+/// the swarm (the default 300 evaluations of 20 particles), else twice what was spent.
+pub fn suggested_budget(particles: usize, spent: u64) -> u64 {
+    (particles as u64 * 15).max(2 * spent)
 }
 
 /// `gains.toml`: a scenario file `simulate --config` and `sweep --config` read as is: the
