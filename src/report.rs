@@ -436,23 +436,77 @@ fn around(range: &Range<f64>, limit: Option<f64>, pad: f64) -> Range<f64> {
     lo - p..hi + p
 }
 
-/// Sorted distinct values of an axis and the cell edges around them (midpoints).
+/// Sorted distinct values of an axis and the cell edges around them: halfway between
+/// neighbouring values, the outer cells reaching half a cell beyond the outer values, but not
+/// past 0 when every value is on one side of it (a mass grid from 1 kg has no cell at −7 kg).
 fn cells(values: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let mut u: Vec<f64> = values.to_vec();
     u.sort_by(f64::total_cmp);
     u.dedup();
-    let mut edges = Vec::with_capacity(u.len() + 1);
-    if u.len() == 1 {
+    let n = u.len();
+    let (first, last) = if n == 1 {
         let w = (u[0].abs() * 0.1).max(0.5);
-        return (u.clone(), vec![u[0] - w, u[0] + w]);
-    }
-    edges.push(u[0] - (u[1] - u[0]) / 2.0);
+        (u[0] - w, u[0] + w)
+    } else {
+        (
+            u[0] - (u[1] - u[0]) / 2.0,
+            u[n - 1] + (u[n - 1] - u[n - 2]) / 2.0,
+        )
+    };
+    let mut edges = Vec::with_capacity(n + 1);
+    edges.push(if u[0] > 0.0 { first.max(0.0) } else { first });
     for w in u.windows(2) {
         edges.push((w[0] + w[1]) / 2.0);
     }
-    let n = u.len();
-    edges.push(u[n - 1] + (u[n - 1] - u[n - 2]) / 2.0);
+    edges.push(if u[n - 1] < 0.0 { last.min(0.0) } else { last });
     (u, edges)
+}
+
+/// Most tick labels on a heatmap axis.
+const MAX_TICKS: usize = 10;
+
+/// The ticks of a heatmap axis: its grid values, every k-th of them (from the first) when
+/// there are more than [`MAX_TICKS`], so that every label sits on a cell's centre.
+fn grid_ticks(values: &[f64]) -> Vec<f64> {
+    let k = values.len().div_ceil(MAX_TICKS).max(1);
+    values.iter().step_by(k).copied().collect()
+}
+
+/// A heatmap axis: linear over the cells' extent, with its key points at grid values only
+/// (plotters' own would fall between cells, at half-integers of an Integer axis).
+struct GridAxis {
+    linear: plotters::coord::types::RangedCoordf64,
+    ticks: Vec<f64>,
+}
+
+impl GridAxis {
+    fn new(values: &[f64], edges: &[f64]) -> GridAxis {
+        GridAxis {
+            linear: (edges[0]..edges[edges.len() - 1]).into(),
+            ticks: grid_ticks(values),
+        }
+    }
+}
+
+impl plotters::coord::ranged1d::Ranged for GridAxis {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.linear.map(value, limit)
+    }
+
+    fn key_points<Hint: plotters::coord::ranged1d::KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        if hint.max_num_points() == 0 {
+            Vec::new()
+        } else {
+            self.ticks.clone()
+        }
+    }
+
+    fn range(&self) -> Range<f64> {
+        self.linear.range()
+    }
 }
 
 /// Viridis, by its anchors every quarter.
@@ -583,11 +637,13 @@ fn heatmap(
         .margin_right(30)
         .x_label_area_size(50)
         .y_label_area_size(80)
-        .build_cartesian_2d(xe[0]..xe[xe.len() - 1], ye[0]..ye[ye.len() - 1])
+        .build_cartesian_2d(GridAxis::new(&xs, &xe), GridAxis::new(&ys, &ye))
         .map_err(plot_err)?;
     chart
         .configure_mesh()
         .disable_mesh()
+        .x_labels(MAX_TICKS)
+        .y_labels(MAX_TICKS)
         .x_desc(axis_title(&xa.name))
         .y_desc(axis_title(&ya.name))
         .x_label_formatter(&|v| tick(*v))
@@ -801,7 +857,35 @@ const PASS_COLOR: RGBColor = RGBColor(214, 39, 40);
 
 #[cfg(test)]
 mod tests {
-    use super::histogram;
+    use super::{cells, grid_ticks, histogram};
+
+    #[test]
+    fn heatmap_cells_span_the_grid_and_ticks_sit_on_grid_values() {
+        // a mass grid from 1 kg: edges halfway between values, the first cell clipped at 0
+        // (not −7 kg), the last half a cell beyond 49
+        let (u, e) = cells(&[33.0, 1.0, 17.0, 49.0, 1.0]);
+        assert_eq!(u, [1.0, 17.0, 33.0, 49.0]);
+        assert_eq!(e, [0.0, 9.0, 25.0, 41.0, 57.0]);
+        // l = 1, 5, 9: from 0 m, not −1 m
+        assert_eq!(cells(&[1.0, 5.0, 9.0]).1, [0.0, 3.0, 7.0, 11.0]);
+        // a grid through 0 keeps its half cells on both sides; an all-negative one stops at 0
+        assert_eq!(cells(&[0.0, 1.0, 2.0, 3.0]).1, [-0.5, 0.5, 1.5, 2.5, 3.5]);
+        assert_eq!(cells(&[-9.0, -5.0, -1.0]).1, [-11.0, -7.0, -3.0, 0.0]);
+        // one value: a cell around it, clipped at 0 as well
+        assert_eq!(cells(&[0.2]).1, [0.0, 0.7]);
+        assert_eq!(cells(&[20.0]).1, [18.0, 22.0]);
+        // ticks: every grid value up to ten, else every k-th from the first (integers stay
+        // integers: an Integer axis never gets a half-integer tick)
+        assert_eq!(grid_ticks(&[0.0, 1.0, 2.0, 3.0]), [0.0, 1.0, 2.0, 3.0]);
+        let many: Vec<f64> = (0..15).map(|i| 5.0 + 2.5 * f64::from(i)).collect();
+        assert_eq!(
+            grid_ticks(&many),
+            [5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0]
+        );
+        let ints: Vec<f64> = (1..=31).map(f64::from).collect();
+        let t = grid_ticks(&ints);
+        assert!(t.len() <= 10 && t.iter().all(|v| v.fract() == 0.0 && ints.contains(v)));
+    }
 
     #[test]
     fn histogram_bins_stay_visible_on_an_axis_that_reaches_a_far_limit() {

@@ -224,6 +224,31 @@ impl Sweep {
             if params[..i].iter().any(|q| q.column() == p.column()) {
                 bail!("`{}` is swept twice", p.column());
             }
+            // `m` sets plant.m and controller.m: with `plant.m` as another axis, one variable
+            // would take two values per run and the later one would silently win.
+            if let Some(q) = params[..i]
+                .iter()
+                .find(|q| q.name == p.name && (q.which == Which::Both || p.which == Which::Both))
+            {
+                let (both, one) = if q.which == Which::Both {
+                    (q, p)
+                } else {
+                    (p, q)
+                };
+                bail!(
+                    "the axes `{}` and `{}` overlap: `{}` sets {} on every FMU that has it, \
+                     {} included, so that variable would take both axes' values; sweep either \
+                     `{}` or `{}` and `{}`",
+                    q.column(),
+                    p.column(),
+                    both.name,
+                    both.name,
+                    one.column(),
+                    both.name,
+                    qualified(Which::Plant, &both.name),
+                    qualified(Which::Controller, &both.name)
+                );
+            }
         }
         // Integer variables take whole-number draws; the type is the one of the first FMU that
         // has the variable as a parameter or input.
