@@ -18,11 +18,14 @@ continuous d gives instead, against the pure-Python loop.
 
 from __future__ import annotations
 
+import html
 import math
+import re
 
 import numpy as np
 import pytest
 
+from conftest import REPO_ROOT
 from cosim import reference_scenario, run_scenario
 from metrics import (CONTINUOUS, EQUATIONS_CELLS, HELD, PAPER_TABLE1, PIN_G22_CONTINUOUS,
                      PIN_THEORY_G1, REPORT, SPEC_EDC_G1, SPEC_EQUATIONS, SPEC_PSCDC_G1, SPEC_TOL,
@@ -259,3 +262,26 @@ def test_fmu2slave_calls_equal_raw_calls(controller_fmu, plant_fmu, coupling):
     for name in raw:
         assert np.array_equal(raw[name], api[name]), name
     assert raw["x"][-1] > 5.0  # the crane moved
+
+
+def test_the_plant_page_and_readme_state_the_held_g22_run(runs):
+    """The plant page's "reproduces every 'equations' cell" with the tolerances the tests above
+    use, and its and the README's G2.2 numbers, as the runs give them."""
+
+    page = (REPO_ROOT / "modelDescription" / "documentation" / "CranePlant.html").read_text()
+    page = re.sub(r"<math\b.*?</math>", "", page, flags=re.S)
+    text = " ".join(html.unescape(re.sub(r"<[^>]+>", "", page)).split())
+    tol = SPEC_TOL
+    assert (f"(tr and θmax ±{tol['tr']:g}, θres ±{tol['theta_res']:g}°, "
+            f"emax ±{tol['e_max']:g} m, Fmax ±{tol['F_max']:g} N, "
+            f"φ̃max ±{tol['phi_err_max']:g}, G2.2's φ̃max ±{SPEC_TOL_PHI_G22:g})") in text, text
+    assert tol["tr"] == tol["theta_max"]
+    fh, fc = runs("G2.2", hold=HELD)[2], runs("G2.2", hold=CONTINUOUS)[2]
+    spec = SPEC_EQUATIONS["G2.2"]
+    assert (f"G2.2 included: {fh['theta_res']:.3f}° and {fh['phi_err_max']:.4f} against the "
+            f"equations' {spec['theta_res']:g}° and {spec['phi_err_max']:g}. The continuous "
+            f"profile gives {fc['theta_res']:.3f}° and {fc['phi_err_max']:.4f} there") in text
+    readme = " ".join((REPO_ROOT / "README.md").read_text().split())
+    assert (f"G2.2 gives θres {fc['theta_res']:.3f}° instead of {fh['theta_res']:.3f}° and φ̃max "
+            f"{fc['phi_err_max']:.4f} instead of {fh['phi_err_max']:.4f} (the equations' value "
+            f"is {spec['phi_err_max']:g})") in readme
