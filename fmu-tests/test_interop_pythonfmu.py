@@ -109,3 +109,18 @@ def test_g1_against_the_pythonfmu_plant(py_plant, plant_fmu, hold):
     assert not bad, bad
     bad = {k: v for k, v in traj.items() if not v <= REL_TRAJECTORY}
     assert not bad, bad
+
+
+def test_the_native_master_takes_the_pythonfmu_plant(py_plant):
+    """The native master checks a plant by the interface it uses (input F; outputs x, x_dot,
+    theta, theta_dot, d, phi_d), not by being CranePlant: the pythonfmu plant (no d_ext, its own
+    parameters) runs G1 through crane_dobc and gives CranePlant's metrics."""
+    import crane_dobc
+
+    ours = crane_dobc.simulate(plant_fmu=str(py_plant), exponent_rule=2, t_end=T_END,
+                               signals=False).metrics
+    theirs = crane_dobc.simulate(exponent_rule=2, t_end=T_END, signals=False).metrics
+    assert set(ours) == set(theirs)
+    for k, v in theirs.items():
+        rel = REL_PHI_ERR if k == "phi_err_max" else REL
+        assert abs(ours[k] - v) <= rel * abs(v), (k, ours[k], v)

@@ -127,18 +127,22 @@ def test_plot_draws_the_cli_figures(tmp_path):
 
 
 def test_a_process_leaves_no_extracted_fmus_behind(tmp_path):
-    """The cached FMUs are unloaded at interpreter exit, so a Python process that ran a
-    simulation leaves nothing in its temporary directory (it left one folder per FMU)."""
+    """The cached FMUs are unloaded at interpreter exit and the process's extraction folder
+    removed, so a Python process that ran a simulation leaves nothing in its temporary
+    directory (it left one folder per FMU)."""
     tmp = tmp_path / "tmpdir"
     tmp.mkdir()
     code = ("import crane_dobc, os, tempfile\n"
             "r = crane_dobc.simulate(t_end=12.0, signals=False)\n"
             "assert crane_dobc._native.loaded_count() == 1\n"
-            "print(len(os.listdir(tempfile.gettempdir())))\n")
+            "(d,) = os.listdir(tempfile.gettempdir())\n"
+            "print(d, len(os.listdir(os.path.join(tempfile.gettempdir(), d))))\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        env={**os.environ, "TMPDIR": str(tmp)})
     assert r.returncode == 0, r.stderr
-    assert int(r.stdout.strip()) >= 2, "the two FMUs are extracted while loaded"
+    folder, entries = r.stdout.split()
+    # while loaded: one folder of this process with its lock and the two extracted FMUs
+    assert folder.startswith("crane-dobc-fmu-") and int(entries) == 3, r.stdout
     assert sorted(os.listdir(tmp)) == []
 
 

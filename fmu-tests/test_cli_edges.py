@@ -1,0 +1,356 @@
+"""Edges of the CLI and the Python package that used to mislead (issue 17, "Edges that mislead"):
+negative option values, swapped or damaged FMU files, the extraction folders a process leaves
+in the temporary directory, a tune too short to find anything, overlapping envelope axes, and
+the README's and plant page's claims that were found false. Each case exits 1 (CLI) or raises
+(Python) with the message it must contain, or shows the fixed behaviour.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import struct
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO_ROOT
+from test_native_master import _binary
+
+BUILT = REPO_ROOT / "target" / "fmu"
+CONTROLLER = BUILT / "CraneController.fmu"
+PLANT = BUILT / "CranePlant.fmu"
+README = REPO_ROOT / "README.md"
+
+
+def _run(*args: str, env=None, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([str(_binary()), *args], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+def _refused(done: subprocess.CompletedProcess, *fragments: str) -> None:
+    text = done.stdout + done.stderr
+    assert done.returncode == 1, (done.returncode, text)
+    assert "panicked" not in text and "backtrace" not in text.lower(), text
+    for f in fragments:
+        assert f in done.stderr, (f, done.stderr)
+
+
+def _python(code: str, env=None, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+# ---------------------------------------------------------------------------------------------
+# negative values after an option
+# ---------------------------------------------------------------------------------------------
+
+
+def test_a_negative_target_after_the_option_runs_the_move_to_minus_x(tmp_path):
+    a = _run("simulate", "--exponent-rule", "2", "--pd", "-5", "--t-end", "12", "--no-figures",
+             "--out", str(tmp_path / "a"))
+    assert a.returncode == 0, a.stderr
+    assert "p_d = -5 m:" in a.stdout
+    # the same as the `=` spelling clap always accepted
+    b = _run("simulate", "--exponent-rule", "2", "--pd=-5", "--t-end", "12", "--no-figures",
+             "--out", str(tmp_path / "b"))
+    assert b.returncode == 0, b.stderr
+    assert (tmp_path / "a" / "run.csv").read_bytes() == (tmp_path / "b" / "run.csv").read_bytes()
+
+
+@pytest.mark.parametrize("args,message", [
+    (["simulate", "--h", "-0.001"], "the step h = -0.001 s must be a positive number"),
+    (["simulate", "--h", "-1e-3"], "the step h = -0.001 s must be a positive number"),
+    (["simulate", "--t-end", "-5"], "the stop time t_end = -5 s must be a positive number"),
+    (["tune", "--payload-range", "-1..2"], "need 0 < LO <= HI"),
+], ids=["h", "h-exponent", "t_end", "payload-range"])
+def test_a_negative_value_reaches_the_check_of_that_value(tmp_path, args, message):
+    done = _run(*args, "--out", str(tmp_path))
+    _refused(done, message)
+    assert "unexpected argument" not in done.stderr
+
+
+def test_a_negative_count_is_refused_as_a_value_not_as_an_argument(tmp_path):
+    done = _run("sweep", "--grid", "m=10,12", "--samples", "-1", "--out", str(tmp_path))
+    assert done.returncode == 2, done.stderr  # clap's usage error
+    assert "invalid value '-1' for '--samples <SAMPLES>'" in done.stderr, done.stderr
+    assert "unexpected argument" not in done.stderr
+
+
+def test_softstart_takes_a_move_towards_minus_x(tmp_path):
+    # Ts = 10 s·√(|p_d − x0|/30 m): 4.082 s for 5 m in either direction (it was NaN)
+    done = _run("softstart", "--pd", "-5,5", "--t-end", "15", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    table = (tmp_path / "softstart.md").read_text()
+    rows = {r.split("|")[1].strip(): r.split("|")[2].strip()
+            for r in table.splitlines()[2:] if r.startswith("|")}
+    ts = 10 * (5 / 30) ** 0.5
+    assert rows == {"-5": f"{ts:.3f}", "5": f"{ts:.3f}"}, table
+    assert "NaN" not in done.stdout + done.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# FMUs in the wrong role
+# ---------------------------------------------------------------------------------------------
+
+
+LOOKS_LIKE_PLANT = ("this FMU has the plant's outputs x, x_dot, theta, theta_dot, d, phi_d: "
+                    "it looks like the plant, expected the controller")
+LOOKS_LIKE_CONTROLLER = ("this FMU has the controller's outputs F, phi_d_hat, d_hat: it looks "
+                         "like the controller, expected the plant")
+
+
+def test_swapped_fmu_paths_are_named_as_swapped(tmp_path):
+    done = _run("simulate", "--controller-fmu", str(PLANT), "--plant-fmu", str(CONTROLLER),
+                "--out", str(tmp_path))
+    _refused(done, f"{PLANT} (CranePlant) cannot be the controller", LOOKS_LIKE_PLANT,
+             f"{CONTROLLER} fits the controller: the two FMUs look swapped")
+    assert "has no variable" not in done.stderr
+    done = _run("simulate", "--plant-fmu", str(CONTROLLER), "--out", str(tmp_path))
+    _refused(done, f"{CONTROLLER} (CraneController) cannot be the plant", LOOKS_LIKE_CONTROLLER)
+    assert "look swapped" not in done.stderr  # the controller given is the controller
+    # the plant twice: no hint of a swap, since the other file is no controller either
+    done = _run("simulate", "--controller-fmu", str(PLANT), "--plant-fmu", str(PLANT),
+                "--out", str(tmp_path))
+    _refused(done, LOOKS_LIKE_PLANT)
+    assert "look swapped" not in done.stderr
+
+
+def test_python_names_swapped_fmus_too():
+    code = ("import crane_dobc\n"
+            f"try:\n    crane_dobc.simulate(controller_fmu={str(PLANT)!r}, "
+            f"plant_fmu={str(CONTROLLER)!r}, t_end=12.0, signals=False)\n"
+            "except crane_dobc.FmuError as e:\n    print(e)\n"
+            "else:\n    raise SystemExit('accepted')\n")
+    done = _python(code)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert LOOKS_LIKE_PLANT in done.stdout and "look swapped" in done.stdout, done.stdout
+
+
+# ---------------------------------------------------------------------------------------------
+# a damaged binary inside a valid zip
+# ---------------------------------------------------------------------------------------------
+
+
+def _library() -> tuple[str, bytes]:
+    with zipfile.ZipFile(CONTROLLER) as z:
+        name = next(n for n in z.namelist() if n.endswith(".so"))
+        return name, z.read(name)
+
+
+def _layout(so: bytes) -> dict:
+    """The header fields and the loadable segments, read with struct (independently of the
+    Rust parser)."""
+    phoff, shoff = struct.unpack_from("<QQ", so, 32)
+    phentsize, phnum, shentsize, shnum = struct.unpack_from("<HHHH", so, 54)
+    loads = []
+    for i in range(phnum):
+        p_type, _, p_offset, _, _, p_filesz = struct.unpack_from("<IIQQQQ", so,
+                                                                 phoff + i * phentsize)
+        if p_type == 1:
+            loads.append((i, p_offset, p_filesz))
+    return dict(phoff=phoff, phend=phoff + phnum * phentsize, phnum=phnum, shoff=shoff,
+                shend=shoff + shnum * shentsize, shnum=shnum, loads=loads)
+
+
+def _damaged() -> list:
+    name, so = _library()
+    lay = _layout(so)
+    # the largest loadable segment, cut in its middle
+    i, off, size = max(lay["loads"], key=lambda s: s[2])
+    mid = off + size // 2
+    assert lay["shend"] == len(so), "the section headers are the file's last bytes"
+    arm = bytearray(so)
+    arm[18:20] = struct.pack("<H", 183)  # EM_AARCH64
+    cases = {
+        "header only": (so[:64], f"its program header table ({lay['phnum']} entries from byte "
+                                 f"{lay['phoff']}) ends at byte {lay['phend']}, but the file "
+                                 f"has only 64 bytes"),
+        "mid program headers": (so[:lay["phoff"] + 56 * 3 + 20], "its program header table"),
+        "mid segment": (so[:mid], f"its loadable segment {i} ({size} bytes from byte {off}) "
+                                  f"ends at byte {off + size}, but the file has only {mid} "
+                                  f"bytes"),
+        "one byte short": (so[:-1], f"its section header table ({lay['shnum']} entries from "
+                                    f"byte {lay['shoff']}) ends at byte {len(so)}"),
+        "wrong machine": (bytes(arm), "a shared library for AArch64, this process runs on "
+                                      "x86-64"),
+        "not ELF": (b"#!/bin/sh\necho hello\n", "not an ELF shared library"),
+    }
+    return [pytest.param(name, data, msg, id=k) for k, (data, msg) in cases.items()]
+
+
+def _repack(dest: Path, member: str, data: bytes) -> Path:
+    with zipfile.ZipFile(CONTROLLER) as z, zipfile.ZipFile(dest, "w",
+                                                           zipfile.ZIP_DEFLATED) as out:
+        for n in z.namelist():
+            out.writestr(n, data if n == member else z.read(n))
+    return dest
+
+
+@pytest.mark.parametrize("member,data,message", _damaged())
+def test_a_damaged_binary_is_refused_before_it_is_loaded(tmp_path, member, data, message):
+    fmu = _repack(tmp_path / "CraneController.fmu", member, data)
+    head = f"{fmu}: its binary {member} cannot be loaded: it is "
+    done = _run("simulate", "--controller-fmu", str(fmu), "--out", str(tmp_path / "out"))
+    assert done.returncode != -signal.SIGBUS, "the CLI died of SIGBUS in dlopen"
+    _refused(done, head, message, "nothing was loaded")
+    code = ("import crane_dobc\n"
+            f"try:\n    crane_dobc.simulate(controller_fmu={str(fmu)!r}, t_end=12.0, "
+            "signals=False)\n"
+            "except crane_dobc.FmuError as e:\n    print(e)\n"
+            "else:\n    raise SystemExit('loaded')\n")
+    py = _python(code)
+    assert py.returncode == 0, (py.returncode, py.stdout, py.stderr)
+    assert head in py.stdout and message in py.stdout, py.stdout
+
+
+# ---------------------------------------------------------------------------------------------
+# the extraction folders in the temporary directory
+# ---------------------------------------------------------------------------------------------
+
+
+def _ours(tmp: Path) -> list[Path]:
+    return sorted(p for p in tmp.iterdir() if p.name.startswith("crane-dobc-fmu-"))
+
+
+def _env(tmp: Path) -> dict:
+    return {**os.environ, "TMPDIR": str(tmp)}
+
+
+HOLD_SESSION = ("import crane_dobc, sys\n"
+                "crane_dobc.simulate(t_end=12.0, signals=False)\n"
+                "print('loaded', flush=True)\n"
+                "sys.stdin.readline()\n")
+
+
+def _session(tmp: Path) -> subprocess.Popen:
+    """A Python session holding the FMUs loaded until its stdin gets a line."""
+    p = subprocess.Popen([sys.executable, "-c", HOLD_SESSION], stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=_env(tmp))
+    assert p.stdout.readline().strip() == "loaded", p.stderr.read()
+    return p
+
+
+def test_a_cli_run_and_a_python_session_leave_nothing_behind(tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    done = _run("simulate", "--t-end", "12", "--no-figures", "--out", str(tmp_path / "o"),
+                env=_env(tmp))
+    assert done.returncode == 0, done.stderr
+    assert list(tmp.iterdir()) == []
+    # a refused run (the FMUs were loaded) also cleans up
+    done = _run("simulate", "--h", "-1", "--out", str(tmp_path / "o"), env=_env(tmp))
+    assert done.returncode == 1
+    assert list(tmp.iterdir()) == []
+    p = _session(tmp)
+    (folder,) = _ours(tmp)
+    # while loaded: the lock and the two extracted archives, nothing else in the directory
+    assert list(tmp.iterdir()) == [folder]
+    inside = sorted(q.name for q in folder.iterdir())
+    assert inside[-1] == "lock" and len(inside) == 3, inside
+    assert all(n.startswith("fmi-rs") for n in inside[:-1]), inside
+    p.communicate("\n", timeout=60)
+    assert p.returncode == 0
+    assert list(tmp.iterdir()) == []
+
+
+def test_two_processes_at_once_keep_their_folders(tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    first = _session(tmp)
+    second = _session(tmp)
+    try:
+        folders = _ours(tmp)
+        assert len(folders) == 2
+        # a CLI run in between finds both locked and removes neither
+        done = _run("simulate", "--t-end", "12", "--no-figures", "--out", str(tmp_path / "o"),
+                    env=_env(tmp))
+        assert done.returncode == 0, done.stderr
+        assert _ours(tmp) == folders
+        for f in folders:
+            assert sum(q.name.startswith("fmi-rs") for q in f.iterdir()) == 2, f
+    finally:
+        for p in (first, second):
+            p.communicate("\n", timeout=60)
+    assert (first.returncode, second.returncode) == (0, 0)
+    assert list(tmp.iterdir()) == []
+
+
+def test_a_killed_process_folder_is_removed_by_the_next_run(tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    p = _session(tmp)
+    (folder,) = _ours(tmp)
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=60)
+    assert folder.is_dir(), "a killed process cannot clean up"
+    # a live session's folder next to it stays
+    live = _session(tmp)
+    try:
+        assert folder not in _ours(tmp) and len(_ours(tmp)) == 1
+        live_folder = _ours(tmp)[0]
+        done = _run("simulate", "--t-end", "12", "--no-figures", "--out", str(tmp_path / "o"),
+                    env=_env(tmp))
+        assert done.returncode == 0, done.stderr
+        assert _ours(tmp) == [live_folder]
+    finally:
+        live.communicate("\n", timeout=60)
+    assert list(tmp.iterdir()) == []
+
+
+# ---------------------------------------------------------------------------------------------
+# sweep and envelope axes; simulate says what it loaded
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("x,y", [("m=1,2", "plant.m=1,2"), ("controller.m=1,2", "m=3,4")])
+def test_envelope_axes_setting_the_same_variable_are_refused(tmp_path, x, y):
+    done = _run("envelope", "--x", x, "--y", y, "--out", str(tmp_path))
+    xa, ya = x.split("=")[0], y.split("=")[0]
+    _refused(done, f"the axes `{xa}` and `{ya}` overlap: `m` sets m on every FMU that has it",
+             "sweep either `m` or `plant.m` and `controller.m`")
+    assert not tmp_path.exists() or not any(tmp_path.iterdir())
+    done = _run("sweep", "--grid", x, "--grid", y, "--out", str(tmp_path))
+    _refused(done, "overlap")
+
+
+def test_plant_m_and_controller_m_are_different_axes(tmp_path):
+    done = _run("envelope", "--exponent-rule", "2", "--t-end", "12", "--x", "plant.m=10,14",
+                "--y", "controller.m=10,14", "--no-figures", "-q", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+
+
+def test_simulate_says_which_fmu_files_it_loaded(tmp_path):
+    done = _run("simulate", "--t-end", "12", "--no-figures", "--controller-fmu", str(CONTROLLER),
+                "--plant-fmu", str(PLANT), "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[0] == f"FMUs: {CONTROLLER} and {PLANT}"
+
+
+# ---------------------------------------------------------------------------------------------
+# the README's size of the binaries
+# ---------------------------------------------------------------------------------------------
+
+
+def test_the_readme_states_the_size_of_the_binaries():
+    text = README.read_text()
+    claims = re.findall(r"each packed `\.so` from [\d.]+ MB to under ([\d.]+) MB", text)
+    assert len(claims) == 1, claims
+    limit = float(claims[0]) * 1e6
+    sizes = {}
+    for fmu in (CONTROLLER, PLANT):
+        with zipfile.ZipFile(fmu) as z:
+            (info,) = [i for i in z.infolist() if i.filename.endswith(".so")]
+            sizes[info.filename] = info.file_size
+    # under the figure, and the figure not loose: within 0.1 MB of the larger one
+    assert max(sizes.values()) < limit <= max(sizes.values()) + 0.1e6, sizes
+    measured = re.search(r"\(measured:\s+([\d,]+) and ([\d,]+) bytes\)", text)
+    assert measured, "the README gives the measured sizes"
+    assert [int(v.replace(",", "")) for v in measured.groups()] == sorted(
+        sizes.values(), reverse=True), sizes
