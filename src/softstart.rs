@@ -181,10 +181,12 @@ pub fn figure(path: &Path, points: &[Point], t_end: f64) -> Result<()> {
                 "soft cart start, Ts = 10 s·√(|p_d − x0|/30 m)",
             ),
         ] {
-            let pts: Vec<(f64, f64)> = points
+            let mut pts: Vec<(f64, f64)> = points
                 .iter()
                 .filter_map(|p| f(p, soft).map(|v| (p.distance, v)))
                 .collect();
+            // by distance, so the line does not zigzag for distances given out of order
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             let style = color.stroke_width(3);
             labelled_line(&mut chart, &pts, style, label, (style, 20))?;
             chart
