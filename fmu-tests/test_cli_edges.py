@@ -13,8 +13,8 @@ import signal
 import struct
 import subprocess
 import sys
-import time
 import zipfile
+import zlib
 from pathlib import Path
 
 import pytest
@@ -354,3 +354,69 @@ def test_the_readme_states_the_size_of_the_binaries():
     assert measured, "the README gives the measured sizes"
     assert [int(v.replace(",", "")) for v in measured.groups()] == sorted(
         sizes.values(), reverse=True), sizes
+
+
+# ---------------------------------------------------------------------------------------------
+# heatmap axes, read from the pixels
+# ---------------------------------------------------------------------------------------------
+
+
+def _png_rgb(path: Path) -> tuple[int, int, list[list[bytes]]]:
+    """Width, height and RGB rows of an 8-bit RGB(A), non-interlaced PNG (plotters' output),
+    decoded with zlib and the five PNG filters."""
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    pos, idat, header = 8, b"", None
+    while pos < len(data):
+        (n,) = struct.unpack(">I", data[pos:pos + 4])
+        kind, body = data[pos + 4:pos + 8], data[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            header = struct.unpack(">IIBBBBB", body)
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    width, height, depth, color, _, _, interlace = header
+    assert depth == 8 and color in (2, 6) and interlace == 0, header
+    bpp = 3 if color == 2 else 4
+    raw, stride, rows, prev = zlib.decompress(idat), width * bpp, [], bytearray(width * bpp)
+    for y in range(height):
+        f, line = raw[y * (stride + 1)], bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
+        for i in range(stride):
+            a = line[i - bpp] if i >= bpp else 0
+            b, c = prev[i], prev[i - bpp] if i >= bpp else 0
+            if f == 1:
+                line[i] = (line[i] + a) & 255
+            elif f == 2:
+                line[i] = (line[i] + b) & 255
+            elif f == 3:
+                line[i] = (line[i] + (a + b) // 2) & 255
+            elif f == 4:
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                line[i] = (line[i] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        prev = line
+        rows.append([bytes(line[i:i + 3]) for i in range(0, stride, bpp)])
+    return width, height, rows
+
+
+def test_heatmap_cells_span_the_grid_from_zero_not_below_it(tmp_path):
+    # m = 1, 17, 33, 49 kg: the cells' edges are 0 (clipped, was −7), 9, 25, 41 and 57 kg, so
+    # along a row of the figure the colour changes at 9/57, 25/57 and 41/57 of the cells' width
+    done = _run("sweep", "--exponent-rule", "2", "--t-end", "12", "--grid", "plant.m=1:49:4",
+                "--grid", "l=1,5,9", "-q", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    width, height, rows = _png_rgb(tmp_path / "heatmap_theta_max_deg.png")
+
+    def coloured(px: bytes) -> bool:
+        return max(px) - min(px) > 40  # a viridis cell, not white, grey text or a black line
+
+    # the l = 1 row of cells: the lowest row of the plot (left of the colour bar) mostly coloured
+    row = next(r for r in reversed(rows[:height * 3 // 4])
+               if sum(coloured(p) for p in r[:840]) > 500)
+    xs = [x for x in range(840) if coloured(row[x])]
+    left, right = xs[0], xs[-1] + 1
+    changes = [x for x in range(left + 1, right) if row[x] != row[x - 1]]
+    assert len(changes) == 3, changes
+    for x, edge in zip(changes, (9, 25, 41)):
+        assert abs((x - left) / (right - left) - edge / 57) < 2 / (right - left), (x, left, right)
+
