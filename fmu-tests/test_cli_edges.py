@@ -304,6 +304,26 @@ def test_a_killed_process_folder_is_removed_by_the_next_run(tmp_path):
     assert list(tmp.iterdir()) == []
 
 
+def test_a_forked_child_exiting_leaves_its_parents_folder(tmp_path):
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    code = ("import crane_dobc, os, sys\n"
+            "crane_dobc.simulate(t_end=12.0, signals=False)\n"
+            "(d,) = os.listdir(os.environ['TMPDIR'])\n"
+            "pid = os.fork()\n"
+            "if pid == 0:\n"
+            "    crane_dobc._native.release_fmus()  # what the child's atexit does\n"
+            "    os._exit(0)\n"
+            "os.waitpid(pid, 0)\n"
+            "assert os.listdir(os.environ['TMPDIR']) == [d], 'the child removed it'\n"
+            "crane_dobc._native.release_fmus()\n"
+            "crane_dobc.simulate(t_end=12.0, signals=False)  # loads again\n"
+            "print('ok')\n")
+    done = _python(code, env=_env(tmp))
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stdout + done.stderr
+    assert list(tmp.iterdir()) == []
+
+
 # ---------------------------------------------------------------------------------------------
 # sweep and envelope axes; simulate says what it loaded
 # ---------------------------------------------------------------------------------------------

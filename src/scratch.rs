@@ -22,8 +22,9 @@ pub const PREFIX: &str = "crane-dobc-fmu-";
 pub const LOCK: &str = "lock";
 
 /// This process's folder (its path is fixed at the first use, so that the importer's
-/// temporary directory, which can be set once, stays right).
-static PATH: OnceLock<PathBuf> = OnceLock::new();
+/// temporary directory, which can be set once, stays right) and the id of the process that
+/// named it (a forked child inherits both, but the folder stays its parent's).
+static PATH: OnceLock<(PathBuf, u32)> = OnceLock::new();
 /// The open, locked lock file while the folder exists.
 static HELD: Mutex<Option<File>> = Mutex::new(None);
 
@@ -112,12 +113,13 @@ pub fn enter() -> Result<(PathBuf, Use)> {
 pub fn dir() -> Result<PathBuf> {
     let mut held = HELD.lock().unwrap_or_else(|e| e.into_inner());
     let first = PATH.get().is_none();
-    let path = PATH
+    let (path, _) = PATH
         .get_or_init(|| {
             let nanos = SystemTime::now()
                 .duration_since(UNIX_EPOCH)
                 .map_or(0, |d| d.as_nanos());
-            std::env::temp_dir().join(format!("{PREFIX}{}-{nanos}", std::process::id()))
+            let pid = std::process::id();
+            (std::env::temp_dir().join(format!("{PREFIX}{pid}-{nanos}")), pid)
         })
         .clone();
     if held.is_some() && path.is_dir() {
@@ -164,7 +166,13 @@ pub fn remove() {
     if USERS.load(Ordering::SeqCst) > 0 {
         return;
     }
-    if let (Some(_lock), Some(path)) = (held.take(), PATH.get()) {
+    let Some((path, owner)) = PATH.get() else {
+        return;
+    };
+    if *owner != std::process::id() {
+        return;
+    }
+    if let Some(_lock) = held.take() {
         // The lock is released after the folder is gone (`_lock` drops last).
         let _ = fs::remove_dir_all(path);
     }
