@@ -119,7 +119,10 @@ pub fn dir() -> Result<PathBuf> {
                 .duration_since(UNIX_EPOCH)
                 .map_or(0, |d| d.as_nanos());
             let pid = std::process::id();
-            (std::env::temp_dir().join(format!("{PREFIX}{pid}-{nanos}")), pid)
+            (
+                std::env::temp_dir().join(format!("{PREFIX}{pid}-{nanos}")),
+                pid,
+            )
         })
         .clone();
     if held.is_some() && path.is_dir() {
