@@ -285,3 +285,14 @@ def test_the_plant_page_and_readme_state_the_held_g22_run(runs):
     assert (f"G2.2 gives θres {fc['theta_res']:.3f}° instead of {fh['theta_res']:.3f}° and φ̃max "
             f"{fc['phi_err_max']:.4f} instead of {fh['phi_err_max']:.4f} (the equations' value "
             f"is {spec['phi_err_max']:g})") in readme
+    # "Every other cell differs by at most one unit of its last printed digit" (the paper
+    # table's decimals), and the example given is one that does differ
+    decimals = dict(tr=3, theta_max=3, theta_res=3, e_max=4, F_max=2, phi_err_max=4)
+    for sc in ("G1", "G2.1", "G2.2"):
+        h, c = runs(sc, hold=HELD)[2], runs(sc, hold=CONTINUOUS)[2]
+        for k, d in decimals.items():
+            if sc == "G2.2" and k in ("theta_res", "phi_err_max"):
+                continue
+            assert abs(round(h[k], d) - round(c[k], d)) <= 1.001 * 10.0**-d, (sc, k, h[k], c[k])
+    h, c = runs("G2.1", hold=HELD)[2]["tr"], runs("G2.1", hold=CONTINUOUS)[2]["tr"]
+    assert f"G2.1's tr {c:.3f} s instead of {h:.3f} s" in readme and f"{c:.3f}" != f"{h:.3f}"
