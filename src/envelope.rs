@@ -37,7 +37,12 @@ pub fn csv(sweep: &Sweep, results: &[RunResult], table: &Table, limits: &Limits)
                 let _ = writeln!(out, ",{pass},");
             }
             Err(e) => {
-                let _ = writeln!(out, ",failed,,,,,,,,{pass},\"{}\"", sweep::table_reason(e));
+                let _ = writeln!(
+                    out,
+                    ",failed{},{pass},\"{}\"",
+                    sweep::empty_metric_cells(),
+                    sweep::table_reason(e)
+                );
             }
         }
     }
@@ -197,7 +202,7 @@ mod tests {
                 theta.push(Some(x * y / 100.0));
             }
         }
-        let mut metrics = vec![vec![Some(1.0); 6]; 7];
+        let mut metrics = vec![vec![Some(1.0); 6]; METRIC_COLUMNS.len()];
         metrics[3] = theta;
         metrics[4] = vec![Some(0.01); 6];
         Table {

@@ -435,11 +435,18 @@ fn print_metrics(o: &Outcome, settle_from: f64) {
     let m = o.metrics;
     let opt = |v: Option<f64>| v.map_or("never".to_owned(), |t| format!("{t:.3} s"));
     say!(
-        "metrics (controller.md §7; residuals for t ≥ {settle_from} s), p_d = {} m:",
+        "metrics (controller.md §7; residuals for t ≥ {settle_from} s), the move from x0 = {} m \
+         to p_d = {} m:",
+        m.start_position,
         o.target
     );
-    say!("  tr (x ≥ pd − 2 cm)  {}", opt(m.rise_time));
-    say!("  tr (x ≥ pd)         {}", opt(m.rise_time_strict));
+    let short = if m.short_move {
+        " (the move is shorter than the 2 cm band: the trolley starts within it)"
+    } else {
+        ""
+    };
+    say!("  tr (|x − pd| < 2 cm) {}{short}", opt(m.rise_time));
+    say!("  tr (reaches pd)      {}", opt(m.rise_time_strict));
     say!("  θmax                {:.4} deg", m.theta_max_deg);
     say!("  θres                {:.4} deg", m.theta_residual_deg);
     say!("  emax                {:.5} m", m.position_error_max);

@@ -162,7 +162,7 @@ pub fn run_all(master: &Master, h: f64, hold: i32) -> Result<Vec<PaperResult>> {
         .collect()
 }
 
-/// The seven table measures of a run: tr, tr (x ≥ pd), θmax, θres, emax, Fmax, φ̃max.
+/// The seven table measures of a run: tr, tr x≥pd (reaches p_d), θmax, θres, emax, Fmax, φ̃max.
 /// Our cells of a run; EDC and PSCDC have no observer, so no φ̃max.
 fn ours(m: &Metrics, law: Law) -> [Option<f64>; 7] {
     m.cells(law == Law::Dobc)
@@ -223,7 +223,7 @@ pub fn table(results: &[PaperResult], h: f64, hold: i32) -> String {
     );
     let _ = writeln!(
         out,
-        "tr: first t with x ≥ pd − 2 cm; residuals for t ≥ 10 s; Δ = ours − paper; \
+        "tr: first t with |x − pd| < 2 cm; residuals for t ≥ 10 s; Δ = ours − paper; \
          spec = the equations rows of controller.md §7."
     );
     let _ = write!(out, "\n{:<LABEL_W$}", "run");
@@ -249,7 +249,8 @@ pub fn table(results: &[PaperResult], h: f64, hold: i32) -> String {
     out
 }
 
-/// Table 1 as CSV (full precision): one row per run with ours and the paper's cells.
+/// Table 1 as CSV (full precision): one row per run with ours and the paper's cells, and our
+/// settling time ts (the paper has no ts column).
 pub fn table_csv(results: &[PaperResult]) -> String {
     let paper = paper_table1();
     let mut out = String::from("run,law,exponent_rule");
@@ -267,11 +268,12 @@ pub fn table_csv(results: &[PaperResult]) -> String {
             i32::from(r.run.law),
             i32::from(r.run.rule)
         );
-        for k in 0..7 {
-            let show = |v: Option<f64>| v.map(exact).unwrap_or_default();
-            let _ = write!(out, ",{},{}", show(mine[k]), show(p.and_then(|p| p[k])));
+        let show = |v: Option<f64>| v.map(exact).unwrap_or_default();
+        for (k, v) in mine.iter().enumerate() {
+            let _ = write!(out, ",{},{}", show(*v), show(p.and_then(|p| p[k])));
         }
-        out.push('\n');
+        // ts, the last column: the paper gives none.
+        let _ = writeln!(out, ",{},", show(r.outcome.settling_time));
     }
     out
 }

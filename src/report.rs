@@ -40,7 +40,7 @@ impl Default for Limits {
 
 impl Limits {
     /// The limit on each [`sweep::METRIC_COLUMNS`] entry (None: no limit on that metric).
-    pub fn per_metric(&self) -> [Option<f64>; 7] {
+    pub fn per_metric(&self) -> [Option<f64>; sweep::METRIC_COLUMNS.len()] {
         [
             None,
             None,
@@ -48,6 +48,7 @@ impl Limits {
             Some(self.theta_res_max),
             Some(self.e_max),
             self.max_force,
+            None,
             None,
         ]
     }
@@ -119,7 +120,7 @@ impl Table {
         for r in results {
             let v = match &r.result {
                 Ok(o) => sweep::metric_values(o),
-                Err(_) => [None; 7],
+                Err(_) => [None; sweep::METRIC_COLUMNS.len()],
             };
             for (col, x) in metrics.iter_mut().zip(v) {
                 col.push(x);
@@ -154,7 +155,7 @@ struct MetricInfo {
     limit: Option<f64>,
 }
 
-fn metric_info(limits: &Limits) -> [MetricInfo; 7] {
+fn metric_info(limits: &Limits) -> [MetricInfo; sweep::METRIC_COLUMNS.len()] {
     let l = limits.per_metric();
     let m = |column, label, unit, limit| MetricInfo {
         column,
@@ -163,15 +164,20 @@ fn metric_info(limits: &Limits) -> [MetricInfo; 7] {
         limit,
     };
     [
-        m("tr", "tr (x ≥ pd − 2 cm)", "s", l[0]),
-        m("tr_strict", "tr (x ≥ pd)", "s", l[1]),
+        m("tr", "tr (|x − pd| < 2 cm)", "s", l[0]),
+        m("tr_strict", "tr (reaches pd)", "s", l[1]),
         m("theta_max_deg", "θmax", "deg", l[2]),
         m("theta_res_deg", "θres", "deg", l[3]),
         m("e_max", "emax", "m", l[4]),
         m("F_max", "Fmax", "N", l[5]),
         m("phi_err_max", "φ̃max", "1/s²", l[6]),
+        m("ts", "ts (settling time)", "s", l[7]),
     ]
 }
+
+/// Width of the summary's metric name column: the longest, "tr (|x − pd| < 2 cm) (s)", and a
+/// space.
+const NAME_W: usize = 25;
 
 /// The summary text: counts and throughput, percentiles of every metric, how many runs meet
 /// the limits, the worst run per metric with the options that rerun it, failures by cause.
@@ -191,16 +197,32 @@ pub fn summary(table: &Table, limits: &Limits, timing: Option<(f64, usize)>) -> 
         None => out.push('\n'),
     }
     let infos = metric_info(limits);
-    let never = ok
-        .iter()
-        .filter(|&&i| table.metrics[0][i].is_none())
-        .count();
+    let count = |k: usize, what: fn(Option<f64>) -> bool| {
+        ok.iter().filter(|&&i| what(table.metrics[k][i])).count()
+    };
+    let never = count(0, |v| v.is_none());
     if never > 0 {
         let _ = writeln!(out, "{never} successful runs never came within 2 cm of p_d");
     }
+    // tr is the first sample time within the band: 0 exactly when x0 is already inside it.
+    let short = count(0, |v| v == Some(0.0));
+    if short > 0 {
+        let _ = writeln!(
+            out,
+            "{short} successful runs start within 2 cm of p_d (a move shorter than the band): \
+             their tr is 0"
+        );
+    }
+    let unsettled = count(7, |v| v.is_none());
+    if unsettled > 0 {
+        let _ = writeln!(
+            out,
+            "{unsettled} successful runs are not settled at the end (no ts)"
+        );
+    }
     if !ok.is_empty() {
         let ps = [0.0, 5.0, 25.0, 50.0, 75.0, 95.0, 100.0];
-        let _ = write!(out, "\n{:<22}", "metric");
+        let _ = write!(out, "\n{:<NAME_W$}", "metric");
         for p in ps {
             let label = match p {
                 0.0 => "min".to_owned(),
@@ -217,7 +239,7 @@ pub fn summary(table: &Table, limits: &Limits, timing: Option<(f64, usize)>) -> 
             }
             v.sort_by(f64::total_cmp);
             let name = format!("{} ({})", info.label, info.unit);
-            let _ = write!(out, "{name:<22}");
+            let _ = write!(out, "{name:<NAME_W$}");
             for p in ps {
                 let _ = write!(out, "{:>12.5}", percentile(&v, p));
             }
@@ -270,10 +292,11 @@ pub fn summary(table: &Table, limits: &Limits, timing: Option<(f64, usize)>) -> 
             };
             let _ = writeln!(
                 out,
-                "  {:<20} {value:<18} run {}: {}",
+                "  {:<w$} {value:<18} run {}: {}",
                 info.label,
                 table.run[i],
-                rerun_options(table, i)
+                rerun_options(table, i),
+                w = NAME_W - 2
             );
         }
     }

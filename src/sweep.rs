@@ -335,8 +335,9 @@ fn with_values(base: &RunSpec, params: &[Param], values: &[f64]) -> RunSpec {
     spec
 }
 
-/// The metric columns of the runs table, in order (the names `crane_dobc` uses too).
-pub const METRIC_COLUMNS: [&str; 7] = [
+/// The metric columns of the runs table, in order (the names `crane_dobc` uses too): the
+/// Table 1 measures, then the settling time ts that `tune` minimizes.
+pub const METRIC_COLUMNS: [&str; 8] = [
     "tr",
     "tr_strict",
     "theta_max_deg",
@@ -344,12 +345,28 @@ pub const METRIC_COLUMNS: [&str; 7] = [
     "e_max",
     "F_max",
     "phi_err_max",
+    "ts",
 ];
 
-/// The metric values of an outcome in [`METRIC_COLUMNS`] order (`None`: never reached, or
-/// φ̃max of a law without observer).
-pub fn metric_values(o: &Outcome) -> [Option<f64>; 7] {
-    o.metrics.cells(o.observer)
+/// The metric values of an outcome in [`METRIC_COLUMNS`] order (`None`: never reached, never
+/// settled, or φ̃max of a law without observer).
+pub fn metric_values(o: &Outcome) -> [Option<f64>; METRIC_COLUMNS.len()] {
+    let [tr, tr_strict, theta_max, theta_res, e_max, f_max, phi_err] = o.metrics.cells(o.observer);
+    [
+        tr,
+        tr_strict,
+        theta_max,
+        theta_res,
+        e_max,
+        f_max,
+        phi_err,
+        o.settling_time,
+    ]
+}
+
+/// The cells of a failed run's row in a runs table: every metric empty.
+pub fn empty_metric_cells() -> String {
+    ",".repeat(METRIC_COLUMNS.len())
 }
 
 /// The runs table: one row per run with the swept values, status, metrics and reason.
@@ -377,7 +394,12 @@ pub fn runs_csv(params: &[Param], results: &[RunResult]) -> String {
                 out.push_str(",\n");
             }
             Err(e) => {
-                let _ = writeln!(out, ",failed,,,,,,,,\"{}\"", table_reason(e));
+                let _ = writeln!(
+                    out,
+                    ",failed{},\"{}\"",
+                    empty_metric_cells(),
+                    table_reason(e)
+                );
             }
         }
     }

@@ -233,7 +233,7 @@ fn plan(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<(Vec<String>, V
 }
 
 /// Runs the sweep's runs `indices` one after the other on this thread with the GIL released;
-/// returns one tuple per run: (run, status, the seven metrics, reason, cause). A failed run is a row
+/// returns one tuple per run: (run, status, the metrics of `METRIC_COLUMNS`, reason, cause). A failed run is a row
 /// with status "failed" and the FMU's reason, never an exception.
 #[pyfunction]
 fn run_chunk<'py>(
@@ -260,7 +260,7 @@ fn run_chunk<'py>(
             Ok(o) => ("ok", sweep::metric_values(o), None, None),
             Err(e) => (
                 "failed",
-                [None; 7],
+                [None; METRIC_COLUMNS.len()],
                 Some(sweep::table_reason(e)),
                 Some(sweep::failure_cause(e)),
             ),

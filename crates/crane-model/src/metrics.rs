@@ -2,6 +2,7 @@
 //! master (native loop or FMU co-simulation) can compute them without storing a trajectory.
 
 use crate::plant::PlantState;
+use core::cmp::Ordering;
 use serde::{Deserialize, Serialize};
 
 /// One communication point of a closed-loop run.
@@ -21,12 +22,17 @@ pub struct Sample {
     pub d: f64,
 }
 
-/// The Table 1 measures of one run.
+/// The Table 1 measures of one run, each relative to the move from x0 (the first sample's
+/// x) to pd, in either direction.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
-    /// tr: first t with x ≥ pd − band (s); `None` if never reached.
+    /// tr: first t with |x − pd| < band (s), the same strict band as [`SettlingTime`]; `None`
+    /// if never reached. A move shorter than the band ([`Metrics::short_move`]) starts inside
+    /// it: tr is the first sample's time, 0.
     pub rise_time: Option<f64>,
-    /// First t with x ≥ pd (s); `None` if never reached.
+    /// First t at which the trolley reaches or passes pd in the direction of the move
+    /// (x ≥ pd moving towards +x, x ≤ pd towards −x; at the first sample if x0 = pd) (s);
+    /// `None` if never reached.
     pub rise_time_strict: Option<f64>,
     /// θmax: max |θ| (deg).
     pub theta_max_deg: f64,
@@ -40,6 +46,11 @@ pub struct Metrics {
     pub phi_d_error_max: f64,
     /// Number of samples recorded.
     pub samples: u64,
+    /// x0: the trolley position at the first sample, where the move starts (m).
+    pub start_position: f64,
+    /// Whether the move is shorter than the band, |pd − x0| < band: the trolley starts within
+    /// the band, so tr is 0 and says nothing about the controller.
+    pub short_move: bool,
 }
 
 impl Metrics {
@@ -94,6 +105,8 @@ impl MetricsRecorder {
                 force_max: 0.0,
                 phi_d_error_max: 0.0,
                 samples: 0,
+                start_position: 0.0,
+                short_move: false,
             },
         }
     }
@@ -103,16 +116,27 @@ impl MetricsRecorder {
         self.target
     }
 
-    /// Adds one sample. Rise times assume motion towards +x, as in all of the paper's runs.
-    /// The residual window includes t within 1e-9·max(1,|t|) below its start, so that
-    /// t_k = k·h rounding does not drop the sample at exactly 10 s.
+    /// Adds one sample; the first one fixes x0, the start of the move. The residual window
+    /// includes t within 1e-9·max(1,|t|) below its start, so that t_k = k·h rounding does not
+    /// drop the sample at exactly 10 s.
     pub fn record(&mut self, s: &Sample) {
         let m = &mut self.metrics;
         let x = s.state.x;
-        if m.rise_time.is_none() && x >= self.target - self.band {
+        if m.samples == 0 {
+            m.start_position = x;
+            m.short_move = (self.target - x).abs() < self.band;
+        }
+        if m.rise_time.is_none() && (x - self.target).abs() < self.band {
             m.rise_time = Some(s.t);
         }
-        if m.rise_time_strict.is_none() && x >= self.target {
+        // Reached or passed pd in the direction of the move; a move from pd to pd has arrived.
+        let reached = match self.target.partial_cmp(&m.start_position) {
+            Some(Ordering::Greater) => x >= self.target,
+            Some(Ordering::Less) => x <= self.target,
+            Some(Ordering::Equal) => true,
+            None => false,
+        };
+        if m.rise_time_strict.is_none() && reached {
             m.rise_time_strict = Some(s.t);
         }
         let theta_deg = s.state.theta.abs().to_degrees();
@@ -235,6 +259,90 @@ mod tests {
         assert!((m.position_error_max - 0.01).abs() < 1e-12);
         assert_eq!(r.target(), 0.4);
     }
+    /// tr, tr strict and the short-move flag of a recorder fed positions `xs` at t = 0, 1, 2, …
+    fn rise(target: f64, band: f64, xs: &[f64]) -> (Option<f64>, Option<f64>, bool) {
+        let mut r = MetricsRecorder::with_settings(target, band, 10.0);
+        for (k, &x) in xs.iter().enumerate() {
+            r.record(&sample(k as f64, x, 0.0, 0.0, 0.0, 0.0));
+        }
+        let m = r.metrics();
+        assert_eq!(m.start_position, xs[0]);
+        (m.rise_time, m.rise_time_strict, m.short_move)
+    }
+
+    #[test]
+    fn moves_towards_minus_x_rise_when_they_arrive() {
+        // 0 → −15: outside the band at 2 s (3 cm short), inside at 3 s, at or past p_d at 4 s.
+        let xs = [0.0, -10.0, -14.97, -14.985, -15.01, -14.99];
+        assert_eq!(rise(-15.0, 0.02, &xs), (Some(3.0), Some(4.0), false));
+        // 20 → 5, all positions positive: the same.
+        let xs = [20.0, 10.0, 5.03, 5.019, 4.999, 5.0];
+        assert_eq!(rise(5.0, 0.02, &xs), (Some(3.0), Some(4.0), false));
+        // −5 → 5 crosses 0 on the way: a +x move.
+        let xs = [-5.0, 0.0, 4.97, 4.985, 5.0, 5.01];
+        assert_eq!(rise(5.0, 0.02, &xs), (Some(3.0), Some(4.0), false));
+        // The mirror of any run (−x, −p_d) has the same rise times.
+        let up = [0.3, 2.0, 7.9, 8.01, 7.995, 8.002, 7.99];
+        let down: Vec<f64> = up.iter().map(|x| -x).collect();
+        assert_eq!(rise(8.0, 0.02, &up), rise(-8.0, 0.02, &down));
+        assert_eq!(rise(8.0, 0.02, &up), (Some(3.0), Some(3.0), false));
+    }
+
+    #[test]
+    fn a_move_from_p_d_or_within_the_band_has_tr_0_and_says_so() {
+        // x0 = p_d: both rise times at the first sample.
+        assert_eq!(
+            rise(5.0, 0.02, &[5.0, 5.03, 5.0]),
+            (Some(0.0), Some(0.0), true)
+        );
+        assert_eq!(
+            rise(-3.0, 0.02, &[-3.0, -2.0]),
+            (Some(0.0), Some(0.0), true)
+        );
+        // 1 cm below p_d: tr = 0, p_d first reached at 2 s; 1 cm above: reached going down.
+        assert_eq!(
+            rise(5.0, 0.02, &[4.99, 4.995, 5.001]),
+            (Some(0.0), Some(2.0), true)
+        );
+        assert_eq!(
+            rise(5.0, 0.02, &[5.01, 5.02, 4.9999]),
+            (Some(0.0), Some(2.0), true)
+        );
+        // Exactly a band away (the numbers are exact in binary) is outside, as in ts: no short
+        // move, and a sample exactly on the band's edge is not inside it.
+        assert_eq!(
+            rise(1.0, 0.5, &[0.5, 0.5, 0.75, 1.0]),
+            (Some(2.0), Some(3.0), false)
+        );
+        assert_eq!(
+            rise(-1.0, 0.5, &[-0.5, -1.5, -1.25]),
+            (Some(2.0), Some(1.0), false)
+        );
+        let mut s = SettlingTime::with_bands(-1.0, 0.5, 0.1);
+        s.record(&sample(0.0, -0.5, 0.0, 0.0, 0.0, 0.0));
+        assert_eq!(s.time(), None, "the same band as tr");
+    }
+
+    #[test]
+    fn a_pass_beyond_p_d_in_one_step() {
+        // Into the band beyond p_d in one step: tr and tr strict at that sample.
+        assert_eq!(
+            rise(15.0, 0.02, &[0.0, 14.9, 15.01]),
+            (Some(2.0), Some(2.0), false)
+        );
+        assert_eq!(
+            rise(-15.0, 0.02, &[0.0, -14.9, -15.015]),
+            (Some(2.0), Some(2.0), false)
+        );
+        // Clean over the band: p_d is passed at 2 s, but tr waits for a sample within 2 cm.
+        let xs = [0.0, 14.9, 15.05, 15.03, 15.01];
+        assert_eq!(rise(15.0, 0.02, &xs), (Some(4.0), Some(2.0), false));
+        let xs = [20.0, 5.1, 4.9, 4.99];
+        assert_eq!(rise(5.0, 0.02, &xs), (Some(3.0), Some(2.0), false));
+        // Never within the band, never at p_d.
+        assert_eq!(rise(-15.0, 0.02, &[0.0, -14.0, -14.5]), (None, None, false));
+    }
+
     #[test]
     fn settling_time_is_the_start_of_the_last_stretch_inside_both_bands() {
         let mut s = SettlingTime::new(15.0);

@@ -43,9 +43,13 @@ UNITS: dict[str, str] = {
     "phi_d_hat": "1/s2", "phi_d": "1/s2", "d": "N", "d_hat": "N",
 }
 
-#: Metric names, as in the CLI's runs.csv: tr and tr_strict (s; None if never reached),
-#: theta_max_deg and theta_res_deg (deg), e_max (m), F_max (N), phi_err_max (1/s2; None for
-#: EDC and PSCDC, which have no observer).
+#: Metric names, as in the CLI's runs.csv, each relative to the move from x0 to p_d in either
+#: direction: tr (s; first time with |x - p_d| < 2 cm, 0 for a move shorter than that band) and
+#: tr_strict (s; first time x reaches or passes p_d in the direction of the move), both None if
+#: never reached; theta_max_deg and theta_res_deg (deg), e_max (m), F_max (N), phi_err_max
+#: (1/s2; None for EDC and PSCDC, which have no observer); ts (s; the settling time `tune`
+#: minimizes: from when on |x - p_d| < 2 cm and |theta| < 0.5 deg hold to the end; None if
+#: not settled at the end).
 METRICS: tuple[str, ...] = tuple(_native.metric_columns())
 
 #: The run options of :func:`simulate` and :func:`sweep` (the CLI's ``simulate`` options).
