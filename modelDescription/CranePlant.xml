@@ -70,7 +70,7 @@
       <Real unit="rad" displayUnit="deg" nominal="0.1"/></ScalarVariable>
     <!-- 6 --><ScalarVariable name="theta_dot" valueReference="5" causality="output" variability="continuous" initial="calculated" description="Payload swing rate (a continuous state in Model Exchange)">
       <Real unit="rad/s" nominal="0.1"/></ScalarVariable>
-    <!-- 7 --><ScalarVariable name="d" valueReference="6" causality="output" variability="continuous" initial="calculated" description="Total disturbance force acting on the trolley now (profile + d_ext)">
+    <!-- 7 --><ScalarVariable name="d" valueReference="6" causality="output" variability="continuous" initial="calculated" description="Total disturbance force acting on the trolley now (disturbance_gain * profile + d_ext)">
       <Real unit="N"/></ScalarVariable>
     <!-- 8 --><ScalarVariable name="phi_d" valueReference="7" causality="output" variability="continuous" initial="calculated" description="True lumped disturbance seen by the swing dynamics, -d cos(theta) / ((M + m sin^2 theta) l), for observer checks">
       <Real unit="1/s2"/></ScalarVariable>
@@ -110,11 +110,13 @@
       <Real unit="1/s2" derivative="6"/></ScalarVariable>
     <!-- 26 --><ScalarVariable name="v_eps" valueReference="23" causality="parameter" variability="fixed" initial="exact" description="Velocity scale of the tanh that smooths the Coulomb friction F_c tanh(x_dot / v_eps) (v_eps &gt; 0; the range starts at 1e-6 m/s): smaller is closer to dry friction and stiffer for the integrator; it keeps the dynamics Lipschitz at x_dot = 0">
       <Real unit="m/s" start="0.01" min="1e-6"/></ScalarVariable>
+    <!-- 27 --><ScalarVariable name="disturbance_gain" valueReference="24" causality="parameter" variability="fixed" initial="exact" description="Gain on the disturbance profile, any sign: d = disturbance_gain * profile(t) + d_ext (1 = the paper's profile, -1 its mirror image, 0 none)">
+      <Real start="1"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
     <!-- One structure for both interfaces. The outputs x..theta_dot are the continuous states
-         themselves (no input reaches them directly); d = profile(t) + d_ext and
+         themselves (no input reaches them directly); d = disturbance_gain profile(t) + d_ext and
          phi_d = -d cos(theta) / ((M + m sin^2 theta) l) depend directly on d_ext (phi_d also
          on the state theta). -->
     <Outputs>

@@ -5,7 +5,7 @@ use crate::controller::{
     ControlOutput, Controller, ControllerParams, ControllerState, ExponentRule, InputError, Law,
     Measurement,
 };
-use crate::disturbance::Profile;
+use crate::disturbance::{Disturbance, Profile};
 use crate::error::ParamError;
 use crate::integrator::{Dopri5, IntegrationError, IntegratorStats, advance_plant};
 pub use crate::metrics::Sample;
@@ -33,9 +33,13 @@ pub struct ClosedLoopConfig {
     pub plant: PlantParams,
     /// Disturbance profile acting on the plant.
     pub profile: Profile,
+    /// Gain on the profile, any sign: d = disturbance_gain · profile(t) + d_ext (the plant
+    /// FMU's `disturbance_gain`; −1 mirrors the profile).
+    #[serde(default = "unit_gain")]
+    pub disturbance_gain: f64,
     /// Constant extra disturbance (N) added to the profile.
     pub d_ext: f64,
-    /// Sample the profile at the start of each step, d = profile(t_k) + d_ext, and hold it
+    /// Sample the profile at the start of each step, d = gain · profile(t_k) + d_ext, and hold it
     /// over [t_k, t_{k+1}] (like a Simulink discrete source), exactly as the plant FMU's
     /// `disturbance_hold = 1` does, instead of following d(t) within the step. The spec's
     /// G2.2 "equations" row and the paper's G2.2 θres are reproduced only with this; every
@@ -57,7 +61,20 @@ pub struct ClosedLoopConfig {
     pub atol: f64,
 }
 
+/// The plant FMU's start value of `disturbance_gain`, for configurations saved without it.
+const fn unit_gain() -> f64 {
+    crate::start_values::plant::disturbance_gain
+}
+
 impl ClosedLoopConfig {
+    /// The disturbance profile with its gain.
+    pub const fn disturbance(&self) -> Disturbance {
+        Disturbance {
+            profile: self.profile,
+            gain: self.disturbance_gain,
+        }
+    }
+
     /// The paper's run for `scenario` (§7): start at rest at 0, controller's payload mass equal
     /// to the plant's, rtol 1e-10, d(t) continuous (`disturbance_hold = false`, the plant
     /// FMU's default).
@@ -78,6 +95,7 @@ impl ClosedLoopConfig {
         Self {
             plant,
             profile: scenario.profile(),
+            disturbance_gain: unit_gain(),
             d_ext: 0.0,
             disturbance_hold: false,
             coupling: Coupling::GaussSeidel,
@@ -505,7 +523,7 @@ impl PlantSide for NativePlant<'_> {
 
     fn outputs(&mut self, t: f64) -> Result<PlantOutputs, SimulationError> {
         let c = self.config;
-        let d = c.profile.value(t) + c.d_ext;
+        let d = c.disturbance().value(t) + c.d_ext;
         Ok(PlantOutputs {
             state: PlantState::from_array(self.state),
             d,
@@ -516,14 +534,17 @@ impl PlantSide for NativePlant<'_> {
     fn step(&mut self, step: &Step, force: f64) -> Result<(), SimulationError> {
         let c = self.config;
         // Held: the profile's value at t_k acts as a constant extra force over the step.
-        let (profile, extra) = if c.disturbance_hold {
-            (Profile::None, c.d_ext + c.profile.value(step.t))
+        let (disturbance, extra) = if c.disturbance_hold {
+            (
+                Profile::None.into(),
+                c.d_ext + c.disturbance().value(step.t),
+            )
         } else {
-            (c.profile, c.d_ext)
+            (c.disturbance(), c.d_ext)
         };
         self.state = advance_plant(
             &c.plant,
-            profile,
+            disturbance,
             extra,
             force,
             &mut self.integrator,

@@ -68,6 +68,46 @@ impl Profile {
     }
 }
 
+/// The disturbance a plant applies: a profile times a gain of any sign, d = gain · profile(t)
+/// (the plant FMU's `disturbance` and `disturbance_gain`). The gain scales the profile only;
+/// the breakpoints stay the profile's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Disturbance {
+    /// The profile d(t).
+    pub profile: Profile,
+    /// Its gain (1: the paper's profile, −1: its mirror image).
+    pub gain: f64,
+}
+
+impl From<Profile> for Disturbance {
+    /// The profile itself, gain 1.
+    fn from(profile: Profile) -> Self {
+        Self { profile, gain: 1.0 }
+    }
+}
+
+impl Disturbance {
+    /// gain · [`Profile::value`].
+    pub fn value(&self, t: f64) -> f64 {
+        self.gain * self.profile.value(t)
+    }
+
+    /// gain · [`Profile::value_on_segment`].
+    pub fn value_on_segment(&self, t: f64, seg: usize) -> f64 {
+        self.gain * self.profile.value_on_segment(t, seg)
+    }
+
+    /// [`Profile::segment`].
+    pub fn segment(&self, t: f64) -> usize {
+        self.profile.segment(t)
+    }
+
+    /// [`Profile::breakpoints`].
+    pub fn breakpoints(&self) -> &'static [f64] {
+        self.profile.breakpoints()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -147,6 +187,40 @@ mod tests {
             Profile::G2_1.value(20.0)
         ));
         assert_eq!(g22.value_on_segment(5.0, 99), 0.0);
+    }
+
+    #[test]
+    fn the_gain_scales_every_piece_and_keeps_the_breakpoints() {
+        for profile in [Profile::G1, Profile::G2_1, Profile::G2_2] {
+            let scaled = Disturbance {
+                profile,
+                gain: -2.5,
+            };
+            assert_eq!(scaled.breakpoints(), profile.breakpoints());
+            for t in [0.3, 2.0, 5.0, 9.0, 12.0, 15.5, 20.0, 21.0] {
+                assert_eq!(
+                    scaled.value(t),
+                    -2.5 * profile.value(t),
+                    "{profile:?} t = {t}"
+                );
+                let seg = profile.segment(t);
+                assert_eq!(scaled.segment(t), seg);
+                assert_eq!(
+                    scaled.value_on_segment(t, seg),
+                    -2.5 * profile.value_on_segment(t, seg)
+                );
+            }
+            // Gain 1 is the profile itself, bit for bit; −1 its exact mirror image.
+            let unit = Disturbance::from(profile);
+            let mirror = Disturbance {
+                profile,
+                gain: -1.0,
+            };
+            for t in [0.7, 3.1, 13.3] {
+                assert_eq!(unit.value(t).to_bits(), profile.value(t).to_bits());
+                assert_eq!(mirror.value(t).to_bits(), (-profile.value(t)).to_bits());
+            }
+        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Adaptive embedded Dormand–Prince 5(4) (FSAL) on fixed-size states, with step-size memory so
 //! that many short communication steps do not each restart from a tiny initial guess.
 
-use crate::disturbance::Profile;
+use crate::disturbance::Disturbance;
 use crate::plant::{PlantParams, derivatives};
 use core::fmt;
 use nalgebra::{SVector, Vector4};
@@ -393,13 +393,14 @@ fn coincides(a: f64, b: f64) -> bool {
 
 /// Advances the plant state `[x, x_dot, theta, theta_dot]` (an array, as the FMU state
 /// stores it; a `Vector4` while integrating) from `t0` to `t1` with `force` held (zero-order hold) under
-/// `profile + d_ext`, stopping at every profile breakpoint strictly inside (t0, t1) so each
+/// `disturbance + d_ext` (a [`Profile`](crate::disturbance::Profile) is its own disturbance, gain 1), stopping at every
+/// profile breakpoint strictly inside (t0, t1) so each
 /// sub-interval integrates one smooth piece (a breakpoint within 1e-12·max(1,|t|) of t0 or t1
 /// is not a split).
 #[allow(clippy::too_many_arguments)]
 pub fn advance_plant(
     p: &PlantParams,
-    profile: Profile,
+    disturbance: impl Into<Disturbance>,
     d_ext: f64,
     force: f64,
     integrator: &mut Dopri5,
@@ -410,11 +411,12 @@ pub fn advance_plant(
     if !force.is_finite() || !d_ext.is_finite() {
         return Err(IntegrationError::NonFinite { t: t0 });
     }
+    let disturbance: Disturbance = disturbance.into();
     let mut piece = |a: f64, b: f64, y: Vector4<f64>| {
-        let seg = profile.segment(0.5 * (a + b));
+        let seg = disturbance.segment(0.5 * (a + b));
         integrator.integrate(
             |t, s: &Vector4<f64>| {
-                let d = profile.value_on_segment(t, seg) + d_ext;
+                let d = disturbance.value_on_segment(t, seg) + d_ext;
                 Vector4::from(derivatives(p, &(*s).into(), force, d))
             },
             a,
@@ -424,7 +426,7 @@ pub fn advance_plant(
     };
     let mut a = t0;
     let mut y = Vector4::from(state);
-    for &b in profile.breakpoints() {
+    for &b in disturbance.breakpoints() {
         if b > t0 && b < t1 && !coincides(t0, b) && !coincides(t1, b) {
             y = piece(a, b, y)?;
             a = b;
@@ -436,6 +438,7 @@ pub fn advance_plant(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::disturbance::Profile;
 
     #[test]
     fn exponential_decay_matches_analytic_solution() {

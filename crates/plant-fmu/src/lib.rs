@@ -15,7 +15,7 @@
 //! made. The integrator's step-size memory is
 //! part of the FMU state, so a rolled-back step repeats bit for bit.
 
-use crane_model::disturbance::Profile;
+use crane_model::disturbance::{Disturbance, Profile};
 use crane_model::integrator::{Dopri5, advance_plant};
 use crane_model::plant::{PlantParams, derivatives, phi_d};
 use fmi_export::{EvalError, EventUpdate, Logger, Model, ModelInfo, Reject, Variables};
@@ -30,7 +30,8 @@ pub mod md {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 struct Setup {
     params: PlantParams,
-    profile: Profile,
+    /// The profile and its gain, d = disturbance_gain · profile(t) (+ d_ext).
+    disturbance: Disturbance,
     /// Sample d(t) at the start of each step and hold it, instead of following it in time.
     hold: bool,
 }
@@ -65,6 +66,12 @@ fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5)
     };
     params.validate().map_err(|e| invalid(log, &e))?;
     let profile = Profile::try_from(p.disturbance).map_err(|e| invalid(log, &e))?;
+    if !p.disturbance_gain.is_finite() {
+        return Err(log.error(format_args!(
+            "invalid parameter: disturbance_gain = {} is not finite",
+            p.disturbance_gain
+        )));
+    }
     let state = [p.x0, p.x_dot0, p.theta0, p.theta_dot0];
     for (name, v) in ["x0", "x_dot0", "theta0", "theta_dot0"].iter().zip(state) {
         if !v.is_finite() {
@@ -77,7 +84,10 @@ fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5)
     Ok((
         Setup {
             params,
-            profile,
+            disturbance: Disturbance {
+                profile,
+                gain: p.disturbance_gain,
+            },
             hold: p.disturbance_hold == 1,
         },
         state,
@@ -85,7 +95,7 @@ fn setup(vars: &Variables, log: &mut Logger) -> Result<(Setup, [f64; 4], Dopri5)
     ))
 }
 
-/// The disturbance outputs at `t` for swing angle `theta`: d (profile + d_ext) and phi_d,
+/// The disturbance outputs at `t` for swing angle `theta`: d (gain · profile + d_ext) and phi_d,
 /// refused if either is not finite. The profile is taken on piece `segment` (Model Exchange,
 /// switched only at events) or wherever `t` falls. d_ext may be anything before a step, the
 /// profiles' formulas overflow for |t| beyond about 1e308 s, and phi_d divides by
@@ -100,8 +110,8 @@ fn disturbance(
 ) -> Result<(f64, f64), Reject> {
     let d_ext = md::Inputs::read(vars).d_ext;
     let profile = match segment {
-        Some(k) => setup.profile.value_on_segment(t, k),
-        None => setup.profile.value(t),
+        Some(k) => setup.disturbance.value_on_segment(t, k),
+        None => setup.disturbance.value(t),
     };
     let d = profile + d_ext;
     let phi = phi_d(&setup.params, theta, d);
@@ -109,8 +119,8 @@ fn disturbance(
         Ok((d, phi))
     } else {
         Err(log.error(format_args!(
-            "the disturbance at t = {t} s is d = {d} N, phi_d = {phi} 1/s2 (profile {:?}, d_ext {d_ext} N, l {} m); nothing was changed",
-            setup.profile, setup.params.cable_length
+            "the disturbance at t = {t} s is d = {d} N, phi_d = {phi} 1/s2 (profile {:?}, disturbance_gain {}, d_ext {d_ext} N, l {} m); nothing was changed",
+            setup.disturbance.profile, setup.disturbance.gain, setup.params.cable_length
         )))
     }
 }
@@ -153,7 +163,7 @@ fn me_derivatives(
             ))
             .into());
     }
-    let d = setup.profile.value_on_segment(t, segment) + u.d_ext;
+    let d = setup.disturbance.value_on_segment(t, segment) + u.d_ext;
     let der = derivatives(&setup.params, &state, u.F, d);
     if der.iter().all(|v| v.is_finite()) {
         Ok(der)
@@ -189,7 +199,10 @@ fn initialize(
     let d = disturbance(vars, &setup, state[2], t, None, log)?;
     write_outputs(vars, &state, d);
     let u = md::Inputs::read(vars);
-    let d = setup.profile.value_on_segment(t, setup.profile.segment(t)) + u.d_ext;
+    let d = setup
+        .disturbance
+        .value_on_segment(t, setup.disturbance.segment(t))
+        + u.d_ext;
     let der = derivatives(&setup.params, &state, u.F, d);
     if der.iter().all(|v| v.is_finite()) {
         write_derivatives(vars, &der);
@@ -220,8 +233,8 @@ impl CranePlant {
 
 impl Model for CranePlant {
     /// 2: the profile piece of Model Exchange was added. 3: the parameter v_eps joined the
-    /// variables.
-    const STATE_VERSION: u32 = 3;
+    /// variables. 4: the parameter disturbance_gain joined the variables and the setup.
+    const STATE_VERSION: u32 = 4;
 
     fn info() -> &'static ModelInfo {
         &md::MODEL_INFO
@@ -253,12 +266,13 @@ impl Model for CranePlant {
     ) -> Result<(), Reject> {
         let (setup, state, integrator) = initialize(vars, t, log)?;
         log.event(format_args!(
-            "crane M {} kg, m {} kg, l {} m, g {} m/s2, disturbance {:?}, friction b_x {} N.s/m F_c {} N, rtol {}",
+            "crane M {} kg, m {} kg, l {} m, g {} m/s2, disturbance {:?} times {}, friction b_x {} N.s/m F_c {} N, rtol {}",
             setup.params.trolley_mass,
             setup.params.payload_mass,
             setup.params.cable_length,
             setup.params.gravity,
-            setup.profile,
+            setup.disturbance.profile,
+            setup.disturbance.gain,
             setup.params.viscous_friction,
             setup.params.coulomb_friction,
             integrator.rtol
@@ -266,7 +280,7 @@ impl Model for CranePlant {
         self.setup = Some(setup);
         self.state = state;
         self.integrator = integrator;
-        self.segment = setup.profile.segment(t);
+        self.segment = setup.disturbance.segment(t);
         Ok(())
     }
 
@@ -317,16 +331,16 @@ impl Model for CranePlant {
         log: &mut Logger,
     ) -> Result<EventUpdate, Reject> {
         let setup = self.initialized(log)?;
-        let segment = setup.profile.segment(t);
+        let segment = setup.disturbance.segment(t);
         if segment != self.segment {
             log.event(format_args!(
                 "time event at t = {t} s: disturbance profile {:?} enters piece {segment}",
-                setup.profile
+                setup.disturbance.profile
             ));
         }
         self.segment = segment;
         Ok(EventUpdate {
-            next_event_time: setup.profile.breakpoints().get(segment).copied(),
+            next_event_time: setup.disturbance.breakpoints().get(segment).copied(),
             states_changed: false,
         })
     }
@@ -346,9 +360,13 @@ impl Model for CranePlant {
                 .map_err(|e| format!("integrator tolerance: {e}"))?;
         }
         match &self.setup {
-            Some(setup) if self.segment > setup.profile.breakpoints().len() => Err(format!(
+            Some(setup) if self.segment > setup.disturbance.breakpoints().len() => Err(format!(
                 "profile piece {} does not exist in {:?}",
-                self.segment, setup.profile
+                self.segment, setup.disturbance.profile
+            )),
+            Some(setup) if !setup.disturbance.gain.is_finite() => Err(format!(
+                "disturbance_gain {} is not finite",
+                setup.disturbance.gain
             )),
             Some(setup) => setup.params.validate().map_err(|e| e.to_string()),
             None => Ok(()),
@@ -366,14 +384,14 @@ impl Model for CranePlant {
         let md::Inputs { F: force, d_ext } = finite_inputs(vars, "fmi2DoStep", t, log)?;
         let mut integrator = self.integrator;
         // Held: the profile's value at t acts as a constant extra force over the step.
-        let (profile, extra) = if setup.hold {
-            (Profile::None, d_ext + setup.profile.value(t))
+        let (acting, extra) = if setup.hold {
+            (Profile::None.into(), d_ext + setup.disturbance.value(t))
         } else {
-            (setup.profile, d_ext)
+            (setup.disturbance, d_ext)
         };
         let next = advance_plant(
             &setup.params,
-            profile,
+            acting,
             extra,
             force,
             &mut integrator,
@@ -415,13 +433,13 @@ mod tests {
                 cable_length: -1.0,
                 ..PlantParams::default()
             },
-            profile: Profile::G1,
+            disturbance: Profile::G1.into(),
             hold: false,
         });
         let mut beyond = CranePlant::new();
         beyond.setup = Some(Setup {
             params: PlantParams::default(),
-            profile: Profile::G1,
+            disturbance: Profile::G1.into(),
             hold: false,
         });
         beyond.segment = 2;

@@ -20,12 +20,14 @@ fn step(p: &Driver<CranePlant>, k: usize) -> Vec<f64> {
 
 #[test]
 fn serialized_state_matches_the_golden_file() {
-    // Friction, a smoothing velocity, a start swing and the G1 profile: every setup field used.
+    // Friction, a smoothing velocity, a start swing and the G1 profile with a gain: every
+    // setup field used.
     let reals = [
         (vr::b_x.0, 0.5),
         (vr::F_c.0, 1.0),
         (vr::v_eps.0, 0.02),
         (vr::theta0.0, 0.05),
+        (vr::disturbance_gain.0, -1.5),
     ];
     fmi_export_testkit::fmu_checks::golden_state::<CranePlant>(
         env!("CARGO_MANIFEST_DIR"),
