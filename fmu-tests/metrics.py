@@ -13,9 +13,10 @@ import numpy as np
 
 BAND = 0.02     # the tables' rise-time band (m)
 T_RES = 10.0    # theta_res / e_max are taken for t >= 10 s
+THETA_BAND_DEG = 0.5  # the swing band of the settling time (deg)
 
 METRIC_NAMES = ("tr", "tr_strict", "theta_max", "theta_res", "e_max", "F_max",
-                "phi_err_max")
+                "phi_err_max", "ts")
 
 
 def _first_time(t, mask):
@@ -23,12 +24,25 @@ def _first_time(t, mask):
     return float(t[idx[0]]) if idx.size else math.nan
 
 
+def _settled_from(t, inside):
+    """The first time from which `inside` holds at every later sample (nan if the last sample
+    is outside)."""
+    if inside.size == 0 or not inside[-1]:
+        return math.nan
+    outside = np.flatnonzero(~inside)
+    return float(t[outside[-1] + 1]) if outside.size else float(t[0])
+
+
 def metrics(rec: dict, p_d: float, band: float = BAND, t_res: float = T_RES,
             t_from_phi: float = 0.0) -> dict:
-    """tr (first t with x >= p_d - band), tr_strict (x >= p_d), theta_max (deg),
-    theta_res (deg, t >= t_res), e_max (m, t >= t_res), F_max (N),
-    phi_err_max (max |phi_d_hat - phi_d| for t >= t_from_phi, rows where
-    both are finite)."""
+    """The metrics of the move from x0 = x[0] to p_d, either direction:
+    tr (first t with |x - p_d| < band; t[0] for a move shorter than the band),
+    tr_strict (first t with x at or past p_d seen from x0: (x - p_d) has the sign of
+    (p_d - x0) or is 0; t[0] if x0 = p_d), theta_max (deg), theta_res (deg, t >= t_res),
+    e_max (m, t >= t_res), F_max (N), phi_err_max (max |phi_d_hat - phi_d| for
+    t >= t_from_phi, rows where both are finite), ts (the first t from which
+    |x - p_d| < band and |theta| < 0.5 deg hold to the end) and short_move
+    (|p_d - x0| < band); nan where never reached."""
     t = np.asarray(rec["t"])
     x = np.asarray(rec["x"])
     th = np.asarray(rec["theta"])
@@ -36,14 +50,20 @@ def metrics(rec: dict, p_d: float, band: float = BAND, t_res: float = T_RES,
     late = t >= t_res - 1e-9
     perr = np.abs(np.asarray(rec["phi_d_hat"]) - np.asarray(rec["phi_d"]))
     psel = (t >= t_from_phi - 1e-9) & np.isfinite(perr)
+    err = x - p_d
+    move = p_d - x[0]
+    near = np.abs(err) < band
     return {
-        "tr": _first_time(t, x >= p_d - band),
-        "tr_strict": _first_time(t, x >= p_d),
+        "tr": _first_time(t, near),
+        "tr_strict": _first_time(t, np.sign(err) * np.sign(move) >= 0.0 if move != 0.0
+                                 else np.ones_like(x, bool)),
         "theta_max": float(np.degrees(np.max(np.abs(th)))),
         "theta_res": float(np.degrees(np.max(np.abs(th[late])))) if late.any() else math.nan,
-        "e_max": float(np.max(np.abs(x[late] - p_d))) if late.any() else math.nan,
+        "e_max": float(np.max(np.abs(err[late]))) if late.any() else math.nan,
         "F_max": float(np.nanmax(np.abs(F))),
         "phi_err_max": float(np.max(perr[psel])) if psel.any() else math.nan,
+        "ts": _settled_from(t, near & (np.abs(th) < THETA_BAND_DEG * math.pi / 180.0)),
+        "short_move": bool(abs(move) < band),
     }
 
 

@@ -98,7 +98,8 @@ def explicit_stiffness(p: R.ControllerParams, e: np.ndarray, hs: np.ndarray) -> 
 
 def random_plant_params(rng) -> R.PlantParams:
     """A random crane with viscous and Coulomb friction (F_c > 0) and its smoothing
-    velocity v_eps, a random initial state, profile and disturbance_hold."""
+    velocity v_eps, a random initial state, profile, disturbance_hold and a
+    disturbance_gain of either sign."""
     return R.PlantParams(
         M=float(rng.uniform(5.0, 50.0)), m=float(rng.uniform(1.0, 30.0)),
         l=float(rng.uniform(0.5, 4.0)), g=float(rng.uniform(9.0, 10.5)),
@@ -106,7 +107,8 @@ def random_plant_params(rng) -> R.PlantParams:
         theta0=float(rng.uniform(-0.3, 0.3)), theta_dot0=float(rng.uniform(-0.3, 0.3)),
         disturbance=int(rng.integers(0, 4)), disturbance_hold=int(rng.integers(0, 2)),
         b_x=float(rng.uniform(0.0, 5.0)), F_c=float(rng.uniform(0.5, 8.0)),
-        v_eps=float(np.exp(rng.uniform(np.log(0.002), np.log(0.05)))))
+        v_eps=float(np.exp(rng.uniform(np.log(0.002), np.log(0.05)))),
+        disturbance_gain=float(rng.uniform(-2.0, 2.0)))
 
 
 # the deliberate single-line bugs of issue 9 that a parameter change of the

@@ -18,7 +18,8 @@ Written from ``shared/spec/controller.md`` only (no Rust code was read):
   (plain clamping), for comparisons.
 * The plant: the exact nonlinear model (1)-(2) with optional trolley friction
   ``b_x x' + F_c tanh(x'/v_eps)`` (v_eps a plant parameter, default 0.01 m/s), the four disturbance
-  profiles, the true ``phi_d``; integrated either with scipy ``solve_ivp``
+  profiles times the plant parameter ``disturbance_gain`` (d = gain * profile(t)), the true
+  ``phi_d``; integrated either with scipy ``solve_ivp``
   DOP853 (rtol = atol = 1e-12, restarted at every communication point and at
   every disturbance breakpoint) or with a fast plain-float RK4
   (:class:`FastPlant`) for long closed-loop runs. ``disturbance_hold`` = 1
@@ -89,7 +90,8 @@ ControllerParams = _params_class(
 
 # the plant's: M, m, l, g, the initial state x0, x_dot0, theta0, theta_dot0, disturbance
 # (profile 0..3), disturbance_hold (0: d(t) continuous; 1: d = profile(t_k) held over
-# [t_k, t_k + h]), the friction b_x, F_c and rtol (the FMU's integrator; not used here)
+# [t_k, t_k + h]), its gain disturbance_gain (d = gain * profile), the friction b_x, F_c, v_eps
+# and rtol (the FMU's integrator; not used here)
 PlantParams = _params_class(
     "PlantParams", model_defaults.PLANT,
     "Plant parameters; names and defaults from modelDescription/CranePlant.xml.")
@@ -544,8 +546,9 @@ def ivp_step(y, F, t0, t1, p: PlantParams, rtol=1e-12, atol=1e-12):
     from scipy.integrate import solve_ivp
 
     y = list(y)
+    gain = p.disturbance_gain
     if _hold(p):
-        d0 = disturbance(p.disturbance, t0)
+        d0 = gain * disturbance(p.disturbance, t0)
         sol = solve_ivp(lambda t, yy: plant_rhs(yy, F, d0, p), (t0, t1), y,
                         method="DOP853", rtol=rtol, atol=atol)
         if not sol.success:
@@ -556,7 +559,7 @@ def ivp_step(y, F, t0, t1, p: PlantParams, rtol=1e-12, atol=1e-12):
         prof = p.disturbance
 
         def f(t, yy, br=br):
-            return plant_rhs(yy, F, _d_formula(prof, br, t), p)
+            return plant_rhs(yy, F, gain * _d_formula(prof, br, t), p)
 
         sol = solve_ivp(f, (a, b), y, method="DOP853", rtol=rtol, atol=atol)
         if not sol.success:
@@ -599,6 +602,7 @@ class FastPlant:
     def step(self, F: float, t0: float, t1: float):
         p = self.p
         M, m, l, g, bx, Fc, v_eps = p.M, p.m, p.l, p.g, p.b_x, p.F_c, p.v_eps
+        gain = p.disturbance_gain
         prof = p.disturbance
         sin, cos, tanh = math.sin, math.cos, math.tanh
         dform = _d_formula
@@ -620,7 +624,7 @@ class FastPlant:
                 fr = bx * xd
                 if Fc != 0.0:
                     fr += Fc * tanh(xd / v_eps)
-                xdd = ((F + dform(prof, br, t) - fr + m * s * (g * c + l * thd * thd))
+                xdd = ((F + gain * dform(prof, br, t) - fr + m * s * (g * c + l * thd * thd))
                        / (M + m * s * s))
                 return xdd, -(xdd * c + g * s) / l
 
@@ -703,6 +707,7 @@ def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
     pl = FastPlant(plant, dt_max) if integrator == "rk4" else IvpPlant(plant)
     M, m, l = plant.M, plant.m, plant.l
     prof = plant.disturbance
+    gain = plant.disturbance_gain
     T, X, XD, TH, THD = rec["t"], rec["x"], rec["x_dot"], rec["theta"], rec["theta_dot"]
     FF, PH, PD, D, DH, W, E = (rec["F"], rec["phi_d_hat"], rec["phi_d"], rec["d"],
                                rec["d_hat"], rec["w"], rec["e"])
@@ -712,7 +717,7 @@ def closed_loop(ctrl: ControllerParams, plant: PlantParams, h=1e-3, t_end=20.0,
     for k in range(n + 1):
         t = k * h
         x, xd, th, thd = pl.y
-        d = disturbance(prof, t)
+        d = gain * disturbance(prof, t)
         T[k] = t
         X[k] = x
         XD[k] = xd

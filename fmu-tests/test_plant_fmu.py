@@ -58,21 +58,21 @@ def _random_force(seed=20200, t_end=T_RANDOM, h=H_RANDOM, hold=0.5, amp=50.0):
     return np.repeat(blocks, per)[:n]
 
 
-def _expected_d(profile, t_after, d_ext=0.0):
-    """Profile at the FMU's time after a step. Near a breakpoint the FMU's
-    t_k + h may sit an ulp on either side of k h, so there the values just
-    left and just right of the breakpoint are accepted too."""
-    exact = np.array([R.disturbance(profile, t) for t in t_after]) + d_ext
-    left = np.array([R.disturbance(profile, t - 1e-9) for t in t_after]) + d_ext
-    right = np.array([R.disturbance(profile, t + 1e-9) for t in t_after]) + d_ext
+def _expected_d(profile, t_after, d_ext=0.0, gain=1.0):
+    """gain times the profile, plus d_ext, at the FMU's time after a step. Near a
+    breakpoint the FMU's t_k + h may sit an ulp on either side of k h, so there the
+    values just left and just right of the breakpoint are accepted too."""
+    exact = gain * np.array([R.disturbance(profile, t) for t in t_after]) + d_ext
+    left = gain * np.array([R.disturbance(profile, t - 1e-9) for t in t_after]) + d_ext
+    right = gain * np.array([R.disturbance(profile, t + 1e-9) for t in t_after]) + d_ext
     near = np.zeros(len(t_after), bool)
     for b in R.breakpoints(profile):
         near |= np.abs(t_after - b) < 1e-9
     return exact, left, right, near
 
 
-def _check_d(d_fmu, profile, t, d_ext=0.0):
-    exact, left, right, near = _expected_d(profile, t, d_ext)
+def _check_d(d_fmu, profile, t, d_ext=0.0, gain=1.0):
+    exact, left, right, near = _expected_d(profile, t, d_ext, gain)
 
     def close(a, b):
         return np.isclose(a, b, rtol=0, atol=1e-10)
@@ -252,7 +252,7 @@ def _random_plant_case(i):
 @pytest.mark.parametrize("i", range(N_RANDOM_PLANTS))
 def test_random_plant_vs_dop853(plant_fmu, i):
     """A random crane (M, m, l, g, initial state, viscous b_x and Coulomb F_c > 0 with a random v_eps,
-    a disturbance profile, continuous or held) under a random force, against
+    a disturbance profile with a random gain of either sign, continuous or held) under a random force, against
     DOP853 (rtol = atol = 1e-12). The same run without the Coulomb term, and for
     held d the profile sampled at t + h instead of t, would be far outside the
     bounds (checked on the reference, so the comparison can see those bugs)."""
@@ -263,21 +263,25 @@ def test_random_plant_vs_dop853(plant_fmu, i):
     eth = np.max(np.abs(out[:, 2] - Y[:, 2]))
     REPORT.setdefault(f"plant FMU vs DOP853, random cranes with friction, h = 10 ms, "
                       f"{T_RANDOM_PLANT:g} s", []).append(
-        f"crane {i}: F_c {pp.F_c:.2f} N, v_eps {pp.v_eps:.4f} m/s, b_x {pp.b_x:.2f}, disturbance {pp.disturbance}, "
+        f"crane {i}: F_c {pp.F_c:.2f} N, v_eps {pp.v_eps:.4f} m/s, b_x {pp.b_x:.2f}, disturbance {pp.disturbance} "
+        f"x {pp.disturbance_gain:+.2f}, "
         f"hold {pp.disturbance_hold}: max|dx| {ex:.1e} m, max|dtheta| {eth:.1e} rad")
     assert ex < 1e-6 and eth < 1e-7, (ex, eth)
     t = np.arange(len(out)) * H_RANDOM
-    _check_d(out[:, 4], pp.disturbance, t)
+    _check_d(out[:, 4], pp.disturbance, t, gain=pp.disturbance_gain)
     # the bounds would see a plant without Coulomb friction (mutant 7) ...
     Y0 = R.ivp_simulate(F, H_RANDOM, replace(pp, F_c=0.0))
     assert np.max(np.abs(Y0[:, 0] - Y[:, 0])) > 100 * 1e-6  # 100 x the bound
     # ... a plant that ignored the random v_eps and kept its default 0.01 m/s ...
     Yv = R.ivp_simulate(F, H_RANDOM, replace(pp, v_eps=0.01))
     assert np.max(np.abs(Yv[:, 0] - Y[:, 0])) > 1e-6
+    # ... a plant that ignored the random disturbance_gain (d = the profile) ...
+    Yg = R.ivp_simulate(F, H_RANDOM, replace(pp, disturbance_gain=1.0))
+    assert np.max(np.abs(Yg[:, 0] - Y[:, 0])) > 100 * 1e-6
     # ... and a held disturbance sampled at t + h (mutant 9): the held plant is the
     # undisturbed one driven by F_k + d(t_k); the mutant by F_k + d(t_k + h)
     if pp.disturbance_hold == 1:
-        d_late = np.array([R.disturbance(pp.disturbance, (k + 1) * H_RANDOM)
-                           for k in range(len(F))])
+        d_late = pp.disturbance_gain * np.array([R.disturbance(pp.disturbance, (k + 1) * H_RANDOM)
+                                                 for k in range(len(F))])
         Ym = R.ivp_simulate(F + d_late, H_RANDOM, replace(pp, disturbance=R.DIST_NONE))
         assert np.max(np.abs(Ym[:, 0] - Y[:, 0])) > 100 * 1e-6
