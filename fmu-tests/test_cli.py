@@ -212,7 +212,7 @@ def test_a_2d_grid_sweep_draws_a_heatmap_per_metric_and_counts_the_limits(tmp_pa
     names = sorted(p.name for p in tmp_path.glob("*.png"))
     assert names == sorted(f"heatmap_{m}.png" for m in
                            ("tr", "tr_strict", "theta_max_deg", "theta_res_deg", "e_max",
-                            "F_max", "phi_err_max"))
+                            "F_max", "phi_err_max", "ts"))
     runs = pd.read_csv(tmp_path / "runs.csv")
     summary = (tmp_path / "summary.txt").read_text()
     theta_ok = int((runs["theta_res_deg"] <= 0.5).sum())
@@ -227,8 +227,11 @@ def test_a_2d_grid_sweep_draws_a_heatmap_per_metric_and_counts_the_limits(tmp_pa
     line = next(ln for ln in worst_section.splitlines() if ln.strip().startswith("Fmax"))
     assert f"run {int(worst['run'])}: --set plant.m={worst['plant.m']:g} --set l={worst['l']:g}" \
         in line
-    # tr and φ̃max are in the percentile table
-    assert "tr (x ≥ pd − 2 cm) (s)" in summary and "φ̃max (1/s²)" in summary
+    # tr, φ̃max and ts are in the percentile table, ts with the percentiles of runs.csv's column
+    assert "tr (|x − pd| < 2 cm) (s)" in summary and "φ̃max (1/s²)" in summary
+    ts = np.sort(runs["ts"].to_numpy())
+    row = next(ln for ln in summary.splitlines() if ln.startswith("ts (settling time) (s)"))
+    assert row.split()[-7:] == [f"{np.percentile(ts, p):.5f}" for p in (0, 5, 25, 50, 75, 95, 100)]
 
 
 def test_a_monte_carlo_sweep_draws_histograms_and_scatters(tmp_path):
@@ -238,7 +241,7 @@ def test_a_monte_carlo_sweep_draws_histograms_and_scatters(tmp_path):
     assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(
         f"hist_{m}.png" for m in ("tr", "tr_strict", "theta_max_deg", "theta_res_deg",
-                                   "e_max", "F_max", "phi_err_max"))
+                                   "e_max", "F_max", "phi_err_max", "ts"))
     summary = (tmp_path / "summary.txt").read_text()
     assert "24 runs: 12 ok, 12 failed" in summary
     assert ("12 × controller fmi2ExitInitializationMode failed, e.g. run 12 "

@@ -44,7 +44,10 @@ def test_each_cell_is_the_simulate_run_of_that_cell(envelope, tmp_path):
             "theta_res_deg": np.degrees(theta[late].max()),
             "e_max": np.abs(x[late] - pd_).max(),
             "F_max": force.max(),
-            "tr": t[np.argmax(x >= pd_ - 0.02)],
+            "tr": t[np.argmax(np.abs(x - pd_) < 0.02)],
+            # settled: inside both bands from this sample to the end
+            "ts": t[np.flatnonzero(~((np.abs(x - pd_) < 0.02)
+                                     & (theta < 0.5 * np.pi / 180.0)))[-1] + 1],
         }
         for name, want in theory.items():
             assert cell[name] == pytest.approx(want, rel=1e-12, abs=1e-15), (m, l, name)
@@ -55,7 +58,8 @@ def test_each_cell_is_the_simulate_run_of_that_cell(envelope, tmp_path):
             "theta_res_deg": (r"θres\s+([\d.]+) deg", 1e-4),
             "e_max": (r"emax\s+([\d.]+) m", 1e-5),
             "F_max": (r"Fmax\s+([\d.]+) N", 1e-3),
-            "tr": (r"tr \(x ≥ pd − 2 cm\)\s+([\d.]+) s", 1e-3),
+            "tr": (r"tr \(\|x − pd\| < 2 cm\)\s+([\d.]+) s", 1e-3),
+            "ts": (r"ts \(.*\)\s+([\d.]+) s", 1e-3),
         }
         for name, (pattern, digits) in printed.items():
             got = float(re.search(pattern, text).group(1))

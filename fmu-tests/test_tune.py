@@ -41,7 +41,7 @@ def _table(text: str) -> dict[tuple[str, str], list[str]]:
 
 def _printed(stdout: str) -> list[str]:
     """simulate's metrics in the table's column order, as printed."""
-    pats = [r"tr \(x ≥ pd − 2 cm\)\s+(\S+)", r"tr \(x ≥ pd\)\s+(\S+)", r"θmax\s+(\S+) deg",
+    pats = [r"tr \(\|x − pd\| < 2 cm\)\s+(\S+)", r"tr \(reaches pd\)\s+(\S+)", r"θmax\s+(\S+) deg",
             r"θres\s+(\S+) deg", r"emax\s+(\S+) m", r"Fmax\s+(\S+) N", r"φ̃max\s+(\S+) 1/s²",
             r"ts \(.*\)\s+(\S+)"]
     return [re.search(p, stdout).group(1) for p in pats]

@@ -3,7 +3,8 @@
 //! move from x0 to p_d in either direction, must be the same: tr, tr strict and ts as the
 //! same sample times, θmax, θres, emax, Fmax and φ̃max to 1e-9 relative. For G1, G2.1 and
 //! G2.2 and 20 seeded random (x0, p_d) pairs, among them 20 → 5, −5 → 5, x0 = p_d and moves
-//! shorter than the 2 cm band. Seeded, with `exponent_rule` set explicitly (published).
+//! shorter than the 2 cm band, with the disturbance held or continuous. Seeded, with
+//! `exponent_rule` set explicitly (published).
 
 use crane_model::closed_loop::{ClosedLoopConfig, SimulationOutcome, simulate};
 use crane_model::controller::{ExponentRule, Law};
@@ -26,9 +27,9 @@ impl Rng {
     }
 }
 
-fn config(scenario: Scenario, x0: f64, p_d: f64, gain: f64) -> ClosedLoopConfig {
+fn config(scenario: Scenario, hold: bool, x0: f64, p_d: f64, gain: f64) -> ClosedLoopConfig {
     let mut c = ClosedLoopConfig::for_scenario(scenario, Law::Dobc, ExponentRule::Published);
-    c.disturbance_hold = true;
+    c.disturbance_hold = hold;
     c.initial_state.x = x0;
     c.target = p_d;
     c.disturbance_gain = gain;
@@ -39,11 +40,12 @@ fn run(c: &ClosedLoopConfig) -> SimulationOutcome {
     simulate(c, H, T_END, |_| {}).expect("the run completes")
 }
 
-/// Runs (x0 → p_d, gain 1) and its mirror; asserts the same metrics; returns the first.
-fn check_mirror(scenario: Scenario, x0: f64, p_d: f64) -> SimulationOutcome {
-    let a = run(&config(scenario, x0, p_d, 1.0));
-    let b = run(&config(scenario, -x0, -p_d, -1.0));
-    let what = format!("{scenario:?} {x0} → {p_d}");
+/// Runs (x0 → p_d, gain 1) and its mirror, d held or continuous; asserts the same metrics;
+/// returns the first.
+fn check_mirror(scenario: Scenario, hold: bool, x0: f64, p_d: f64) -> SimulationOutcome {
+    let a = run(&config(scenario, hold, x0, p_d, 1.0));
+    let b = run(&config(scenario, hold, -x0, -p_d, -1.0));
+    let what = format!("{scenario:?} hold {hold} {x0} → {p_d}");
     let (ma, mb) = (a.metrics, b.metrics);
     assert_eq!(ma.rise_time, mb.rise_time, "{what}: tr");
     assert_eq!(
@@ -71,7 +73,7 @@ fn check_mirror(scenario: Scenario, x0: f64, p_d: f64) -> SimulationOutcome {
 #[test]
 fn the_paper_scenarios_and_their_mirrors_have_the_same_metrics() {
     for scenario in [Scenario::G1, Scenario::G2_1, Scenario::G2_2] {
-        let a = check_mirror(scenario, 0.0, scenario.target());
+        let a = check_mirror(scenario, true, 0.0, scenario.target());
         // The +x move from 0 is the paper's: it rises (8.67 s for G1, Table 1), and its mirror
         // towards −x, which the old x ≥ p_d − 2 cm rule gave tr = 0, rises with it.
         let tr = a.metrics.rise_time.expect("a rise");
@@ -90,7 +92,7 @@ fn seeded_random_moves_and_their_mirrors_have_the_same_metrics() {
     let (mut short, mut arrived) = (0, 0);
     for (i, &(x0, p_d)) in pairs.iter().enumerate() {
         let scenario = [Scenario::G1, Scenario::G2_1, Scenario::G2_2][i % 3];
-        let a = check_mirror(scenario, x0, p_d);
+        let a = check_mirror(scenario, i % 2 == 1, x0, p_d);
         let m = a.metrics;
         assert_eq!(m.short_move, (p_d - x0).abs() < 0.02, "{x0} → {p_d}");
         if m.short_move {
