@@ -84,7 +84,7 @@ fn the_paper_scenarios_and_their_mirrors_have_the_same_metrics() {
 
 #[test]
 fn seeded_random_moves_and_their_mirrors_have_the_same_metrics() {
-    let mut rng = Rng(0x17_17_2026);
+    let mut rng = Rng(0x0017_1726);
     let mut pairs = vec![(20.0, 5.0), (-5.0, 5.0), (3.0, 3.0), (-7.0, -7.013)];
     while pairs.len() < 20 {
         pairs.push((rng.uniform(-20.0, 20.0), rng.uniform(-20.0, 20.0)));
