@@ -2,8 +2,10 @@
 //! `PlantParams::default()` equals the start value of the variable of the same name, read here
 //! from modelDescription/*.xml at test time (the build script generated the defaults from it).
 
-use crane_model::controller::ControllerParams;
+use crane_model::closed_loop::ClosedLoopConfig;
+use crane_model::controller::{ControllerParams, ExponentRule, Law};
 use crane_model::plant::PlantParams;
+use crane_model::scenario::Scenario;
 use fmi_md::Value;
 
 /// The start values of `model`'s parameters by name, from its XML.
@@ -55,7 +57,7 @@ fn controller_defaults_are_the_xml_start_values() {
 #[test]
 fn plant_defaults_are_the_xml_start_values() {
     let not_the_crane = compare("CranePlant", &PlantParams::default().named_values());
-    // The initial state, the profile and the integrator tolerance are the FMU's setup.
+    // The initial state, the profile, its gain and the integrator tolerance are the FMU's setup.
     let setup = [
         "x0",
         "x_dot0",
@@ -64,6 +66,13 @@ fn plant_defaults_are_the_xml_start_values() {
         "rtol",
         "disturbance",
         "disturbance_hold",
+        "disturbance_gain",
     ];
     assert_eq!(not_the_crane, setup);
+    // The native loop's disturbance gain starts where the FMU's does (compare asserts it).
+    let config = ClosedLoopConfig::for_scenario(Scenario::G1, Law::Dobc, ExponentRule::Published);
+    compare(
+        "CranePlant",
+        &[("disturbance_gain", config.disturbance_gain)],
+    );
 }
