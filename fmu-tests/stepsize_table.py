@@ -141,7 +141,7 @@ def main(argv=None) -> int:
                 return 2
     rows = table(source)
     what = "FMUs via FMPy (cosim.py)" if source == "fmu" else "pure-Python reference loop"
-    print(f"G1, disturbance_hold = 1, t_end = 20 s, {what}; tr: x >= p_d - 2 cm; theta_res, "
+    print(f"G1, disturbance_hold = 1, t_end = 20 s, {what}; tr: first t with |x - p_d| < 2 cm; theta_res, "
           "e_max: t >= 10 s")
     print(text(rows))
     args.markdown.parent.mkdir(parents=True, exist_ok=True)

@@ -824,7 +824,59 @@ const PASS_COLOR: RGBColor = RGBColor(214, 39, 40);
 
 #[cfg(test)]
 mod tests {
-    use super::histogram;
+    use super::{Limits, Table, TableAxis, histogram, summary};
+
+    #[test]
+    fn the_summary_counts_short_moves_unsettled_runs_and_lists_ts() {
+        // Four ok runs: x0 within the band (tr 0), an ordinary move, one that never arrives,
+        // one that arrives but has not settled at the end.
+        let n = 4;
+        let mut metrics = vec![vec![Some(1.0); n]; crate::sweep::METRIC_COLUMNS.len()];
+        metrics[0] = vec![Some(0.0), Some(8.5), None, Some(9.0)];
+        metrics[7] = vec![Some(0.0), Some(12.5), None, None];
+        let table = Table {
+            run: (0..n).collect(),
+            axes: vec![TableAxis {
+                name: "plant.x0".into(),
+                grid: true,
+                values: vec![4.99, 0.0, 0.0, 0.0],
+            }],
+            metrics,
+            failure: vec![None; n],
+        };
+        let text = summary(&table, &Limits::default(), None);
+        assert!(
+            text.contains("1 successful runs never came within 2 cm of p_d"),
+            "{text}"
+        );
+        assert!(
+            text.contains(
+                "1 successful runs start within 2 cm of p_d (a move shorter than the band): \
+                 their tr is 0"
+            ),
+            "{text}"
+        );
+        assert!(
+            text.contains("2 successful runs are not settled at the end (no ts)"),
+            "{text}"
+        );
+        // ts has its percentile row (over the two settled runs), and its worst run is one that
+        // never settled.
+        let row = text
+            .lines()
+            .find(|l| l.starts_with("ts (settling time) (s)"))
+            .expect("a ts row");
+        assert!(row.ends_with(&format!("{:>12.5}", 12.5)), "{row}");
+        assert!(
+            row.contains(&format!("{:>12.5}", 6.25)),
+            "p50 of 0 and 12.5: {row}"
+        );
+        let worst = text
+            .lines()
+            .find(|l| l.trim_start().starts_with("ts (settling time)") && l.contains("run"))
+            .expect("a worst-ts line");
+        assert!(worst.contains("never"), "{worst}");
+    }
 
     #[test]
     fn histogram_bins_stay_visible_on_an_axis_that_reaches_a_far_limit() {

@@ -54,9 +54,9 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    /// The cells of a Table 1 row in the tables' column order: tr, tr (x ≥ pd), θmax, θres,
-    /// emax, Fmax and φ̃max, the last `None` for a law without an observer (EDC, PSCDC: φ̂d is
-    /// 0 and the "error" would just be |φd|).
+    /// The cells of a Table 1 row in the tables' column order: tr, tr strict (reaches pd),
+    /// θmax, θres, emax, Fmax and φ̃max, the last `None` for a law without an observer (EDC,
+    /// PSCDC: φ̂d is 0 and the "error" would just be |φd|).
     pub fn cells(&self, observer: bool) -> [Option<f64>; 7] {
         [
             self.rise_time,

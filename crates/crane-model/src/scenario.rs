@@ -90,7 +90,7 @@ pub struct ReferenceRow {
 
 impl ReferenceRow {
     /// The cells in the order of [`Metrics::cells`](crate::metrics::Metrics::cells); the
-    /// sources give no tr (x ≥ pd).
+    /// sources give no tr strict (reaches p_d).
     pub fn cells(&self) -> [Option<f64>; 7] {
         [
             self.rise_time,
