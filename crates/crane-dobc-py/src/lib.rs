@@ -337,7 +337,7 @@ type ChunkResult<'py> = (
 
 /// Runs the sweep's runs `start..stop` one after the other on this thread with the GIL
 /// released; returns (ok: one byte per run, 1 if it completed; metrics: little-endian doubles,
-/// the seven metrics per run, NaN where the CLI leaves the cell empty; failures: (run, reason,
+/// the metrics of `METRIC_COLUMNS` per run, NaN where the CLI leaves the cell empty; failures: (run, reason,
 /// cause) per failed run). A failed run is a row with its reason, never an exception.
 #[pyfunction]
 fn run_chunk<'py>(
@@ -361,7 +361,7 @@ fn run_chunk<'py>(
                 }
                 Err(e) => {
                     ok.push(0u8);
-                    metrics.extend([f64::NAN; 7]);
+                    metrics.extend([f64::NAN; METRIC_COLUMNS.len()]);
                     failures.push((i, sweep::table_reason(e), sweep::failure_cause(e)));
                 }
             }
