@@ -1077,6 +1077,8 @@ fn cmd_sweep(a: &SweepArgs) -> Result<()> {
 mod tests {
     use super::Cli;
     use clap::CommandFactory;
+    use clap::Parser;
+    use clap::error::ErrorKind;
 
     /// The subcommands clap knows, in declaration order.
     fn commands() -> Vec<String> {
@@ -1159,14 +1161,6 @@ mod tests {
             "{about}"
         );
     }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Cli;
-    use clap::CommandFactory;
-    use clap::Parser;
-    use clap::error::ErrorKind;
 
     /// Options whose value is a name, a path or a text: a leading `-` there is more likely a
     /// forgotten value than a value, so clap keeps refusing it.
