@@ -18,6 +18,7 @@ import pandas as pd
 import pytest
 
 from conftest import REPO_ROOT
+from metrics import METRIC_NAMES
 from test_native_master import _binary
 
 README = REPO_ROOT / "README.md"
@@ -328,8 +329,9 @@ def test_a_sweep_of_1e10_runs_is_refused_at_once_in_little_memory(tmp_path):
     print(f"refused in {wall:.3f} s, peak RSS {rss:.1f} MB")
     assert code == 1, out + err
     assert "memory allocation" not in err
-    # run id, 2 axes, 7 Option<f64> (16 bytes), failure cell Option<(String, String)> (48)
-    table = 10**10 * (8 + 2 * 8 + 7 * 16 + 48)
+    # run id, 2 axes, one Option<f64> (16 bytes) per metric, failure cell
+    # Option<(String, String)> (48)
+    table = 10**10 * (8 + 2 * 8 + len(METRIC_NAMES) * 16 + 48)
     assert f"the sweep has 10000000000 runs: its result table needs {table / 1e9:.1f} GB " \
            f"({table} bytes) of memory, more than half of the" in err, err
     assert "GB available (MemAvailable" in err and "use fewer grid values or --samples" in err

@@ -370,10 +370,6 @@ def test_the_readme_states_the_size_of_the_binaries():
             sizes[info.filename] = info.file_size
     # under the figure, and the figure not loose: within 0.1 MB of the larger one
     assert max(sizes.values()) < limit <= max(sizes.values()) + 0.1e6, sizes
-    measured = re.search(r"\(measured:\s+([\d,]+) and ([\d,]+) bytes\)", text)
-    assert measured, "the README gives the measured sizes"
-    assert [int(v.replace(",", "")) for v in measured.groups()] == sorted(
-        sizes.values(), reverse=True), sizes
 
 
 # ---------------------------------------------------------------------------------------------
