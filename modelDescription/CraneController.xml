@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="CraneController"
-  guid="{ad902acb-15f7-4a34-b3e3-e28aadc746bb}"
+  guid="{3c52b01e-a602-4310-b4a8-8919be259560}"
   description="Finite-time disturbance-observer-based nonlinear anti-sway controller for a 2-D overhead crane (Wu, Xu and He, MSSP 139 (2020) 106631), sampled-data with zero-order hold"
   author="crane-dobc-fmu"
   version="0.1.0"
@@ -125,15 +125,15 @@
       <Real unit="rad" displayUnit="deg" start="1.3962634015954636" min="1e-6" max="1.5707953267948966"/></ScalarVariable>
     <!-- 34 --><ScalarVariable name="law" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="Control law: 1 = DOBC (the paper's method, eqs. 39-46), 2 = EDC (eq. 55), 3 = PSCDC (eq. 57)">
       <Integer start="1" min="1" max="3"/></ScalarVariable>
-    <!-- 35 --><ScalarVariable name="exponent_rule" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="Exponents of mu: 1 = theory (eq. 42, needed by the finite-time proof), 2 = published (xi1 exponent = a3, reproduces the paper's Table 1)">
-      <Integer start="1" min="1" max="2"/></ScalarVariable>
+    <!-- 35 --><ScalarVariable name="exponent_rule" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="Exponents of mu: 2 = published (xi1 exponent = a3, the rule that produced the paper's tables; the default), 1 = theory (eq. (42), what the finite-time proof needs; slower)">
+      <Integer start="2" min="1" max="2"/></ScalarVariable>
     <!-- 36 --><ScalarVariable name="force_limit" valueReference="33" causality="parameter" variability="fixed" initial="exact" description="Actuator force limit: |F| never exceeds it; the integral of mu stops winding into the limit and the observer is fed the applied force. 0 = no limit (the default)">
       <Real unit="N" start="0" min="0"/></ScalarVariable>
     <!-- 37 --><ScalarVariable name="soft_start_time" valueReference="34" causality="parameter" variability="fixed" initial="exact" description="Soft cart start (Remark 4 of the paper): the target moves from the initial trolley position to p_d along a 9th-order polynomial over this time, so the swing of a long transfer stays small. 0 = off (the default; a step to p_d)">
       <Real unit="s" start="0" min="0"/></ScalarVariable>
     <!-- 38 --><ScalarVariable name="discretization" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="Discretization of the observer: 1 = explicit Euler (the reference algorithm of the paper's equations, unstable for large steps or large observer errors), 2 = implicit and consistent (cannot blow up for any step size; the default)">
       <Integer start="2" min="1" max="2"/></ScalarVariable>
-    <!-- 39 --><ScalarVariable name="sample_period" valueReference="35" causality="parameter" variability="fixed" initial="exact" description="Sample period (s, &gt; 0; the range starts at 1e-6 s). Model Exchange: the controller samples its inputs and updates F at the time events t_k = startTime + k sample_period. Co-Simulation: not used; the communication step is the sample period">
+    <!-- 39 --><ScalarVariable name="sample_period" valueReference="35" causality="parameter" variability="fixed" initial="exact" description="Sample period (s, &gt; 0; the range starts at 1e-6 s). Model Exchange: the controller samples its inputs and updates F at the time events t_k = startTime + k sample_period. Co-Simulation: the controller samples once per communication step, so the step is the sample period; a step that differs from sample_period is logged once with status fmi2Warning (set sample_period to the step)">
       <Real unit="s" start="0.001" min="1e-6"/></ScalarVariable>
   </ModelVariables>
 

@@ -636,6 +636,7 @@ mod tests {
             scenario: Some("G1".into()),
             options: Options {
                 h: Some(h),
+                exponent_rule: Some(1),
                 ..Options::default()
             },
             set: Vec::new(),

@@ -24,12 +24,12 @@ selector! {
 
 selector! {
     /// How the ξ1..ξ4 exponents follow from α (§4): the paper's tables were made with
-    /// `Published`.
+    /// `Published`, the FMU's start value (the derived default agrees with it).
     pub enum ExponentRule as "exponent_rule" {
-        /// Eq. (42), which the finite-time proof needs.
-        #[default]
+        /// Eq. (42), what the finite-time proof needs; slower.
         Theory = 1,
         /// ξ1 exponent = a3, which reproduces Table 1.
+        #[default]
         Published = 2,
     }
 }
@@ -1473,7 +1473,10 @@ mod tests {
         assert_eq!(i32::from(ExponentRule::Published), 2);
         let p = ControllerParams::default();
         assert!((p.theta_limit - 1.396_263_401_595_463_6).abs() < 1e-15);
+        // The default is the published rule (the paper's tables); the theory rule differs.
+        assert_eq!(p.exponent_rule, ExponentRule::Published);
         let c = Controller::new(p).unwrap();
-        assert_eq!(c.exponents(), exponents(0.9, ExponentRule::Theory));
+        assert_eq!(c.exponents(), exponents(0.9, ExponentRule::Published));
+        assert_ne!(c.exponents(), exponents(0.9, ExponentRule::Theory));
     }
 }

@@ -50,6 +50,13 @@ fn controller_defaults_are_the_xml_start_values() {
     named.push(("discretization", f64::from(i32::from(p.discretization))));
     // sample_period is the FMU's (Model Exchange sampling), not the law's.
     assert_eq!(compare("CraneController", &named), ["sample_period"]);
+    // The selectors' own defaults (what `..Default::default()` of a struct holding one gives)
+    // are the start values too.
+    use crane_model::controller::{Discretization, ExponentRule, Law};
+    assert_eq!(
+        (Law::default(), ExponentRule::default(), Discretization::default()),
+        (p.law, p.exponent_rule, p.discretization)
+    );
 }
 
 #[test]

@@ -136,6 +136,10 @@ pub fn golden_state<M: Model>(
     // accepted, serializes back to the same bytes, and gives back the parameters it was made
     // with. A layout change fails this; a change of only the computed numbers does not.
     let still_reads = |old: &[u8]| {
+        // A new GUID (a start value changed) refuses every old state, as it must; the layout
+        // is what this asks about, so the old state is first moved onto the current GUID.
+        let old = with_guid(old, M::info().guid);
+        let old = old.as_slice();
         let d = Driver::<M>::new();
         let (st, state) = d.deserialize(old);
         let Some(state) = state.filter(|_| st == Fmi2Status::Ok) else {
@@ -179,6 +183,27 @@ pub fn golden_state<M: Model>(
         run(&made),
         "the restored golden state continues differently"
     );
+}
+
+/// `blob`, a serialized state, with its GUID replaced by `guid` and the checksum made anew
+/// (the layout of `fmi_export`'s serialize: magic, two versions, GUID length and GUID, payload
+/// length and payload, FNV-1a of all that); a blob too short to have one is returned as is.
+fn with_guid(blob: &[u8], guid: &str) -> Vec<u8> {
+    let Some(len) = blob.get(16..20) else {
+        return blob.to_vec();
+    };
+    let len = u32::from_le_bytes(len.try_into().expect("four bytes")) as usize;
+    let (Some(head), Some(rest)) = (blob.get(..16), blob.get(20 + len..blob.len().saturating_sub(8)))
+    else {
+        return blob.to_vec();
+    };
+    let mut out = head.to_vec();
+    out.extend_from_slice(&(guid.len() as u32).to_le_bytes());
+    out.extend_from_slice(guid.as_bytes());
+    out.extend_from_slice(rest);
+    let sum = fmi_export::instance::fnv1a(&out);
+    out.extend_from_slice(&sum.to_le_bytes());
+    out
 }
 
 /// The versions a serialized state carries after its 8-byte magic: the export layer's
