@@ -6,7 +6,9 @@
 //! computed from them (held by the master over the step) and advances the observer and
 //! integral states over h, by the implicit consistent scheme (`discretization = 2`, the
 //! default) or by the explicit Euler of `../shared/spec/controller.md` §5
-//! (`discretization = 1`). The step size is the sample period: any h > 0 is accepted.
+//! (`discretization = 1`). The step size is the sample period: any h > 0 is accepted; a step
+//! that differs from `sample_period` is logged once per instance, with fmi2Warning (the
+//! instance's logger keeps the flag, outside the FMU state; `fmi2Reset` clears it).
 //!
 //! Model Exchange: no continuous states; time events at t_k = startTime + k·sample_period. At
 //! each, `fmi2NewDiscreteStates` makes exactly the update one `fmi2DoStep(t_k, sample_period)`
@@ -298,8 +300,29 @@ impl Model for CraneController {
                 ))
             })?;
         write_outputs(vars, &out);
+        let period = md::Parameters::read(vars).sample_period;
+        if (h - period).abs() > 1e-9 * h.max(period) {
+            let p = controller.params();
+            let (observer, euler) = match (p.law, p.discretization) {
+                (Law::Dobc, Discretization::Explicit) => (
+                    "the observer and the integral of mu",
+                    "; with discretization = 1 (explicit Euler) a long step can make the observer diverge",
+                ),
+                (Law::Dobc, _) => ("the observer and the integral of mu", ""),
+                _ => ("the law's integral state", ""),
+            };
+            log.warning_once(
+                WARN_STEP_IS_NOT_THE_SAMPLE_PERIOD,
+                format_args!(
+                    "fmi2DoStep at t = {t} s: the communication step h = {h} s differs from sample_period = {period} s, which Co-Simulation does not use: this controller samples its inputs once per communication step and holds F over it, so it runs with a sample period of {h} s, and {observer} advance over each whole step on that one sample of the measurements (the estimate phi_d_hat lags the disturbance by up to a step{euler}). Set sample_period to the communication step to state the period you run; this is logged once per instance"
+                ),
+            );
+        }
         Ok(())
     }
 }
+
+/// The [`Logger::warning_once`] key of "a communication step differs from sample_period".
+const WARN_STEP_IS_NOT_THE_SAMPLE_PERIOD: u32 = 0;
 
 fmi_export::export_fmi2!(crate::CraneController);

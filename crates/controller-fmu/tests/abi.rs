@@ -244,18 +244,94 @@ fn fmu_state_round_trip_continues_bit_identically() {
     c.free_state(s);
 }
 
+/// Every variable step is taken; the first one that differs from sample_period (default 1 ms)
+/// returns fmi2Warning with one message under logStatusWarning, and no later one does.
 #[test]
 fn variable_step_sizes_and_time_continuity() {
     let c = published();
+    c.log.take();
     let mut t = 0.0;
     for k in 0..100 {
         let h = if k % 2 == 0 { 1e-3 } else { 2e-3 };
         c.set_reals(&INPUTS, &measured(t));
-        assert_eq!(c.step(t, h), Fmi2Status::Ok);
+        let want = if k == 1 {
+            Fmi2Status::Warning
+        } else {
+            Fmi2Status::Ok
+        };
+        assert_eq!(c.step(t, h), want, "step {k}");
         t += h;
+    }
+    let warnings: Vec<_> = c.log.take().into_iter().filter(|m| m.status == 1).collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    let w = &warnings[0];
+    assert_eq!(w.category, "logStatusWarning");
+    for part in [
+        "fmi2DoStep at t = 0.001 s",
+        "h = 0.002 s differs from sample_period = 0.001 s",
+        "samples its inputs once per communication step",
+        "the observer and the integral of mu advance over each whole step",
+    ] {
+        assert!(w.text.contains(part), "{part:?} not in {:?}", w.text);
     }
     assert_eq!(c.step(t + 0.01, 1e-3), Fmi2Status::Error);
     assert!(c.log.any("does not continue"));
+}
+
+fn warnings(c: &Ctrl) -> usize {
+    c.log.take().iter().filter(|m| m.status == 1).count()
+}
+
+/// At h = sample_period nothing is logged as a warning, also when both are not the default;
+/// the explicit Euler observer's warning says it may diverge.
+#[test]
+fn a_step_equal_to_the_sample_period_warns_never() {
+    let c = Ctrl::new();
+    let st = c.initialize(|c| {
+        assert_eq!(c.set_reals(&[vr::sample_period.0], &[0.01]), Fmi2Status::Ok);
+        assert_eq!(c.set_integers(&[vr::discretization.0], &[1]), Fmi2Status::Ok);
+    });
+    assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
+    c.log.take();
+    // (the explicit observer diverges on these made-up inputs after about 0.9 s)
+    for k in 0..50 {
+        let t = k as f64 * 0.01;
+        c.set_reals(&INPUTS, &measured(t));
+        assert_eq!(c.step(t, 0.01), Fmi2Status::Ok, "step {k}");
+    }
+    assert_eq!(warnings(&c), 0);
+    assert_eq!(c.step(0.5, 0.011), Fmi2Status::Warning);
+    assert!(c.log.any("explicit Euler) a long step can make the observer diverge"));
+}
+
+/// The "warned once" flag is the instance's, not the FMU state's: a state restored from before
+/// the warning does not warn again; fmi2Reset (a new run) does.
+#[test]
+fn the_warning_flag_survives_set_state_and_is_cleared_by_reset() {
+    let c = published();
+    let before = c.snapshot();
+    c.log.take();
+    assert_eq!(c.step(0.0, 5e-3), Fmi2Status::Warning);
+    assert_eq!(warnings(&c), 1);
+    assert_eq!(c.restore(&before), Fmi2Status::Ok);
+    assert_eq!(c.step(0.0, 5e-3), Fmi2Status::Ok, "warned again after fmi2SetFMUstate");
+    let blob = c.serialize(&before);
+    let (st, again) = c.deserialize(&blob);
+    assert_eq!(st, Fmi2Status::Ok);
+    let again = again.expect("a state");
+    assert_eq!(c.restore(&again), Fmi2Status::Ok);
+    assert_eq!(c.step(0.0, 5e-3), Fmi2Status::Ok, "warned again after deserialize");
+    assert_eq!(warnings(&c), 0);
+    c.free_state(again);
+    c.free_state(before);
+    assert_eq!(c.reset(), Fmi2Status::Ok);
+    let st = c.initialize(|c| {
+        assert_eq!(c.set_integers(&[vr::exponent_rule.0], &[2]), Fmi2Status::Ok);
+    });
+    assert_eq!(st, Fmi2Status::Ok);
+    c.log.take();
+    assert_eq!(c.step(0.0, 5e-3), Fmi2Status::Warning, "not warned after fmi2Reset");
+    assert_eq!(warnings(&c), 1);
 }
 
 #[test]

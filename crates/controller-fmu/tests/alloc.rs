@@ -87,3 +87,22 @@ fn model_exchange_event_loop_allocates_nothing_after_initialization() {
     assert!(state[0] > 14.0, "x(10 s) = {}", state[0]);
     assert_eq!(n, 0, "allocations in the controller's ME event loop");
 }
+
+/// The step whose length differs from sample_period logs its warning from the logger's
+/// preallocated buffer: that fmi2DoStep (status fmi2Warning) allocates nothing either.
+#[test]
+fn the_sample_period_warning_allocates_nothing() {
+    let c = Ctrl::initialized(Interface::CoSimulation, |c| {
+        published(c);
+        assert_eq!(c.set_reals(&[vr::p_d.0], &[15.0]), Fmi2Status::Ok);
+    });
+    assert_counting_installed();
+    let u = [0.0, 0.0, 0.0, 0.0, 15.0];
+    let mut out = [0.0f64; 3];
+    let before = allocations();
+    let statuses = counted(|| c.set_step_get((&INPUTS, &u), (0.0, 4.0 * H), (&OUTPUTS, &mut out)));
+    let n = allocations() - before;
+    assert_eq!(statuses[1], Fmi2Status::Warning, "{:?}", c.log.take());
+    assert!(c.log.any("differs from sample_period"));
+    assert_eq!(n, 0, "allocations in the fmi2DoStep that warned");
+}

@@ -21,7 +21,20 @@ fn step(c: &Driver<CraneController>, k: usize) -> Vec<f64> {
         c.set_reals(&md::Inputs::VALUE_REFERENCES, &measured),
         Fmi2Status::Ok
     );
-    assert_eq!(c.step(t, 0.01), Fmi2Status::Ok, "{:?}", c.log.take());
+    // 10 ms against the default sample_period of 1 ms: the first step of each instance says
+    // so with fmi2Warning (the flag is the instance's, not in the state, so the instance the
+    // golden state is restored into warns on its first step too); every other step is fmi2OK.
+    let status = c.step(t, 0.01);
+    let log = c.log.take();
+    let warned = log
+        .iter()
+        .any(|m| m.status == 1 && m.text.contains("differs from sample_period"));
+    let want = if warned {
+        Fmi2Status::Warning
+    } else {
+        Fmi2Status::Ok
+    };
+    assert_eq!(status, want, "step {k}: {log:?}");
     let outputs = md::Outputs::VALUE_REFERENCES.into_iter();
     outputs
         .chain(md::Locals::VALUE_REFERENCES)

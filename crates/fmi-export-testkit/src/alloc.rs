@@ -54,6 +54,15 @@ pub fn counted<R>(f: impl FnOnce() -> R) -> R {
     r
 }
 
+/// Runs `f` with counting off, restoring the previous setting: for the importer's side of a
+/// counted call (the recording logger callback), whose allocations are not the FMU's.
+pub fn uncounted<R>(f: impl FnOnce() -> R) -> R {
+    let was = COUNTING.try_with(|c| c.replace(false)).unwrap_or(false);
+    let r = f();
+    let _ = COUNTING.try_with(|c| c.set(was));
+    r
+}
+
 /// Allocations counted so far on this thread.
 pub fn allocations() -> u64 {
     COUNT.with(Cell::get)

@@ -80,12 +80,15 @@ unsafe extern "C" fn fmi_export_testkit_receive(
     let Some(recorder) = (unsafe { (env as *const Recorder).as_ref() }) else {
         return;
     };
-    recorder.lock().push(Message {
-        instance: text(instance),
-        status,
-        category: text(category),
-        format: text(format),
-        text: text(message),
+    // The importer's copy of the message: an allocation test counts the FMU's, not these.
+    crate::alloc::uncounted(|| {
+        recorder.lock().push(Message {
+            instance: text(instance),
+            status,
+            category: text(category),
+            format: text(format),
+            text: text(message),
+        })
     });
 }
 

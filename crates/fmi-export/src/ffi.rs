@@ -48,12 +48,15 @@ pub unsafe fn guarded_may_discard<M: Model, E: Failure + From<Reject>>(
         return Fmi2Status::Error;
     };
     let inst = entry.instance();
+    inst.logger.take_warned();
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         inst.check_state(call)?;
         refuse_unsupported(inst, call)?;
         f(inst)
     }));
     match outcome {
+        // A call that logged a warning did its work and says so (FMI 2.0 §2.1.3).
+        Ok(Ok(())) if inst.logger.take_warned() => Fmi2Status::Warning,
         Ok(Ok(())) => Fmi2Status::Ok,
         Ok(Err(failure)) => {
             inst.enter_failure(failure.status());

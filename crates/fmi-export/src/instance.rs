@@ -648,6 +648,7 @@ impl<M: Model> Instance<M> {
 
     pub fn reset(&mut self) -> Result<(), Reject> {
         self.core = Core::fresh();
+        self.logger.forget_once();
         self.logger
             .event(format_args!("fmi2Reset: back to start values"));
         Ok(())

@@ -148,6 +148,11 @@ pub struct Logger {
     /// Index of `logAll`, which enables every category.
     all: Option<usize>,
     buffer: Vec<u8>,
+    /// A warning was logged during the current call, which then returns fmi2Warning
+    /// (`logStatusWarning` is "calls that return fmi2Warning").
+    warned: bool,
+    /// The keys of [`Logger::warning_once`] already logged by this instance.
+    once: u64,
 }
 
 impl Logger {
@@ -185,7 +190,20 @@ impl Logger {
             enabled,
             all: info.log_category("logAll"),
             buffer: Vec::with_capacity(MESSAGE_CAPACITY + 1),
+            warned: false,
+            once: 0,
         }
+    }
+
+    /// Whether a warning was logged since the last call of this (the guard asks before and
+    /// after each FMI call: a call that warned returns fmi2Warning).
+    pub(crate) fn take_warned(&mut self) -> bool {
+        std::mem::take(&mut self.warned)
+    }
+
+    /// Forgets which [`Logger::warning_once`] keys were logged (`fmi2Reset`: a new run).
+    pub(crate) fn forget_once(&mut self) {
+        self.once = 0;
     }
 
     /// The instance name given to `fmi2Instantiate`.
@@ -230,8 +248,12 @@ impl Logger {
         self.categories.iter().position(|c| c.as_bytes() == name)
     }
 
-    /// Sends a message if its category is enabled.
+    /// Sends a message if its category is enabled. A warning makes the call return
+    /// fmi2Warning whether or not its category is enabled.
     pub fn log(&mut self, status: Fmi2Status, category: Category, args: fmt::Arguments<'_>) {
+        if status == Fmi2Status::Warning {
+            self.warned = true;
+        }
         let Some(callback) = self.callback else {
             return;
         };
@@ -277,9 +299,24 @@ impl Logger {
         self.log(Fmi2Status::Ok, Category::Events, args);
     }
 
-    /// Logs a warning that does not change the call's outcome.
+    /// Logs a warning: the call still does its work, and returns fmi2Warning.
     pub fn warning(&mut self, args: fmt::Arguments<'_>) {
         self.log(Fmi2Status::Warning, Category::Warning, args);
+    }
+
+    /// Logs a warning (as [`Logger::warning`]) only the first time this instance meets `key`
+    /// (0..64, the model's own numbering); returns whether it logged. The flags belong to the
+    /// instance, not to the FMU state: `fmi2SetFMUstate` and `fmi2DeSerializeFMUstate` keep
+    /// them (restoring a state does not make the message new), `fmi2Reset` clears them.
+    /// Allocates nothing, like every message.
+    pub fn warning_once(&mut self, key: u32, args: fmt::Arguments<'_>) -> bool {
+        let bit = 1u64 << (key % 64);
+        if self.once & bit != 0 {
+            return false;
+        }
+        self.once |= bit;
+        self.warning(args);
+        true
     }
 
     /// Logs why a call fails and returns the token that lets it fail. Crate-private: a model
