@@ -596,10 +596,12 @@ static void closed_loop(Fmu *ctrl, Fmu *plant, const Scenario *s, Result *r) {
     fmi2ValueReference cin[5] = {vr_of(ctrl, "x"), vr_of(ctrl, "x_dot"), vr_of(ctrl, "theta"),
                                  vr_of(ctrl, "theta_dot"), vr_of(ctrl, "p_d")};
     fmi2ValueReference cout[2] = {vr_of(ctrl, "F"), vr_of(ctrl, "phi_d_hat")};
-    const char *cnames[] = {"M", "m", "l", "g"};
-    double cvals[] = {s->M, s->m, s->l, s->g};
-    fmi2ValueReference cvr[4];
-    for (int i = 0; i < 4; i++) {
+    /* sample_period = h: in Co-Simulation the controller samples once per step, and a step
+     * that differs from its sample_period returns fmi2Warning (logged once) */
+    const char *cnames[] = {"M", "m", "l", "g", "sample_period"};
+    double cvals[] = {s->M, s->m, s->l, s->g, s->h};
+    fmi2ValueReference cvr[5];
+    for (int i = 0; i < 5; i++) {
         cvr[i] = vr_of(ctrl, cnames[i]);
     }
     fmi2ValueReference cint[2] = {vr_of(ctrl, "law"), vr_of(ctrl, "exponent_rule")};
@@ -610,7 +612,7 @@ static void closed_loop(Fmu *ctrl, Fmu *plant, const Scenario *s, Result *r) {
     u[4] = s->p_d;
     ok = ok && OK(ctrl->setupExperiment(cc, 0, 0.0, 0.0, 0, 0.0), "controller setup", &cenv) &&
          OK(ctrl->enterInit(cc), "controller enter init", &cenv) &&
-         OK(ctrl->setReal(cc, cvr, 4, cvals), "controller parameters", &cenv) &&
+         OK(ctrl->setReal(cc, cvr, 5, cvals), "controller parameters", &cenv) &&
          OK(ctrl->setInteger(cc, cint, 2, cintv), "controller selectors", &cenv) &&
          OK(ctrl->setReal(cc, cin, 5, u), "controller initial inputs", &cenv) &&
          OK(ctrl->exitInit(cc), "controller exit init", &cenv);

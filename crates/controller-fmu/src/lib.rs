@@ -314,7 +314,7 @@ impl Model for CraneController {
             log.warning_once(
                 WARN_STEP_IS_NOT_THE_SAMPLE_PERIOD,
                 format_args!(
-                    "fmi2DoStep at t = {t} s: the communication step h = {h} s differs from sample_period = {period} s, which Co-Simulation does not use: this controller samples its inputs once per communication step and holds F over it, so it runs with a sample period of {h} s, and {observer} advance over each whole step on that one sample of the measurements (the estimate phi_d_hat lags the disturbance by up to a step{euler}). Set sample_period to the communication step to state the period you run; this is logged once per instance"
+                    "fmi2DoStep at t = {t} s: the communication step h = {h} s differs from sample_period = {period} s. In Co-Simulation this controller samples its inputs once per communication step and holds F over it, so it runs with a sample period of {h} s: {observer} advance over each whole step on that one sample of the measurements, and the estimate phi_d_hat lags the disturbance by up to a step{euler}. Set sample_period to the communication step to confirm the period; this is logged once per instance"
                 ),
             );
         }

@@ -289,7 +289,10 @@ fn a_step_equal_to_the_sample_period_warns_never() {
     let c = Ctrl::new();
     let st = c.initialize(|c| {
         assert_eq!(c.set_reals(&[vr::sample_period.0], &[0.01]), Fmi2Status::Ok);
-        assert_eq!(c.set_integers(&[vr::discretization.0], &[1]), Fmi2Status::Ok);
+        assert_eq!(
+            c.set_integers(&[vr::discretization.0], &[1]),
+            Fmi2Status::Ok
+        );
     });
     assert_eq!(st, Fmi2Status::Ok, "{:?}", c.log.take());
     c.log.take();
@@ -301,7 +304,10 @@ fn a_step_equal_to_the_sample_period_warns_never() {
     }
     assert_eq!(warnings(&c), 0);
     assert_eq!(c.step(0.5, 0.011), Fmi2Status::Warning);
-    assert!(c.log.any("explicit Euler) a long step can make the observer diverge"));
+    assert!(
+        c.log
+            .any("explicit Euler) a long step can make the observer diverge")
+    );
 }
 
 /// The "warned once" flag is the instance's, not the FMU state's: a state restored from before
@@ -314,13 +320,21 @@ fn the_warning_flag_survives_set_state_and_is_cleared_by_reset() {
     assert_eq!(c.step(0.0, 5e-3), Fmi2Status::Warning);
     assert_eq!(warnings(&c), 1);
     assert_eq!(c.restore(&before), Fmi2Status::Ok);
-    assert_eq!(c.step(0.0, 5e-3), Fmi2Status::Ok, "warned again after fmi2SetFMUstate");
+    assert_eq!(
+        c.step(0.0, 5e-3),
+        Fmi2Status::Ok,
+        "warned again after fmi2SetFMUstate"
+    );
     let blob = c.serialize(&before);
     let (st, again) = c.deserialize(&blob);
     assert_eq!(st, Fmi2Status::Ok);
     let again = again.expect("a state");
     assert_eq!(c.restore(&again), Fmi2Status::Ok);
-    assert_eq!(c.step(0.0, 5e-3), Fmi2Status::Ok, "warned again after deserialize");
+    assert_eq!(
+        c.step(0.0, 5e-3),
+        Fmi2Status::Ok,
+        "warned again after deserialize"
+    );
     assert_eq!(warnings(&c), 0);
     c.free_state(again);
     c.free_state(before);
@@ -330,7 +344,11 @@ fn the_warning_flag_survives_set_state_and_is_cleared_by_reset() {
     });
     assert_eq!(st, Fmi2Status::Ok);
     c.log.take();
-    assert_eq!(c.step(0.0, 5e-3), Fmi2Status::Warning, "not warned after fmi2Reset");
+    assert_eq!(
+        c.step(0.0, 5e-3),
+        Fmi2Status::Warning,
+        "not warned after fmi2Reset"
+    );
     assert_eq!(warnings(&c), 1);
 }
 

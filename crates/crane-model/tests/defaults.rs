@@ -54,7 +54,11 @@ fn controller_defaults_are_the_xml_start_values() {
     // are the start values too.
     use crane_model::controller::{Discretization, ExponentRule, Law};
     assert_eq!(
-        (Law::default(), ExponentRule::default(), Discretization::default()),
+        (
+            Law::default(),
+            ExponentRule::default(),
+            Discretization::default()
+        ),
         (p.law, p.exponent_rule, p.discretization)
     );
 }

@@ -193,8 +193,10 @@ fn with_guid(blob: &[u8], guid: &str) -> Vec<u8> {
         return blob.to_vec();
     };
     let len = u32::from_le_bytes(len.try_into().expect("four bytes")) as usize;
-    let (Some(head), Some(rest)) = (blob.get(..16), blob.get(20 + len..blob.len().saturating_sub(8)))
-    else {
+    let (Some(head), Some(rest)) = (
+        blob.get(..16),
+        blob.get(20 + len..blob.len().saturating_sub(8)),
+    ) else {
         return blob.to_vec();
     };
     let mut out = head.to_vec();

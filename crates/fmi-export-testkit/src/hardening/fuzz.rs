@@ -130,12 +130,13 @@ impl fmt::Display for FuzzReport {
         let covered = all - self.missing_pairs().len();
         write!(
             f,
-            "{} sequences, {} calls (OK {}, Discard {}, Error {}, Fatal {}), {} successful steps, \
+            "{} sequences, {} calls (OK {}, Warning {}, Discard {}, Error {}, Fatal {}), {} successful steps, \
              {} restores compared with a clean witness, {} instantiations + {} hostile \
              fmi2Instantiate calls, {} panics caught, state-table pairs made {covered}/{all} ({:?})",
             self.sequences,
             self.calls,
             self.by_status[0],
+            self.by_status[1],
             self.by_status[2],
             self.by_status[3],
             self.by_status[4],
@@ -542,8 +543,10 @@ impl<'a, M: Model> Fuzzer<'a, M> {
             }
         }
         match st {
-            Fmi2Status::Ok => self.ensure(now == expect, || {
-                format!("state after success is {now:?}, expected {expect:?}")
+            // fmi2Warning is a success that logged why (checked above), e.g. the controller's
+            // first communication step that differs from its sample_period.
+            Fmi2Status::Ok | Fmi2Status::Warning => self.ensure(now == expect, || {
+                format!("state after success ({st:?}) is {now:?}, expected {expect:?}")
             }),
             Fmi2Status::Discard => {
                 self.ensure(now == pre.state, || format!("Discard moved to {now:?}"))
@@ -591,7 +594,8 @@ impl<'a, M: Model> Fuzzer<'a, M> {
             pre.state,
             State::InitializationMode | State::EventMode | State::ContinuousTimeMode
         ));
-        if st != Fmi2Status::Ok || pure {
+        let succeeded = matches!(st, Fmi2Status::Ok | Fmi2Status::Warning);
+        if !succeeded || pure {
             let bytes = self.bytes();
             self.ensure(bytes == pre.bytes, || {
                 format!("the call returned {st:?} but changed the model, variables or clock")
@@ -1088,7 +1092,10 @@ impl<'a, M: Model> Fuzzer<'a, M> {
             State::EventMode => {
                 self.set_step_inputs();
                 if self.d.state() == State::EventMode
-                    && self.me_call(Call::NewDiscreteStates, false) == Fmi2Status::Ok
+                    && matches!(
+                        self.me_call(Call::NewDiscreteStates, false),
+                        Fmi2Status::Ok | Fmi2Status::Warning
+                    )
                 {
                     self.me_call(Call::EnterContinuousTimeMode, false);
                 }
@@ -1174,7 +1181,7 @@ impl<'a, M: Model> Fuzzer<'a, M> {
             format!("DoStep t={t:e} h={h:e}"),
             State::StepComplete,
         );
-        if st == Fmi2Status::Ok {
+        if matches!(st, Fmi2Status::Ok | Fmi2Status::Warning) {
             self.report.steps_ok += 1;
             let now = self.d.clock().now;
             self.ensure(now.to_bits() == (t + h).to_bits(), || {

@@ -154,6 +154,13 @@ impl<M: Model> Fixture<M> {
         let mut y = vec![0.0; self.outputs.len()];
         for k in 0..n {
             let mut st = self.advance(d, &(self.input_values)(k), t, h);
+            // A warning a model gives once per instance (the flag is the instance's, not the
+            // FMU state's: the controller's step that differs from its sample_period) may come
+            // from a fresh witness and not from the restored instance: both are successes,
+            // and the values are what is compared.
+            if st == Fmi2Status::Warning {
+                st = Fmi2Status::Ok;
+            }
             if st == Fmi2Status::Ok {
                 st = d.get_reals(self.outputs, &mut y);
             }
