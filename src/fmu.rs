@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{Common, InstanceCS};
-use fmi::fmi2::schema::ScalarVariableElement;
+use fmi::fmi2::schema::{Fmi2ModelDescription, ScalarVariableElement};
 use fmi::traits::FmiImport;
 
 /// The FMI type of a variable, which decides the fmi2Set* function used for it.
@@ -106,6 +106,40 @@ pub struct Fmu {
     import: Fmi2Import,
     vars: BTreeMap<String, VarInfo>,
     model_identifier: String,
+    guid: String,
+}
+
+/// The variables of a model description by name, as the master addresses them (String
+/// variables are left out: nothing here sets them).
+pub fn variables(md: &Fmi2ModelDescription) -> BTreeMap<String, VarInfo> {
+    let mut vars = BTreeMap::new();
+    for v in &md.model_variables.variables {
+        let start = match &v.elem {
+            ScalarVariableElement::Real(r) => r.start,
+            ScalarVariableElement::Integer(i) => i.start.map(f64::from),
+            ScalarVariableElement::Boolean(b) => b.start.map(|b| f64::from(u8::from(b))),
+            _ => None,
+        };
+        let ty = match v.elem {
+            ScalarVariableElement::Real(_) => VarType::Real,
+            ScalarVariableElement::Integer(_) | ScalarVariableElement::Enumeration => {
+                VarType::Integer
+            }
+            ScalarVariableElement::Boolean(_) => VarType::Boolean,
+            ScalarVariableElement::String => continue,
+        };
+        vars.insert(
+            v.name.clone(),
+            VarInfo {
+                vr: v.value_reference,
+                ty,
+                // The XML spelling (the importer's Display of the attribute).
+                causality: v.causality.to_string(),
+                start,
+            },
+        );
+    }
+    vars
 }
 
 impl fmt::Debug for Fmu {
@@ -136,39 +170,20 @@ impl Fmu {
             .as_ref()
             .map(|cs| cs.model_identifier.clone())
             .ok_or_else(|| anyhow!("{} has no Co-Simulation interface", path.display()))?;
-        let mut vars = BTreeMap::new();
-        for v in &md.model_variables.variables {
-            let start = match &v.elem {
-                ScalarVariableElement::Real(r) => r.start,
-                ScalarVariableElement::Integer(i) => i.start.map(f64::from),
-                ScalarVariableElement::Boolean(b) => b.start.map(|b| f64::from(u8::from(b))),
-                _ => None,
-            };
-            let ty = match v.elem {
-                ScalarVariableElement::Real(_) => VarType::Real,
-                ScalarVariableElement::Integer(_) | ScalarVariableElement::Enumeration => {
-                    VarType::Integer
-                }
-                ScalarVariableElement::Boolean(_) => VarType::Boolean,
-                ScalarVariableElement::String => continue,
-            };
-            vars.insert(
-                v.name.clone(),
-                VarInfo {
-                    vr: v.value_reference,
-                    ty,
-                    // The XML spelling (the importer's Display of the attribute).
-                    causality: v.causality.to_string(),
-                    start,
-                },
-            );
-        }
+        let vars = variables(md);
+        let guid = md.guid.clone();
         Ok(Fmu {
             path: path.to_owned(),
             import,
             vars,
             model_identifier,
+            guid,
         })
+    }
+
+    /// The GUID of the model description (`guid` attribute), which a saved run records.
+    pub fn guid(&self) -> &str {
+        &self.guid
     }
 
     /// Where the FMU was loaded from.

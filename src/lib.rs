@@ -14,6 +14,7 @@ pub mod output;
 pub mod paper;
 pub mod plot;
 pub mod report;
+pub mod saved;
 pub mod softstart;
 pub mod spec;
 pub mod sweep;

@@ -16,7 +16,7 @@ use crane_dobc_fmu::plot::{self, Series};
 use crane_dobc_fmu::report::{self, Limits, Table};
 use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which, parse_coupling};
 use crane_dobc_fmu::sweep::{self, Sweep};
-use crane_dobc_fmu::{capture, controller_fmu, envelope, plant_fmu};
+use crane_dobc_fmu::{capture, controller_fmu, envelope, plant_fmu, saved};
 use crane_model::closed_loop::Coupling;
 
 /// `println!` that ignores a closed stdout (e.g. `| head`) instead of panicking: the run's
@@ -115,8 +115,8 @@ struct RunArgs {
     /// Control law: 1 = DOBC, 2 = EDC, 3 = PSCDC [default: FMU's, 1]
     #[arg(long)]
     law: Option<i32>,
-    /// DOBC exponent rule: 1 = theory (eq. 42), 2 = published (reproduces Table 1) [default:
-    /// FMU's, 1]
+    /// DOBC exponent rule: 2 = published (the rule of the paper's tables), 1 = theory (eq.
+    /// (42), what the finite-time proof needs; slower) [default: FMU's, 2]
     #[arg(long)]
     exponent_rule: Option<i32>,
     /// Plant disturbance profile: 0 none, 1 G1, 2 G2.1, 3 G2.2 [default: the scenario's]
@@ -306,7 +306,8 @@ struct TuneArgs {
     /// + k1 (1/s; the paper's gains have 0.2615)
     #[arg(long, default_value_t = 0.2, value_name = "1/S")]
     margin: f64,
-    /// DOBC exponent rule: 1 = theory, 2 = published [default: FMU's, 1]
+    /// DOBC exponent rule: 2 = published (the rule of the paper's tables), 1 = theory (eq.
+    /// (42), what the finite-time proof needs; slower) [default: FMU's, 2]
     #[arg(long)]
     exponent_rule: Option<i32>,
     /// Plant disturbance_hold (0 continuous, 1 held per step) [default: 0]
@@ -411,17 +412,28 @@ fn resolved(cfg: &Config, which: Which, name: &str) -> Option<Value> {
     list.iter().rev().find(|(n, _)| n == name).map(|(_, v)| *v)
 }
 
-fn describe(cfg: &Config) -> String {
-    let int = |w: Which, n: &str, default: i32| match resolved(cfg, w, n) {
+/// The run's selectors and grid in one line; a selector the run does not set shows the start
+/// value of the loaded FMU's model description.
+fn describe(cfg: &Config, master: &Master) -> String {
+    let int = |w: Which, n: &str| match resolved(cfg, w, n) {
         Some(v) => v.to_string(),
-        None => format!("{default} (FMU default)"),
+        None => {
+            let fmu = match w {
+                Which::Plant => master.plant(),
+                _ => master.controller(),
+            };
+            match fmu.var(n).and_then(|v| v.start) {
+                Some(start) => format!("{start} (FMU default)"),
+                None => "? (not in the FMU)".to_owned(),
+            }
+        }
     };
     format!(
         "law {}, exponent_rule {}, disturbance {}, disturbance_hold {}, h = {} s, t_end = {} s{}",
-        int(Which::Controller, "law", 1),
-        int(Which::Controller, "exponent_rule", 1),
-        int(Which::Plant, "disturbance", 0),
-        int(Which::Plant, "disturbance_hold", 0),
+        int(Which::Controller, "law"),
+        int(Which::Controller, "exponent_rule"),
+        int(Which::Plant, "disturbance"),
+        int(Which::Plant, "disturbance_hold"),
         cfg.h,
         cfg.t_end,
         match cfg.coupling {
@@ -429,6 +441,15 @@ fn describe(cfg: &Config) -> String {
             Coupling::Jacobi => ", Jacobi coupling",
         }
     )
+}
+
+/// Says on stderr what a `--config` file of a saved run means for this run
+/// ([`saved::config_warnings`]): another FMU GUID, or an older file's start values.
+fn warn_config(run: &RunArgs, cfg: &Config, master: &Master) -> Result<()> {
+    for w in saved::config_warnings(&run.request(), cfg, master, saved::Hint::Cli)? {
+        eprintln!("warning: {w}");
+    }
+    Ok(())
 }
 
 fn print_metrics(o: &Outcome, settle_from: f64) {
@@ -475,6 +496,7 @@ fn free_bytes(dir: &Path) -> Option<u64> {
 fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
     let master = a.run.fmus.load()?;
     let cfg = a.run.spec()?.resolve(&master)?;
+    warn_config(&a.run, &cfg, &master)?;
     let n = cfg.steps().map_err(|e| anyhow::anyhow!(e))?;
     create_dir(&a.out)?;
     // The rows go to the CSV as they come; refuse a run whose CSV cannot fit on the disk.
@@ -493,7 +515,7 @@ fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
             free as f64 / 1e9
         );
     }
-    say!("{}", describe(&cfg));
+    say!("{}", describe(&cfg, &master));
     let csv = a.out.join(format!("{}.csv", a.name));
     let mut writer = CsvWriter::create(&csv)?;
     let stride = if a.no_figures {
@@ -531,7 +553,7 @@ fn cmd_simulate(a: &SimulateArgs) -> Result<()> {
     print_metrics(&outcome, cfg.settle_from);
     say!("wrote {}", csv.display());
     let params = a.out.join(format!("{}.params.toml", a.name));
-    std::fs::write(&params, params_toml(&cfg))
+    std::fs::write(&params, params_toml(&cfg, &master))
         .with_context(|| format!("cannot write {}", params.display()))?;
     say!("wrote {}", params.display());
     if !a.no_figures {
@@ -639,13 +661,14 @@ fn run_batch(
     let master = run.fmus.load()?;
     let base = run.spec()?;
     let base_cfg = base.resolve(&master)?;
+    warn_config(run, &base_cfg, &master)?;
     let sweep = prepare(&master, base)?;
     let (pool, threads) = pool(jobs)?;
     say!(
         "{what}: {} {unit} over {} on {threads} threads; base: {}",
         sweep.plan.len(),
         sweep.columns().join(sep),
-        describe(&base_cfg)
+        describe(&base_cfg, &master)
     );
     let (results, wall) = pool.install(|| sweep::run(&master, &sweep, quiet));
     create_dir(out)?;
@@ -834,44 +857,43 @@ fn cmd_tune(a: &TuneArgs) -> Result<()> {
     );
     say!("{text}");
     create_dir(&a.out)?;
-    // gains.toml: the options of the tune's runs, then the tuned controller values.
+    // gains.toml: the grid of the tune's runs, then every parameter of both FMUs as the tuned
+    // runs had them (and the FMUs' GUIDs), except the values a scenario preset gives (m, p_d,
+    // disturbance): `--scenario` sets those when the file is loaded, so the file fits every
+    // scenario of the set. A name the tune's --set gave stays, since every run had it.
+    let mut tuned_spec = cases[0].spec.clone();
+    tuned_spec
+        .settings
+        .extend(free.iter().zip(&tuned.best).map(|(f, v)| Setting {
+            which: Which::Controller,
+            name: f.name.clone(),
+            value: format!("{v:?}"),
+        }));
+    let tuned_cfg = tuned_spec.resolve(&master)?;
+    let by_set = |which: Which, name: &str| {
+        a.set
+            .iter()
+            .any(|s| s.name == name && (s.which == which || s.which == Which::Both))
+    };
+    let from_scenario = |which: Which, name: &str| {
+        let preset = match which {
+            Which::Controller => name == "m" || name == "p_d",
+            _ => name == "m" || name == "disturbance",
+        };
+        preset && (!by_set(which, name) || (name == "m" && a.payload_range.is_some()))
+    };
     let mut head = String::new();
-    head.push_str(&format!(
-        "exponent_rule = {}\n",
-        a.exponent_rule.unwrap_or_else(|| master
-            .controller()
-            .var("exponent_rule")
-            .and_then(|v| v.start)
-            .map_or(1, |v| v as i32))
-    ));
-    if let Some(v) = a.hold {
-        head.push_str(&format!("disturbance_hold = {v}\n"));
-    }
-    head.push_str(&format!("h = {}\n", tune::toml_float(cases[0].spec.h)));
+    head.push_str(&format!("h = {}\n", tune::toml_float(tuned_cfg.h)));
     head.push_str(&format!("t_end = {}\n", tune::toml_float(t_end)));
-    let mut controller: Vec<(String, String)> = Vec::new();
-    let mut tables: [(&str, Vec<(String, String)>); 2] =
-        [("both", Vec::new()), ("plant", Vec::new())];
-    for s in &a.set {
-        let v = s.value.clone();
-        match s.which {
-            Which::Controller => controller.push((s.name.clone(), v)),
-            Which::Both => tables[0].1.push((s.name.clone(), v)),
-            Which::Plant => tables[1].1.push((s.name.clone(), v)),
-        }
-    }
-    for (name, entries) in &tables {
-        if !entries.is_empty() {
-            head.push_str(&format!("\n[{name}]\n"));
-            for (k, v) in entries {
-                head.push_str(&format!("{k} = {v}\n"));
-            }
-        }
-    }
-    controller.retain(|(k, _)| !free.iter().any(|f| f.name == *k));
-    for (f, v) in free.iter().zip(&tuned.best) {
-        controller.push((f.name.clone(), tune::toml_float(*v)));
-    }
+    head.push_str(&format!(
+        "settle_from = {}\n",
+        tune::toml_float(tuned_cfg.settle_from)
+    ));
+    head.push_str(&format!(
+        "coupling = {:?}\n",
+        crane_dobc_fmu::output::coupling_name(tuned_cfg.coupling)
+    ));
+    head.push_str(&saved::tables(&tuned_cfg, &master, &from_scenario));
     let note = format!(
         "crane-dobc-fmu tune: seed {}, budget {}, scenarios {}.\n{}Load with: crane-dobc-fmu simulate --config gains.toml --scenario G1",
         a.seed,
@@ -884,7 +906,7 @@ fn cmd_tune(a: &TuneArgs) -> Result<()> {
         verdict
     );
     let path = a.out.join("gains.toml");
-    std::fs::write(&path, tune::gains_toml(&head, &controller, &note))
+    std::fs::write(&path, tune::gains_toml(&head, &note))
         .with_context(|| format!("cannot write {}", path.display()))?;
     let txt = a.out.join("tune.txt");
     std::fs::write(&txt, &text).with_context(|| format!("cannot write {}", txt.display()))?;

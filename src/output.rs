@@ -7,8 +7,9 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use crate::cosim::{Config, Row};
-use crate::fmu::Value;
+use crane_model::closed_loop::Coupling;
+
+use crate::cosim::{Config, Master, Row};
 
 /// `v` as the shortest decimal that parses back to the same double; plain notation for
 /// ordinary magnitudes, exponent notation for very small or large ones.
@@ -96,30 +97,33 @@ pub fn write_rows(path: &Path, rows: &[Row]) -> Result<()> {
     w.finish()
 }
 
-/// The resolved parameters of a run as TOML: the time grid, then `[controller]` and `[plant]`
-/// with every value the run sets (the FMUs' defaults for the rest).
-pub fn params_toml(cfg: &Config) -> String {
+/// A saved run as TOML, a scenario file that reruns it (`--config NAME.params.toml --scenario
+/// none`): the time grid and coupling, the GUIDs of both FMUs, then `[controller]` and `[plant]`
+/// with every parameter (and unconnected input) of each, set or at its start value, so that the
+/// file means the same run whatever the start values of a later FMU ([`crate::saved`]).
+pub fn params_toml(cfg: &Config, master: &Master) -> String {
     let mut out = String::from(
-        "# Resolved parameters of this run; every other variable keeps its FMU start value.\n",
+        "# Every parameter of both FMUs as this run had it, and the GUIDs of the FMUs: rerun with\n\
+         # crane-dobc-fmu simulate --config FILE --scenario none (Python: config=FILE, scenario=\"none\").\n",
     );
     let _ = writeln!(out, "h = {}", toml_number(cfg.h));
     let _ = writeln!(out, "t_end = {}", toml_number(cfg.t_end));
     let _ = writeln!(out, "settle_from = {}", toml_number(cfg.settle_from));
-    for (table, list) in [("controller", &cfg.controller), ("plant", &cfg.plant)] {
-        let _ = writeln!(out, "\n[{table}]");
-        for (name, v) in list {
-            let text = match v {
-                Value::Real(x) => toml_number(*x),
-                other => other.to_string(),
-            };
-            let _ = writeln!(out, "{name} = {text}");
-        }
-    }
+    let _ = writeln!(out, "coupling = {:?}", coupling_name(cfg.coupling));
+    out.push_str(&crate::saved::tables(cfg, master, &|_, _| false));
     out
 }
 
+/// The name `--coupling` and scenario files take.
+pub fn coupling_name(c: Coupling) -> &'static str {
+    match c {
+        Coupling::GaussSeidel => "gauss-seidel",
+        Coupling::Jacobi => "jacobi",
+    }
+}
+
 /// A double as a TOML float that reads back to the same value (`15.0`, `0.001`).
-fn toml_number(v: f64) -> String {
+pub fn toml_number(v: f64) -> String {
     let s = exact(v);
     if s.contains(['.', 'e', 'n', 'i']) {
         s
@@ -162,34 +166,6 @@ mod tests {
         }
         assert_eq!(exact(15.0), "15");
         assert_eq!(exact(-2.5e-7), "-2.5e-7");
-    }
-
-    #[test]
-    fn params_toml_reads_back_as_a_scenario_file() {
-        use crate::cosim::Config;
-        use crate::fmu::Value;
-        use crate::spec::RunFile;
-        let cfg = Config {
-            controller: vec![
-                ("m".into(), Value::Real(12.0)),
-                ("k1".into(), Value::Real(0.1 + 0.2)),
-                ("law".into(), Value::Integer(2)),
-            ],
-            plant: vec![("disturbance_hold".into(), Value::Integer(1))],
-            h: 1e-7,
-            t_end: 20.0,
-            settle_from: 10.0,
-            coupling: Default::default(),
-        };
-        let text = super::params_toml(&cfg);
-        let f: RunFile = toml::from_str(&text).unwrap();
-        assert_eq!(
-            (f.h, f.t_end, f.settle_from),
-            (Some(1e-7), Some(20.0), Some(10.0))
-        );
-        assert_eq!(f.controller["k1"].to_string(), format!("{:?}", 0.1 + 0.2));
-        assert_eq!(f.controller["law"].to_string(), "2");
-        assert_eq!(f.plant["disturbance_hold"].to_string(), "1");
     }
 
     #[test]

@@ -132,7 +132,7 @@ pub struct RunFile {
     pub scenario: Option<String>,
     /// Controller `law`: 1 DOBC, 2 EDC, 3 PSCDC.
     pub law: Option<i32>,
-    /// Controller `exponent_rule`: 1 theory, 2 published.
+    /// Controller `exponent_rule`: 2 published (the default), 1 theory.
     pub exponent_rule: Option<i32>,
     /// Plant `disturbance`: 0 none, 1 G1, 2 G2.1, 3 G2.2.
     pub disturbance: Option<i32>,
@@ -155,6 +155,20 @@ pub struct RunFile {
     /// Plant variables by name.
     #[serde(default)]
     pub plant: BTreeMap<String, FileValue>,
+    /// Master coupling: `gauss-seidel` or `jacobi` (saved runs record it).
+    pub coupling: Option<String>,
+    /// The GUIDs of the FMUs that wrote a saved run (`crate::saved`).
+    pub fmus: Option<FmuGuids>,
+}
+
+/// The `[fmus]` table of a saved run: the GUID of each FMU that ran it.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FmuGuids {
+    /// CraneController's (or the controller FMU's) GUID.
+    pub controller: Option<String>,
+    /// CranePlant's GUID.
+    pub plant: Option<String>,
 }
 
 impl RunFile {
@@ -245,6 +259,9 @@ impl RunSpec {
             t_end: file.t_end,
             settle_from: file.settle_from,
         });
+        if let Some(c) = &file.coupling {
+            self.coupling = parse_coupling(c).map_err(|e| anyhow!(e))?;
+        }
         for (which, map) in [
             (Which::Both, &file.both),
             (Which::Controller, &file.controller),
@@ -252,6 +269,15 @@ impl RunSpec {
         ] {
             for (name, value) in map {
                 let (_, name) = parse_name(name)?;
+                // A saved run records the sample period the master derived from its h; it
+                // follows h (a rerun with another --h samples at that h), so it is not a
+                // setting of its own. One that differs from the file's h is kept, and refused.
+                if which == Which::Controller
+                    && name == SAMPLE_PERIOD
+                    && matches!(value, FileValue::Float(v) if Some(*v) == file.h)
+                {
+                    continue;
+                }
                 self.set(which, &name, value);
             }
         }
@@ -347,10 +373,39 @@ impl RunSpec {
                 );
             }
         }
+        self.sample_at_h(master, &mut cfg)?;
         master.check(&cfg).map_err(|e| anyhow!(e))?;
         Ok(cfg)
     }
+
+    /// In Co-Simulation the controller samples once per communication step, so its
+    /// `sample_period` is the step h: set for every run (and so recorded in its params), and an
+    /// explicit value that differs is refused. A controller FMU without a Real parameter of
+    /// that name is left alone.
+    fn sample_at_h(&self, master: &Master, cfg: &mut Config) -> Result<()> {
+        let declared = master
+            .controller()
+            .var(SAMPLE_PERIOD)
+            .is_some_and(|v| v.causality == "parameter" && v.ty == crate::fmu::VarType::Real);
+        if !declared {
+            return Ok(());
+        }
+        match cfg.controller.iter().find(|(n, _)| n == SAMPLE_PERIOD) {
+            Some((_, v)) if v.as_f64() != self.h => bail!(
+                "controller.sample_period = {v} s differs from the communication step h = {} s:                  in Co-Simulation the controller samples once per step, so the master sets                  sample_period to h; choose the sample period with --h (Python: h=) and leave                  sample_period unset",
+                self.h
+            ),
+            Some(_) => {}
+            None => cfg
+                .controller
+                .push((SAMPLE_PERIOD.to_owned(), Value::Real(self.h))),
+        }
+        Ok(())
+    }
 }
+
+/// The controller parameter the master keeps equal to the communication step.
+pub const SAMPLE_PERIOD: &str = "sample_period";
 
 /// Start of the residual window of the paper's tables (s): θres and emax are taken over
 /// t ≥ 10 s.
@@ -525,5 +580,64 @@ mod tests {
             ]
         );
         assert!(toml::from_str::<RunFile>("typo = 1").is_err());
+    }
+
+    fn sample_period(cfg: &Config) -> Option<Value> {
+        cfg.controller
+            .iter()
+            .find(|(n, _)| n == SAMPLE_PERIOD)
+            .map(|(_, v)| *v)
+    }
+
+    fn warned(messages: &[String]) -> bool {
+        messages
+            .iter()
+            .any(|m| m.contains("differs from sample_period"))
+    }
+
+    /// Every run's controller samples at its own h, a swept h too: its sample_period is set to
+    /// h and the controller logs no warning; the same run with sample_period left at 1 ms does
+    /// warn (so the capture sees it); an explicit other value is refused, pointing to --h.
+    #[test]
+    fn sample_period_follows_h_in_every_run_of_a_sweep() {
+        crate::capture::install();
+        let master = Master::load(
+            &crate::controller_fmu().unwrap(),
+            &crate::plant_fmu().unwrap(),
+        )
+        .unwrap();
+        let mut base = RunSpec::for_scenario(Some(Scenario::G1));
+        (base.t_end, base.settle_from) = (0.5, 0.1);
+        base.set(Which::Controller, "exponent_rule", 2);
+        let grid = ["h=0.002,0.005".to_owned()];
+        let sweep = crate::sweep::Sweep::prepare(&master, base.clone(), &grid, &[], 1, 1).unwrap();
+        for (i, h) in [0.002, 0.005].into_iter().enumerate() {
+            let cfg = sweep.spec(i).resolve(&master).unwrap();
+            assert_eq!((cfg.h, sample_period(&cfg)), (h, Some(Value::Real(h))));
+            crate::capture::clear();
+            let run = sweep.run_one(&master, i);
+            assert!(run.result.is_ok(), "{:?}", run.result);
+            let messages = crate::capture::take();
+            assert!(!warned(&messages), "{messages:?}");
+        }
+        let mut cfg = base.resolve(&master).unwrap();
+        assert_eq!(sample_period(&cfg), Some(Value::Real(1e-3)));
+        cfg.h = 0.005;
+        crate::capture::clear();
+        master.run(&cfg, "", |_| {}).unwrap();
+        assert!(warned(&crate::capture::take()));
+
+        base.set(Which::Controller, SAMPLE_PERIOD, 0.002);
+        let e = base.resolve(&master).unwrap_err().to_string();
+        assert!(
+            e.contains("sample_period = 0.002 s differs from the communication step h = 0.001 s"),
+            "{e}"
+        );
+        assert!(e.contains("--h"), "{e}");
+        base.h = 0.002;
+        assert_eq!(
+            sample_period(&base.resolve(&master).unwrap()),
+            Some(Value::Real(0.002))
+        );
     }
 }

@@ -577,18 +577,15 @@ pub fn verdict(problem_constraints: &Constraints, t: &Tuned) -> String {
     out
 }
 
-/// `gains.toml`: a scenario file `simulate --config` and `sweep --config` read as is: the
-/// run options the tune used (`head`), then the `[controller]` table with the tuned values.
-pub fn gains_toml(head: &str, controller: &[(String, String)], note: &str) -> String {
+/// `gains.toml`: a scenario file `simulate --config` and `sweep --config` read as is: `note`
+/// as comment lines, then `body` (the grid, the FMUs' GUIDs and every parameter with the tuned
+/// values, `saved::tables`).
+pub fn gains_toml(body: &str, note: &str) -> String {
     let mut out = String::new();
     for line in note.lines() {
         let _ = writeln!(out, "# {line}");
     }
-    out.push_str(head);
-    out.push_str("\n[controller]\n");
-    for (k, v) in controller {
-        let _ = writeln!(out, "{k} = {v}");
-    }
+    out.push_str(body);
     out
 }
 

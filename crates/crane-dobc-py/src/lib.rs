@@ -11,9 +11,9 @@ use std::sync::{Arc, Mutex};
 use crane_dobc_fmu::cosim::{Master, Row};
 use crane_dobc_fmu::fmu::Value;
 use crane_dobc_fmu::report::{Limits, Table, TableAxis};
-use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting};
+use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which};
 use crane_dobc_fmu::sweep::{self, METRIC_COLUMNS, Sweep};
-use crane_dobc_fmu::{capture, output};
+use crane_dobc_fmu::{capture, output, saved};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -139,6 +139,8 @@ fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Boun
         .spec()
         .and_then(|s| s.resolve(&m))
         .map_err(value_error)?;
+    let warnings =
+        saved::config_warnings(&req, &cfg, &m, saved::Hint::Python).map_err(value_error)?;
     let n = cfg.steps().map_err(PyValueError::new_err)?;
     let need = (n + 1).saturating_mul(8 * Row::COLUMNS.len() as u64);
     if keep
@@ -190,8 +192,17 @@ fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Boun
     params.set_item("h", cfg.h)?;
     params.set_item("t_end", cfg.t_end)?;
     params.set_item("settle_from", cfg.settle_from)?;
-    for (side, list) in [("controller", &cfg.controller), ("plant", &cfg.plant)] {
-        for (name, v) in list {
+    // Every parameter of both FMUs, set or at its start value, as the params file records them.
+    for (side, which, fmu, set) in [
+        (
+            "controller",
+            Which::Controller,
+            m.controller(),
+            &cfg.controller,
+        ),
+        ("plant", Which::Plant, m.plant(), &cfg.plant),
+    ] {
+        for (name, v) in &saved::every_value(fmu, which, set) {
             let key = format!("{side}.{name}");
             match v {
                 Value::Real(x) => params.set_item(key, *x)?,
@@ -201,7 +212,9 @@ fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Boun
         }
     }
     out.set_item("params", params)?;
-    out.set_item("params_toml", output::params_toml(&cfg))?;
+    out.set_item("guids", (m.controller().guid(), m.plant().guid()))?;
+    out.set_item("params_toml", output::params_toml(&cfg, &m))?;
+    out.set_item("warnings", warnings)?;
     out.set_item("steps", outcome.steps)?;
     out.set_item("target", outcome.target)?;
     out.set_item("loop_seconds", loop_s)?;
@@ -222,6 +235,20 @@ fn prepare(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<(Arc<Master>
         .detach(|| Sweep::prepare(&m, base, &grid, &random, samples, seed))
         .map_err(value_error)?;
     Ok((m, sweep))
+}
+
+/// What the `config` file of a sweep's options means for its runs (`saved::config_warnings`
+/// on the base run): the Python layer passes each to `warnings.warn` before the sweep runs.
+#[pyfunction]
+fn config_warnings(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
+    let (c, p) = fmus(options)?;
+    let req = request(options)?;
+    let m = master(py, &c, &p)?;
+    let cfg = req
+        .spec()
+        .and_then(|s| s.resolve(&m))
+        .map_err(value_error)?;
+    saved::config_warnings(&req, &cfg, &m, saved::Hint::Python).map_err(value_error)
 }
 
 /// Plans a sweep (same planner as the CLI): returns (swept columns, values per run). Raises
@@ -411,6 +438,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FmuError", m.py().get_type::<FmuError>())?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;
+    m.add_function(wrap_pyfunction!(config_warnings, m)?)?;
     m.add_function(wrap_pyfunction!(run_chunk, m)?)?;
     m.add_function(wrap_pyfunction!(metric_columns, m)?)?;
     m.add_function(wrap_pyfunction!(report, m)?)?;

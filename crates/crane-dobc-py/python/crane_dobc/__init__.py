@@ -19,6 +19,7 @@ from __future__ import annotations
 import atexit
 import math
 import os
+import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -116,8 +117,10 @@ class Run:
     ``signals``: DataFrame with columns t, x, x_dot, theta, theta_dot, F, phi_d_hat, phi_d, d,
     d_hat (units in :data:`UNITS` and ``signals.attrs["units"]``), one row per communication
     point; None with ``signals=False``.
-    ``params``: the resolved values the run set (``controller.NAME``, ``plant.NAME``, h, t_end,
-    settle_from); every other variable is at its FMU start value.
+    ``params``: every parameter of both FMUs as the run had them (``controller.NAME``,
+    ``plant.NAME``: set or at the start value; ``controller.sample_period`` is h), and h,
+    t_end, settle_from. ``guids``: the GUIDs of the controller and plant FMUs that ran it.
+    ``params_toml``: the same as the CLI's ``NAME.params.toml``, with the GUIDs.
     """
 
     metrics: dict[str, float | None]
@@ -126,6 +129,7 @@ class Run:
     steps: int
     target: float
     params_toml: str = field(repr=False, default="")
+    guids: tuple[str, str] = field(repr=False, default=("", ""))
     #: time of the native co-simulation loop alone (s), without the Python layer
     loop_seconds: float = field(repr=False, default=0.0)
 
@@ -147,7 +151,8 @@ class Run:
         return [path] + ([observer] if observer else [])
 
     def write_params(self, path) -> Path:
-        """Writes the resolved parameters as a scenario file (``--config`` of the CLI)."""
+        """Writes every parameter of both FMUs and their GUIDs as a scenario file that reruns
+        this run (``config=`` here, ``--config`` of the CLI, both with ``scenario="none"``)."""
         path = Path(path)
         path.write_text(self.params_toml)
         return path
@@ -171,6 +176,8 @@ def simulate(scenario: str | None = "G1", law: int | None = None,
                          settle_from=settle_from, config=config))
     opts["signals"] = bool(signals)
     r = _native.simulate(_with_fmus(opts))
+    for w in r["warnings"]:
+        warnings.warn(w, stacklevel=2)
     frame = None
     if signals:
         cols = list(r["columns"])
@@ -180,7 +187,7 @@ def simulate(scenario: str | None = "G1", law: int | None = None,
         frame.attrs["units"] = dict(zip(cols, r["units"]))
     return Run(metrics=dict(r["metrics"]), signals=frame, params=dict(r["params"]),
                steps=int(r["steps"]), target=float(r["target"]), params_toml=r["params_toml"],
-               loop_seconds=float(r["loop_seconds"]))
+               guids=tuple(r["guids"]), loop_seconds=float(r["loop_seconds"]))
 
 
 def _axis_text(name: str, values: Any, kind: str) -> str:
@@ -250,6 +257,9 @@ def sweep(grid=None, random=None, samples: int = 100, seed: int = 1, client=None
                 samples=int(samples), seed=int(seed))
     if isinstance(samples, bool) or int(samples) < 1:
         raise ValueError(f"samples must be at least 1, not {samples}")
+    if opts.get("config") is not None:
+        for w in _native.config_warnings(_with_fmus(opts)):
+            warnings.warn(w, stacklevel=2)
     columns, plan = _native.plan(_with_fmus(opts))
     grid_columns = columns[:len(opts["grid"])]
     n = len(plan)
