@@ -25,7 +25,7 @@ INTERFACE_REALS = interface_reals(
                     alpha=0.9, rho_d=0.01, k_d=1.0, c1d=2.0, c2d=2.0, a1d=30.0, a2d=0.5,
                     edc_kp=0.3, edc_kd=3.2, edc_kE=1.4, edc_lambda=1.8, pscdc_kp=1.8,
                     pscdc_kd=1000.0, theta_limit=1.3963, force_limit=0.0))
-INTERFACE_INTEGERS = {"law": 1, "exponent_rule": 1, "discretization": 2}
+INTERFACE_INTEGERS = {"law": 1, "exponent_rule": 2, "discretization": 2}
 
 
 # ---------------------------------------------------------------------------
@@ -193,7 +193,7 @@ def test_outputs_after_exit_initialization(controller_fmu, law, rule):
 
 def test_defaults_are_the_interface_defaults(controller_fmu):
     """Without any parameter set, the FMU behaves as reference defaults
-    (law 1, exponent_rule 1 = theory, M 24, m 12, ...)."""
+    (law 1, exponent_rule 2 = published, M 24, m 12, ...)."""
     with FMUInstance(controller_fmu, instance_name="defaults") as inst:
         inst.initialize({}, INIT_INPUTS)
         F0 = inst.get_reals(["F"])[0]

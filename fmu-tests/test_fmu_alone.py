@@ -2,7 +2,7 @@
 
 * `fmpy simulate target/fmu/CraneController.fmu` with no options exits 0, and
   the same run written to CSV has finite outputs equal to the reference's
-  (default parameters: discretization 2, exponent_rule 1; start values as
+  (default parameters: discretization 2, exponent_rule 2; start values as
   constant inputs; DefaultExperiment 20 s at 1 ms);
 * FMPy simulate_fmu at output intervals 1 ms, 10 ms and 32 ms with a ramp and
   a sinusoid as inputs finishes every run with finite outputs, and the
@@ -10,8 +10,8 @@
 * 1000 s at h = 1 ms with constant inputs (a raw FMU2Slave loop): finite all
   along; with the limit off F grows linearly at the rate the law gives
   (integral of mu winding up and phi_d_hat ramping at rho_d + k_d:
-  dF/dt = M l (rho_d + k_d + kappa mu / g), 144.3 N/s with the defaults,
-  1.44e5 N at 1000 s); with force_limit = 100 N, |F| <= 100 N throughout.
+  dF/dt = M l (rho_d + k_d + kappa mu / g), 183.2 N/s with the defaults,
+  1.832e5 N at 1000 s); with force_limit = 100 N, |F| <= 100 N throughout.
 """
 
 from __future__ import annotations
@@ -144,8 +144,10 @@ def test_thousand_seconds_limit_off(controller_fmu):
         f"1000 s constant inputs, limit off: F(1000 s) = {F[-1]:.4g} N, slope "
         f"{slope:.4f} N/s (law: {rate:.4f} N/s)")
     assert slope == pytest.approx(rate, rel=1e-6)
-    # the README quotes F(1000 s) = 1.443e5 N to 4 digits: the law's rate times 1000 s
+    # the README quotes F(1000 s) = 1.832e5 N to 4 digits: the law's rate times 1000 s
     assert F[-1] == pytest.approx(rate * 1000.0, rel=5e-4)
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    assert f"({F[-1] / 1e5:.3f}·10⁵ N after 1000 s" in readme
     # the first 20 s are the reference's
     want = _reference_constant_inputs(20000, 1e-3)
     np.testing.assert_allclose(F[:20000], want, rtol=RTOL_IMPLICIT,

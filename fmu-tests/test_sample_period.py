@@ -61,24 +61,26 @@ def test_the_warning_has_status_warning_and_its_step_returns_fmi2warning(control
     assert "the observer and the integral of mu advance over each whole step" in text
     steps = [c for c in calls if c.startswith("fmi2DoStep(")]
     assert len(steps) == 200
-    assert steps[0].endswith("-> fmi2Warning") and all(c.endswith("-> fmi2OK") for c in steps[1:])
+    # FMPy's call log names the returned status: WARNING = fmi2Warning
+    assert steps[0].endswith("-> WARNING") and all(c.endswith("-> OK") for c in steps[1:])
 
 
 def test_at_h_equal_to_sample_period_fmpy_logs_no_warning(controller_fmu):
     messages, calls = _fmpy_run(controller_fmu, stop_time=2.0, output_interval=0.01,
                                 start_values={"sample_period": 0.01})
     assert not [m for m in messages if m[0] >= 1], messages
-    assert all(c.endswith("-> fmi2OK") for c in calls if c.startswith("fmi2DoStep("))
+    steps = [c for c in calls if c.startswith("fmi2DoStep(")]
+    assert len(steps) == 200 and all(c.endswith("-> OK") for c in steps)
 
 
 def test_the_native_master_and_python_record_sample_period_h(tmp_path):
     done = subprocess.run([str(_binary()), "simulate", "--exponent-rule", "2", "--h", "0.004",
-                           "--t-end", "8", "--no-figures", "--out", str(tmp_path)],
+                           "--t-end", "12", "--no-figures", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     saved = tomllib.loads((tmp_path / "run.params.toml").read_text())
     assert saved["controller"]["sample_period"] == 0.004
-    run = crane_dobc.simulate(exponent_rule=2, h=0.004, t_end=8.0, signals=False)
+    run = crane_dobc.simulate(exponent_rule=2, h=0.004, t_end=12.0, signals=False)
     assert run.params["controller.sample_period"] == 0.004
     # a rerun with another --h samples at that h: the recorded period follows the file's h
     again = subprocess.run([str(_binary()), "simulate", "--config",
@@ -104,7 +106,7 @@ def test_an_explicit_sample_period_other_than_h_is_refused_pointing_to_h(tmp_pat
     with pytest.raises(ValueError, match="choose the sample period with --h .Python: h=."):
         crane_dobc.simulate(h=0.002, set={"controller.sample_period": 0.005}, signals=False)
     # the same value as h is not a conflict
-    ok = subprocess.run([str(_binary()), "simulate", "--h", "0.005", "--t-end", "5", "--set",
+    ok = subprocess.run([str(_binary()), "simulate", "--h", "0.005", "--t-end", "12", "--set",
                          "controller.sample_period=0.005", "--no-figures", "--out",
                          str(tmp_path / "ok")], capture_output=True, text=True, timeout=300)
     assert ok.returncode == 0, ok.stderr

@@ -89,7 +89,8 @@ def test_a_dbb5117_params_file_warns_that_exponent_rule_changed_and_reruns_with_
                  "add --exponent-rule 1"]:
         assert part in w, (part, w)
     # only exponent_rule's start value changed since then: nothing else is named
-    assert w.count(" was ") == 1, w
+    changes = w.split("this run changes: ")[1].split(". To rerun")[0]
+    assert changes == "exponent_rule was 1, this run uses 2 (its start value now)", w
     # the run went on, with the published rule: other numbers than dbb5117's
     assert "exponent_rule 2 (FMU default)" in done.stdout
     assert _metric_lines(done.stdout) != _printed_by_dbb5117()

@@ -2,7 +2,7 @@
 <component>.ssv, written by build.rs) and the FMPy call that uses them.
 
 FMPy's simulate_ssp ignores the SSD's parameter bindings: run without ``parameter_set`` the
-system silently simulates the FMUs' defaults (no disturbance, theory rule). The README's
+system silently simulates the FMUs' defaults (no disturbance, continuous profile). The README's
 call passes the .ssv values as ``parameter_set``; these tests check the values against the
 master's own scenario presets and that they reach the FMUs.
 """
@@ -51,7 +51,13 @@ def test_ssv_sets_hold_the_masters_scenario_presets(name):
     # the CLI's preset of the same scenario with the published rule and held disturbance
     run = crane_dobc.simulate(scenario=SETS[name], exponent_rule=2, hold=1, t_end=10.0,
                               signals=False)
-    want = {k: v for k, v in run.params.items() if "." in k}
+    # run.params holds every parameter; the set holds those the preset changes from the start
+    # values (exponent_rule, the default now, is in the set explicitly), sample_period = h
+    # is the master's own
+    starts = {k: v for k, v in crane_dobc.simulate(scenario="none", t_end=10.0,
+                                                   signals=False).params.items() if "." in k}
+    want = {k: v for k, v in run.params.items()
+            if "." in k and (v != starts[k] or k in values) and k != "controller.sample_period"}
     assert values == want
 
 
