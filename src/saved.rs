@@ -479,6 +479,87 @@ mod tests {
         assert_ne!(now.guid, old.guid);
     }
 
+    fn master() -> Master {
+        Master::load(
+            &crate::controller_fmu().unwrap(),
+            &crate::plant_fmu().unwrap(),
+        )
+        .unwrap()
+    }
+
+    /// The params file of a run lists every parameter and unconnected input of both FMUs (as
+    /// the XML declares them), with the run's value or the start value, and the GUIDs; read
+    /// back against the same FMUs it warns of nothing, and with another GUID it does.
+    #[test]
+    fn a_params_file_lists_everything_and_its_own_guids_are_no_warning() {
+        let master = master();
+        let req = RunRequest {
+            set: vec!["controller.k1=1.25".parse().unwrap()],
+            ..RunRequest::default()
+        };
+        let cfg = req.spec().and_then(|s| s.resolve(&master)).unwrap();
+        let text = crate::output::params_toml(&cfg, &master);
+        let file: RunFile = toml::from_str(&text).unwrap();
+        for (model, table, which) in [
+            ("CraneController", &file.controller, Which::Controller),
+            ("CranePlant", &file.plant, Which::Plant),
+        ] {
+            let xml = current(model);
+            let want: Vec<&String> = xml
+                .vars
+                .iter()
+                .filter(|(n, v)| recorded(which, n, v))
+                .map(|(n, _)| n)
+                .collect();
+            assert_eq!(table.keys().collect::<Vec<_>>(), want, "{model}");
+            for (name, v) in table {
+                let start = xml.vars[name].start.unwrap();
+                let expect = match (which, name.as_str()) {
+                    (Which::Controller, "k1") => 1.25,
+                    (_, "m") => 12.0,
+                    (Which::Plant, "disturbance") => 1.0,
+                    _ => start,
+                };
+                assert_eq!(
+                    v.to_string().parse::<f64>().unwrap(),
+                    expect,
+                    "{model}.{name}"
+                );
+            }
+        }
+        let guids = file.fmus.clone().unwrap();
+        assert_eq!(
+            guids.controller.as_deref(),
+            Some(master.controller().guid())
+        );
+        assert_eq!(guids.plant.as_deref(), Some(master.plant().guid()));
+
+        let dir = std::env::temp_dir().join(format!("saved-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("run.params.toml");
+        std::fs::write(&path, &text).unwrap();
+        let reread = RunRequest {
+            config: Some(path.clone()),
+            scenario: Some("none".into()),
+            ..RunRequest::default()
+        };
+        let cfg2 = reread.spec().and_then(|s| s.resolve(&master)).unwrap();
+        assert!(
+            config_warnings(&reread, &cfg2, &master, Hint::Cli)
+                .unwrap()
+                .is_empty()
+        );
+        let old = before_guids("CraneController").unwrap();
+        std::fs::write(&path, text.replace(master.controller().guid(), &old.guid)).unwrap();
+        let w = config_warnings(&reread, &cfg2, &master, Hint::Cli).unwrap();
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].contains("exponent_rule 1 -> 2 (the file's value is used)"),
+            "{w:?}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn hints_name_the_option_of_each_front_end() {
         let c = Which::Controller;
