@@ -27,6 +27,7 @@ pub mod output;
 pub mod paper;
 pub mod plot;
 pub mod report;
+pub mod saved;
 pub mod scratch;
 pub mod softstart;
 pub mod spec;
