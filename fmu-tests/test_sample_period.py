@@ -102,8 +102,10 @@ def test_an_explicit_sample_period_other_than_h_is_refused_pointing_to_h(tmp_pat
     assert done.returncode == 1, done.stdout + done.stderr
     assert "controller.sample_period = 0.005 s differs from the communication step h =" \
         in done.stderr
-    assert "choose the sample period with --h" in done.stderr
-    with pytest.raises(ValueError, match="choose the sample period with --h .Python: h=."):
+    assert ("choose the sample period with --h and leave sample_period unset"
+            in done.stderr), done.stderr
+    # Python names the keyword argument, not the flag
+    with pytest.raises(ValueError, match="choose the sample period with h and leave"):
         crane_dobc.simulate(h=0.002, set={"controller.sample_period": 0.005}, signals=False)
     # the same value as h is not a conflict
     ok = subprocess.run([str(_binary()), "simulate", "--h", "0.005", "--t-end", "12", "--set",

@@ -41,7 +41,9 @@ def _run(*args: str) -> subprocess.CompletedProcess:
 
 
 def _metric_lines(text: str) -> list[str]:
-    return [ln for ln in text.splitlines() if METRIC.match(ln)]
+    """The printed value of each metric line ("8.858 s", "12.5414 deg"), in order: the labels
+    are left out, since they were reworded after dbb5117 (the metrics of either direction)."""
+    return [ln.split()[-2] + " " + ln.split()[-1] for ln in text.splitlines() if METRIC.match(ln)]
 
 
 def _printed_by_dbb5117() -> list[str]:

@@ -392,7 +392,10 @@ impl RunSpec {
         }
         match cfg.controller.iter().find(|(n, _)| n == SAMPLE_PERIOD) {
             Some((_, v)) if v.as_f64() != self.h => bail!(
-                "controller.sample_period = {v} s differs from the communication step h = {} s:                  in Co-Simulation the controller samples once per step, so the master sets                  sample_period to h; choose the sample period with --h (Python: h=) and leave                  sample_period unset",
+                "controller.sample_period = {v} s differs from the communication step h = {} s: in \
+                 Co-Simulation the controller samples once per step, so the master sets \
+                 sample_period to h; choose the sample period with --h and leave sample_period \
+                 unset",
                 self.h
             ),
             Some(_) => {}
