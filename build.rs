@@ -2,9 +2,14 @@
 //! `target/fmu/<modelIdentifier>.fmu`; then packs the two FMUs into the SSP 1.0 system
 //! `target/fmu/CraneSystem.ssp` (see [`SSP_NAME`]).
 //!
-//! The cdylibs are built by a nested `cargo build --release` with its own target directory, so
-//! it never waits on the lock of the build that runs this script, and always in release mode:
-//! an FMU is a deliverable, whatever profile the outer build uses.
+//! The cdylibs are built by a nested `cargo zigbuild --release --target
+//! x86_64-unknown-linux-gnu.2.17` (zig as the linker, glibc 2.17's symbol versions, see
+//! [`fmi_md::platform`]) with its own target directory, so it never waits on the lock of the
+//! build that runs this script, and always in release mode: an FMU is a deliverable, whatever
+//! profile the outer build uses. `cargo-zigbuild` and zig (PyPI `ziglang`) come from the project
+//! venv (`scripts/setup-python.sh`); without them the build fails and says how to get them,
+//! unless `CRANE_FMU_NATIVE_LINK=1` asks for natively linked binaries (then the build output
+//! and the pages say so).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -46,15 +51,72 @@ fn run() -> Result<(), String> {
     let fmu_dir = target.join("fmu");
     println!("cargo:rustc-env=CRANE_FMU_DIR={}", fmu_dir.display());
 
+    // The packer's platform: any other target is refused (no standard library for it here).
+    let binaries = fmi_md::platform::binaries_folder(&env("TARGET")?).map_err(|e| e.to_string())?;
     let build_dir = target.join("fmu-build");
-    build_cdylibs(&root, &build_dir)?;
+    let (linking, release_dir) = build_cdylibs(&root, &build_dir)?;
+    let stamp = generation_stamp(&root)?;
     for (id, package) in FMUS {
-        let lib = build_dir
-            .join("release")
-            .join(format!("lib{}.so", package.replace('-', "_")));
-        pack(&root, id, &lib, &fmu_dir.join(format!("{id}.fmu")))?;
+        let lib = release_dir.join(format!("lib{}.so", package.replace('-', "_")));
+        let packing = Packing {
+            binaries,
+            linking: &linking,
+            stamp: &stamp,
+        };
+        pack(
+            &root,
+            id,
+            &lib,
+            &fmu_dir.join(format!("{id}.fmu")),
+            &packing,
+        )?;
     }
     pack_ssp(&root, &fmu_dir)
+}
+
+/// What every packed FMU shares: its binaries folder, how its library was linked, and the
+/// `generationTool`/`generationDateAndTime` its model description is stamped with.
+struct Packing<'a> {
+    binaries: &'a str,
+    linking: &'a fmi_md::platform::Linking,
+    stamp: &'a (String, String),
+}
+
+/// (generationTool, generationDateAndTime): this package's name and version, and the date of
+/// `SOURCE_DATE_EPOCH`, else of the last commit, else `fmi_md::pack::FALLBACK_EPOCH`; never
+/// the build's clock. Reruns when the commit changes.
+fn generation_stamp(root: &Path) -> Result<(String, String), String> {
+    println!("cargo:rerun-if-env-changed=SOURCE_DATE_EPOCH");
+    let git = |args: &[&str]| {
+        Command::new("git")
+            .arg("-C")
+            .arg(root)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .and_then(|o| String::from_utf8(o.stdout).ok())
+            .map(|s| s.trim().to_owned())
+            .filter(|s| !s.is_empty())
+    };
+    // HEAD, the branch it points to and packed-refs: a commit changes one of them.
+    let mut watched = vec!["HEAD".to_owned(), "packed-refs".to_owned()];
+    watched.extend(git(&["symbolic-ref", "-q", "HEAD"]));
+    for name in watched {
+        if let Some(path) = git(&["rev-parse", "--path-format=absolute", "--git-path", &name]) {
+            println!("cargo:rerun-if-changed={path}");
+        }
+    }
+    let sde = std::env::var("SOURCE_DATE_EPOCH").ok();
+    let commit = git(&["log", "-1", "--format=%ct"]);
+    let (epoch, source) = fmi_md::pack::generation_epoch(sde.as_deref(), commit.as_deref())
+        .map_err(|e| e.to_string())?;
+    let date = fmi_md::pack::date_time(epoch);
+    println!("model descriptions dated {date}, from {source}");
+    Ok((
+        format!("crane-dobc-fmu {}", env("CARGO_PKG_VERSION")?),
+        date,
+    ))
 }
 
 /// The SSP system: `target/fmu/<SSP_NAME>.ssp`.
@@ -192,11 +254,100 @@ fn target_dir() -> Result<PathBuf, String> {
         .ok_or_else(|| format!("unexpected OUT_DIR layout: {}", out.display()))
 }
 
-fn build_cdylibs(root: &Path, build_dir: &Path) -> Result<(), String> {
-    let cargo = env("CARGO")?;
-    let mut cmd = Command::new(cargo);
+/// Where the project venv keeps `cargo-zigbuild` and the Python with `ziglang`
+/// (`scripts/setup-python.sh`).
+fn venv_tool(root: &Path, name: &str) -> Option<PathBuf> {
+    let p = root.join(".venv").join("bin").join(name);
+    p.is_file().then_some(p)
+}
+
+/// `cargo-zigbuild`: `CARGO_ZIGBUILD` if set, else the project venv's, else one on `PATH`.
+fn find_zigbuild(root: &Path) -> Option<PathBuf> {
+    println!("cargo:rerun-if-env-changed=CARGO_ZIGBUILD");
+    if let Some(p) = std::env::var_os("CARGO_ZIGBUILD") {
+        return Some(PathBuf::from(p));
+    }
+    venv_tool(root, "cargo-zigbuild").or_else(|| {
+        std::env::var_os("PATH").and_then(|paths| {
+            std::env::split_paths(&paths)
+                .map(|d| d.join("cargo-zigbuild"))
+                .find(|p| p.is_file())
+        })
+    })
+}
+
+/// The build machine's glibc version ("2.36"), for a natively linked build's statement.
+fn host_glibc() -> String {
+    Command::new("getconf")
+        .arg("GNU_LIBC_VERSION")
+        .output()
+        .ok()
+        .and_then(|o| String::from_utf8(o.stdout).ok())
+        .and_then(|s| s.split_whitespace().nth(1).map(str::to_owned))
+        .unwrap_or_else(|| "of the build machine".to_owned())
+}
+
+/// Builds the cdylibs; returns how they were linked and the folder they are in.
+fn build_cdylibs(
+    root: &Path,
+    build_dir: &Path,
+) -> Result<(fmi_md::platform::Linking, PathBuf), String> {
+    use fmi_md::platform::{FMU_TARGET, GLIBC_FLOOR, Linking, NATIVE_LINK_VAR};
+    println!("cargo:rerun-if-env-changed={NATIVE_LINK_VAR}");
+    let native = match std::env::var(NATIVE_LINK_VAR).as_deref() {
+        Ok("1") => true,
+        Ok("0") | Err(_) => false,
+        Ok(other) => {
+            return Err(format!(
+                "{NATIVE_LINK_VAR}={other:?}: set it to 1 or leave it unset"
+            ));
+        }
+    };
+    let (mut cmd, linking, release_dir) = if native {
+        let linking = Linking::Native {
+            glibc: host_glibc(),
+        };
+        println!(
+            "cargo:warning=the FMU binaries are linked natively ({NATIVE_LINK_VAR}=1): {}",
+            linking.summary()
+        );
+        let mut cmd = Command::new(env("CARGO")?);
+        cmd.arg("build");
+        (cmd, linking, build_dir.join("release"))
+    } else {
+        let zigbuild = find_zigbuild(root).ok_or_else(|| {
+            format!(
+                "cargo-zigbuild is not installed: the FMU binaries are linked by zig against \
+                 glibc {GLIBC_FLOOR} (target {FMU_TARGET}). Run `bash scripts/setup-python.sh` \
+                 (installs the pinned ziglang and cargo-zigbuild of fmu-tests/requirements.txt \
+                 into .venv), or set CARGO_ZIGBUILD to a cargo-zigbuild; or set \
+                 {NATIVE_LINK_VAR}=1 for binaries linked against this machine's glibc {} that \
+                 load only on that glibc or newer",
+                host_glibc()
+            )
+        })?;
+        let mut cmd = Command::new(&zigbuild);
+        cmd.args(["zigbuild", "--target", FMU_TARGET]);
+        // zig comes from PyPI's ziglang, run by the venv's Python unless the caller set one.
+        if std::env::var_os("CARGO_ZIGBUILD_PYTHON_PATH").is_none()
+            && let Some(py) = venv_tool(root, "python")
+        {
+            cmd.env("CARGO_ZIGBUILD_PYTHON_PATH", py);
+        }
+        let triple = FMU_TARGET.split('.').next().unwrap_or(FMU_TARGET);
+        println!(
+            "linking the FMU binaries with zig ({}): {}",
+            zigbuild.display(),
+            Linking::Glibc217.summary()
+        );
+        (
+            cmd,
+            Linking::Glibc217,
+            build_dir.join(triple).join("release"),
+        )
+    };
     cmd.current_dir(root)
-        .args(["build", "--release", "--target-dir"])
+        .args(["--release", "--target-dir"])
         .arg(build_dir);
     for (_, package) in FMUS {
         cmd.args(["-p", package]);
@@ -217,27 +368,48 @@ fn build_cdylibs(root: &Path, build_dir: &Path) -> Result<(), String> {
         std::env::var("MAKEFLAGS").ok(),
         std::env::var("NUM_JOBS").ok()
     );
-    let status = cmd
-        .status()
-        .map_err(|e| format!("cannot run cargo for the FMU libraries: {e}"))?;
-    if !status.success() {
-        return Err(format!(
-            "cargo build of the FMU libraries failed ({status})"
+    // The same source in another folder must give the same bytes: the checkout and the
+    // nested target folder are not written into the binaries (panic locations of generated
+    // files name the OUT_DIR).
+    let mut flags = format!(
+        "--remap-path-prefix={}=/crane-dobc-fmu\x1f--remap-path-prefix={}=/fmu-build",
+        root.display(),
+        build_dir.display()
+    );
+    if let Some(home) = std::env::var_os("CARGO_HOME")
+        .or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".cargo").into_os_string()))
+    {
+        flags.push_str(&format!(
+            "\x1f--remap-path-prefix={}=/cargo",
+            Path::new(&home).display()
         ));
     }
-    Ok(())
+    cmd.env("CARGO_ENCODED_RUSTFLAGS", flags);
+    let status = cmd
+        .status()
+        .map_err(|e| format!("cannot run the build of the FMU libraries: {e}"))?;
+    if !status.success() {
+        return Err(format!("the build of the FMU libraries failed ({status})"));
+    }
+    Ok((linking, release_dir))
 }
 
-fn pack(root: &Path, id: &str, lib: &Path, out: &Path) -> Result<(), String> {
+fn pack(root: &Path, id: &str, lib: &Path, out: &Path, packing: &Packing) -> Result<(), String> {
     let read = |path: &Path| std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()));
     let xml_path = root.join("modelDescription").join(format!("{id}.xml"));
     let md = fmi_md::load(&xml_path).map_err(|e| e.to_string())?;
-    let xml = read(&xml_path)?;
+    let source =
+        String::from_utf8(read(&xml_path)?).map_err(|e| format!("{}: {e}", xml_path.display()))?;
+    let (tool, date) = packing.stamp;
+    let xml = fmi_md::pack::stamp_generation(&source, tool, date)
+        .map_err(|e| format!("{}: {e}", xml_path.display()))?;
+    let so_name = format!("{id}.so");
     let docs = root.join("modelDescription").join("documentation");
     let template_path = docs.join(format!("{id}.html"));
     let template = String::from_utf8(read(&template_path)?)
         .map_err(|e| format!("{}: {e}", template_path.display()))?;
     let html = fmi_md::docs::render(&template, &md)
+        .and_then(|page| fmi_md::platform::fill_page(&page, packing.linking, &so_name))
         .map_err(|e| format!("{}: {e}", template_path.display()))?;
     // Both pages link this one stylesheet, so it sits next to each index.html.
     let style = read(&docs.join("style.css"))?;
@@ -245,11 +417,11 @@ fn pack(root: &Path, id: &str, lib: &Path, out: &Path) -> Result<(), String> {
     let entries = [
         fmi_md::pack::Entry {
             path: "modelDescription.xml".into(),
-            contents: &xml,
+            contents: xml.as_bytes(),
             mode: 0o644,
         },
         fmi_md::pack::Entry {
-            path: format!("binaries/linux64/{id}.so"),
+            path: format!("binaries/{}/{so_name}", packing.binaries),
             contents: &so,
             mode: 0o755,
         },

@@ -6,7 +6,6 @@
   description="Finite-time disturbance-observer-based nonlinear anti-sway controller for a 2-D overhead crane (Wu, Xu and He, MSSP 139 (2020) 106631), sampled-data with zero-order hold"
   author="crane-dobc-fmu"
   version="0.1.0"
-  generationTool="crane-dobc-fmu"
   variableNamingConvention="flat"
   numberOfEventIndicators="0">
 

@@ -6,7 +6,6 @@
   description="2-D overhead crane with a rigid cable of constant length (exact nonlinear dynamics, eqs. 1-2 of Wu, Xu and He 2020), with the paper's disturbance profiles and optional trolley friction"
   author="crane-dobc-fmu"
   version="0.1.0"
-  generationTool="crane-dobc-fmu"
   variableNamingConvention="flat"
   numberOfEventIndicators="0">
 

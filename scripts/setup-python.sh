@@ -24,7 +24,8 @@ fi
 want="$( (cat "$req"; "$py" -c 'import sys; print(sys.version)') | sha256sum | cut -d' ' -f1)"
 
 if [ -x "$venv/bin/python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] \
-   && "$venv/bin/python" -c 'import fmpy, numpy, scipy, pytest, pandas, dask, distributed, maturin' >/dev/null 2>&1; then
+   && "$venv/bin/python" -c 'import fmpy, numpy, scipy, pytest, pandas, dask, distributed, maturin, ziglang, auditwheel, elftools' >/dev/null 2>&1 \
+   && [ -x "$venv/bin/cargo-zigbuild" ]; then
     exit 0
 fi
 

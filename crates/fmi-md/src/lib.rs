@@ -10,6 +10,7 @@ pub mod codegen;
 pub mod docs;
 pub mod model;
 pub mod pack;
+pub mod platform;
 pub mod ssp;
 
 use std::collections::{BTreeSet, HashSet};
