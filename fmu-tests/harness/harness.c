@@ -10,7 +10,8 @@
  *       N instantiate/free cycles of each FMU (init, steps, FMU state round trip, terminate,
  *       free; every 7th cycle freed without terminating in another state; wrong GUIDs).
  *   harness loop <controller dir> <plant dir> [key=value ...]
- *       closed loop (Gauss-Seidel, fmu-tests/cosim.py order), prints key=value metrics.
+ *       closed loop (Gauss-Seidel, fmu-tests/cosim.py order), prints key=value metrics
+ *       (trace=1: and every row's plant outputs and controller outputs as hex floats).
  *   harness reload <controller dir> <plant dir> [key=value ...]
  *       three rounds of dlopen, closed loop, free, dlclose: every round gives the same bits.
  *   harness misuse <controller dir> <plant dir>
@@ -168,6 +169,8 @@ typedef struct {
 } LogEnv;
 
 static int g_verbose = 0;
+/* trace=1: the loop prints every row's values as hex floats (scripts/bullseye-check.sh) */
+static int g_trace = 0;
 
 static const char *const CATEGORIES[] = {"logEvents",        "logStatusWarning",
                                          "logStatusDiscard", "logStatusError",
@@ -507,7 +510,8 @@ static void parse_scenario(Scenario *s, int argc, char **argv) {
             const char *name;
             int *dst;
         } ints[] = {{"dist", &s->dist}, {"hold", &s->hold}, {"rule", &s->rule},
-                    {"law", &s->law},   {"verbose", &g_verbose}};
+                    {"law", &s->law},   {"verbose", &g_verbose},
+                    {"trace", &g_trace}};
         int found = 0;
         for (size_t j = 0; j < sizeof reals / sizeof *reals; j++) {
             if (strcmp(key, reals[j].name) == 0) {
@@ -652,6 +656,10 @@ static void closed_loop(Fmu *ctrl, Fmu *plant, const Scenario *s, Result *r) {
         r->finite &= isfinite(F[0]) && isfinite(F[1]);
         digest(&r->digest, y, 6);
         digest(&r->digest, F, 2);
+        if (g_trace) {
+            printf("row %ld %a %a %a %a %a %a %a %a\n", k, y[0], y[1], y[2], y[3], y[4], y[5],
+                   F[0], F[1]);
+        }
         double x = y[0], th = fabs(y[2]) * 180.0 / 3.14159265358979323846;
         if (isnan(r->tr) && x >= s->p_d - 0.02) {
             r->tr = t;
