@@ -245,13 +245,22 @@ fn env(name: &str) -> Result<String, String> {
     std::env::var(name).map_err(|_| format!("cargo did not set {name}"))
 }
 
-/// The outer build's target directory: `OUT_DIR` is `<target>/<profile>/build/<pkg>-<hash>/out`.
+/// The outer build's target directory: `OUT_DIR` is `<target>/<profile>/build/<pkg>-<hash>/out`,
+/// or `<target>/<triple>/<profile>/build/...` when the build names its target (as `maturin
+/// --zig` does for the wheel): the FMUs are the same either way, so both share `<target>/fmu`
+/// and one nested build.
 fn target_dir() -> Result<PathBuf, String> {
     let out = PathBuf::from(env("OUT_DIR")?);
-    out.ancestors()
+    let dir = out
+        .ancestors()
         .nth(4)
-        .map(Path::to_path_buf)
-        .ok_or_else(|| format!("unexpected OUT_DIR layout: {}", out.display()))
+        .ok_or_else(|| format!("unexpected OUT_DIR layout: {}", out.display()))?;
+    let triple = env("TARGET")?;
+    Ok(match dir.parent() {
+        Some(parent) if dir.file_name().is_some_and(|n| n == triple.as_str()) => parent,
+        _ => dir,
+    }
+    .to_path_buf())
 }
 
 /// Where the project venv keeps `cargo-zigbuild` and the Python with `ziglang`
@@ -385,12 +394,15 @@ fn build_cdylibs(
         ));
     }
     cmd.env("CARGO_ENCODED_RUSTFLAGS", flags);
+    let started = std::time::Instant::now();
     let status = cmd
         .status()
         .map_err(|e| format!("cannot run the build of the FMU libraries: {e}"))?;
     if !status.success() {
         return Err(format!("the build of the FMU libraries failed ({status})"));
     }
+    // In target/release/build/crane-dobc-fmu-*/output: what the nested build cost.
+    println!("nested FMU build: {:.1} s", started.elapsed().as_secs_f64());
     Ok((linking, release_dir))
 }
 

@@ -226,4 +226,5 @@ def test_the_page_names_the_platform_and_the_too_old_glibc_message(which, reques
     assert "glibc &ge; 2.17" in page
     assert "no Windows or macOS binary because this build machine cannot fetch a Rust standard library" in page
     assert f"version `GLIBC_2.xx' not found (required by &hellip;/binaries/linux64/{fmu.stem}.so)" in page
+    assert "Numerics across hosts" in page and "glibc 2.31 against Debian 12 with glibc 2.36" in page
     assert "@PLATFORM" not in page
