@@ -5,14 +5,16 @@
 /// (`CARGO_MAKEFLAGS`, and `MAKEFLAGS`/`MFLAGS` when an outer `make` runs cargo), so that the
 /// nested build takes its jobs from the outer build's slots instead of starting one job per
 /// core on top of them (the outer `-j N` is the number of slots; the nested cargo ignores a
-/// `-j` of its own when it has a jobserver); the job-count setting; and where cargo keeps its
-/// registry.
+/// `-j` of its own when it has a jobserver); the job-count setting; where cargo keeps its
+/// registry; and which zig cargo-zigbuild runs (the Python with `ziglang`, or a zig binary).
 pub const KEPT: &[&str] = &[
     "CARGO_MAKEFLAGS",
     "MAKEFLAGS",
     "MFLAGS",
     "CARGO_BUILD_JOBS",
     "CARGO_HOME",
+    "CARGO_ZIGBUILD_PYTHON_PATH",
+    "CARGO_ZIGBUILD_ZIG_PATH",
 ];
 
 /// Whether the nested build must not see `key`: what the outer cargo exports to this build
@@ -52,6 +54,8 @@ mod tests {
             "MFLAGS",
             "CARGO_BUILD_JOBS",
             "CARGO_HOME",
+            "CARGO_ZIGBUILD_PYTHON_PATH",
+            "CARGO_ZIGBUILD_ZIG_PATH",
         ] {
             assert!(!removed(key), "{key} must pass through");
         }
