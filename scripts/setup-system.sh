@@ -8,6 +8,10 @@
 # gcc, valgrind: the C host harness of fmu-tests/test_hardening_harness.py and
 #   scripts/valgrind.sh (compiled with gcc at test time, run under valgrind memcheck);
 # chromium: fmu-tests/test_documentation.py renders the FMUs' documentation pages headless.
+# zig (the linker of the FMU binaries and the wheel, for glibc 2.17) comes from PyPI (ziglang,
+# cargo-zigbuild: scripts/setup-python.sh), not from Debian; Debian 12's libclang 14 serves
+# bindgen under zig 0.17 (scripts/build-python.sh says what it takes). debootstrap, for
+# scripts/bullseye-check.sh only, is installed by that script.
 set -euo pipefail
 need=()
 command -v nm >/dev/null 2>&1 || need+=(binutils)
