@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use crane_dobc_fmu::cosim::{Master, Row, RunError};
+use crane_dobc_fmu::cosim::{Config, Master, Row, RunError};
 use crane_dobc_fmu::fmu::Value;
 use crane_dobc_fmu::report::{Limits, Table, TableAxis};
 use crane_dobc_fmu::spec::{Options, RunRequest, RunSpec, Setting, Which};
@@ -132,16 +132,26 @@ fn memory_budget() -> Option<u64> {
 /// little-endian doubles, `columns` × rows, row-major), `columns`, `units`, `params`
 /// (resolved values), `steps`, `target` and `loop_seconds` (the time of the co-simulation
 /// loop itself, for the benchmark).
-#[pyfunction]
-fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+/// The run `options` describe, resolved against the loaded FMUs (the request is kept for the
+/// saved-run checks, which need to know what the caller set).
+fn resolved_run(
+    py: Python<'_>,
+    options: &Bound<'_, PyDict>,
+) -> PyResult<(RunRequest, Config, Arc<Master>)> {
     let (c, p) = fmus(options)?;
-    let keep: bool = get(options, "signals")?.unwrap_or(true);
     let req = request(options)?;
     let m = master(py, &c, &p)?;
     let cfg = req
         .spec()
         .and_then(|s| s.resolve(&m))
         .map_err(value_error)?;
+    Ok((req, cfg, m))
+}
+
+#[pyfunction]
+fn simulate<'py>(py: Python<'py>, options: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+    let keep: bool = get(options, "signals")?.unwrap_or(true);
+    let (req, cfg, m) = resolved_run(py, options)?;
     let warnings =
         saved::config_warnings(&req, &cfg, &m, saved::Hint::Python).map_err(value_error)?;
     let n = cfg.steps().map_err(PyValueError::new_err)?;
@@ -298,13 +308,7 @@ fn prepare(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<(Arc<Master>
 /// on the base run): the Python layer passes each to `warnings.warn` before the sweep runs.
 #[pyfunction]
 fn config_warnings(py: Python<'_>, options: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
-    let (c, p) = fmus(options)?;
-    let req = request(options)?;
-    let m = master(py, &c, &p)?;
-    let cfg = req
-        .spec()
-        .and_then(|s| s.resolve(&m))
-        .map_err(value_error)?;
+    let (req, cfg, m) = resolved_run(py, options)?;
     saved::config_warnings(&req, &cfg, &m, saved::Hint::Python).map_err(value_error)
 }
 
