@@ -368,8 +368,8 @@ type ChunkResult<'py> = (
 
 /// Runs the sweep's runs `start..stop` one after the other on this thread with the GIL
 /// released; returns (ok: one byte per run, 1 if it completed; metrics: little-endian doubles,
-/// the metrics of `METRIC_COLUMNS` per run, NaN where the CLI leaves the cell empty; failures: (run, reason,
-/// cause) per failed run). A failed run is a row with its reason, never an exception.
+/// the metrics of `METRIC_COLUMNS` per run, NaN where the CLI leaves the cell empty;
+/// failures: (run, reason, cause) per failed run). A failed run is a row with its reason, never an exception.
 #[pyfunction]
 fn run_chunk<'py>(
     py: Python<'py>,

@@ -71,6 +71,19 @@ pub const SUMMARY_PLACEHOLDER: &str = "@PLATFORM@";
 /// Placeholder in a page's "Known limits" list replaced by its platform items.
 pub const LIMITS_PLACEHOLDER: &str = "<!-- @PLATFORM_LIMITS@ -->";
 
+/// The "Known limits" item on numerics across hosts, the same for every FMU of this build: the
+/// host's libm is called, so results are bit-identical only on one glibc (measured by
+/// `scripts/bullseye-check.sh`).
+const NUMERICS_ACROSS_HOSTS: &str = "<li><b>Numerics across hosts:</b> the binary calls <code>exp</code>, <code>log</code>, \
+     <code>pow</code>, <code>sin</code>, <code>cos</code> and <code>tanh</code> of the host's libm \
+     (glibc), whose implementations differ between glibc versions (and, within one, between the FMA \
+     and non-FMA variants glibc picks for the processor). On one glibc and processor the results are \
+     bit-identical from run to run; on another glibc they agree to about 1e-12 relative. Measured by \
+     <code>scripts/bullseye-check.sh</code> (the 20 s G1 closed loop of both FMUs, published rule, 1 ms, \
+     Debian 11 with glibc 2.31 against Debian 12 with glibc 2.36): the first difference is one ulp \
+     of F at step 740; over the run the largest difference is 1.6e-12 of the signal's largest \
+     magnitude (the estimate &phi;&#x302;<sub>d</sub>; F 1.2e-13, the plant's states below 3e-15).</li>";
+
 /// Fills the platform placeholders of a rendered page. Fails if either is missing, so that a
 /// page cannot lose its platform statement.
 pub fn fill_page(html: &str, linking: &Linking, so_name: &str) -> Result<String, Error> {
@@ -103,7 +116,7 @@ pub fn fill_page(html: &str, linking: &Linking, so_name: &str) -> Result<String,
          <li>On an older glibc the library does not load; the importer reports the loader's \
          message, e.g. <code>/lib64/libc.so.6: version `GLIBC_2.xx' not found (required by \
          &hellip;/binaries/linux64/{so})</code>, where 2.xx is the newest glibc version the \
-         binary refers to (<code>objdump -T</code> lists them).</li>",
+         binary refers to (<code>objdump -T</code> lists them).</li>\n{NUMERICS_ACROSS_HOSTS}",
         so = crate::docs::escape(so_name),
     );
     Ok(html
