@@ -115,7 +115,8 @@ fn pack_fmi3(
             .and_then(|page| fmi_md::platform::fill_page(&page, packing.linking, &so_path))
             .map_err(|e| format!("{} (FMI 3.0 page): {e}", template_path.display()))?;
         let out = dir.join(format!("{id}.fmu"));
-        write_fmu(&out, &xml, (&so_path, &so), &html, &style)?;
+        let material = reference_material(root, id)?;
+        write_fmu(&out, &xml, (&so_path, &so), &html, &style, &material)?;
     }
     Ok(())
 }
@@ -528,19 +529,74 @@ fn pack(root: &Path, id: &str, lib: &Path, out: &Path, packing: &Packing) -> Res
     // Both pages link this one stylesheet, so it sits next to each index.html.
     let style = read(&docs.join("style.css"))?;
     let so = read(lib)?;
-    write_fmu(out, xml.as_bytes(), (&so_path, &so), &html, &style)
+    let material = reference_material(root, id)?;
+    write_fmu(
+        out,
+        xml.as_bytes(),
+        (&so_path, &so),
+        &html,
+        &style,
+        &material,
+    )
+}
+
+/// The committed reference material of `id`: every file below
+/// `modelDescription/reference/<id>/`, which mirrors the archive (FMI-LS-REF's
+/// `extra/org.fmi-standard.fmi-ls-ref/` and `documentation/fmi-ls-ref.html`), as (archive
+/// path, bytes) in path order, so the same files always give the same archive. It is
+/// generated once by `scripts/reference-material.py` and packed as it is: the build needs no
+/// Python.
+fn reference_material(root: &Path, id: &str) -> Result<Vec<(String, Vec<u8>)>, String> {
+    fn walk(dir: &Path, prefix: &str, out: &mut Vec<(String, Vec<u8>)>) -> Result<(), String> {
+        let mut entries: Vec<_> = std::fs::read_dir(dir)
+            .map_err(|e| format!("{}: {e}", dir.display()))?
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("{}: {e}", dir.display()))?;
+        entries.sort_by_key(|e| e.file_name());
+        for e in entries {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let path = e.path();
+            let inner = if prefix.is_empty() {
+                name
+            } else {
+                format!("{prefix}/{name}")
+            };
+            if path.is_dir() {
+                walk(&path, &inner, out)?;
+            } else {
+                let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+                out.push((inner, bytes));
+            }
+        }
+        Ok(())
+    }
+    let dir = root.join("modelDescription").join("reference").join(id);
+    if !dir
+        .join("extra/org.fmi-standard.fmi-ls-ref/fmi-ls-manifest.xml")
+        .is_file()
+    {
+        return Err(format!(
+            "{} has no extra/org.fmi-standard.fmi-ls-ref/fmi-ls-manifest.xml: the reference material is committed beside the model description (python3 scripts/reference-material.py writes it)",
+            dir.display()
+        ));
+    }
+    let mut out = Vec::new();
+    walk(&dir, "", &mut out)?;
+    Ok(out)
 }
 
 /// Writes the archive `out` of either version: the model description, the binary at
-/// `binaries/<so_path>`, the documentation page and its stylesheet.
+/// `binaries/<so_path>`, the documentation page and its stylesheet, and the reference material
+/// (`material`: archive path and bytes).
 fn write_fmu(
     out: &Path,
     xml: &[u8],
     (so_path, so): (&str, &[u8]),
     html: &str,
     style: &[u8],
+    material: &[(String, Vec<u8>)],
 ) -> Result<(), String> {
-    let entries = [
+    let mut entries = vec![
         fmi_md::pack::Entry {
             path: "modelDescription.xml".into(),
             contents: xml,
@@ -562,5 +618,10 @@ fn write_fmu(
             mode: 0o644,
         },
     ];
+    entries.extend(material.iter().map(|(path, bytes)| fmi_md::pack::Entry {
+        path: path.clone(),
+        contents: bytes,
+        mode: 0o644,
+    }));
     fmi_md::pack::write_archive(out, &entries).map_err(|e| e.to_string())
 }

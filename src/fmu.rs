@@ -16,7 +16,57 @@ use fmi::fmi3::schema::{Fmi3ModelDescription, Variable};
 use fmi::schema::fmi3::{AbstractVariableTrait, InitializableVariableTrait};
 use fmi::traits::FmiImport;
 
-use crate::instance::Instance;
+use crate::instance::{Instance, MeInstance};
+
+/// The FMI interface an FMU is run through.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Interface {
+    /// Co-Simulation: the FMU integrates itself between communication points.
+    #[default]
+    Cs,
+    /// Model Exchange: the importer integrates the FMU's continuous states.
+    Me,
+}
+
+impl Interface {
+    /// The interface's option spelling (`cs`, `me`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Interface::Cs => "cs",
+            Interface::Me => "me",
+        }
+    }
+
+    /// The interface an option names: `cs` or `me`.
+    pub fn parse(text: &str) -> Result<Interface> {
+        match text {
+            "cs" => Ok(Interface::Cs),
+            "me" => Ok(Interface::Me),
+            _ => bail!("interface `{text}` is not one of cs, me"),
+        }
+    }
+
+    /// The interface's element in the model description.
+    pub fn element(self) -> &'static str {
+        match self {
+            Interface::Cs => "CoSimulation",
+            Interface::Me => "ModelExchange",
+        }
+    }
+}
+
+/// What a master needs to know of an FMU's interfaces besides its variables.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Shape {
+    /// Number of continuous states (Model Exchange).
+    pub states: usize,
+    /// Number of event indicators, i.e. of state events the importer must locate.
+    pub event_indicators: usize,
+    /// The Model Exchange interface needs fmi2/3CompletedIntegratorStep after every step.
+    pub completed_step_needed: bool,
+    /// The Co-Simulation interface accepts communication steps of different sizes.
+    pub variable_step: bool,
+}
 
 /// The FMI version an FMU is imported as: the `fmi`, `controller_fmi` and `plant_fmi` run
 /// options choose it.
@@ -158,6 +208,8 @@ pub struct Fmu {
     vars: BTreeMap<String, VarInfo>,
     model_identifier: String,
     guid: String,
+    interface: Interface,
+    shape: Shape,
     /// Keeps the extraction folder while this FMU can be instantiated (dropped last).
     _scratch: crate::scratch::Use,
 }
@@ -258,6 +310,26 @@ impl Fmu {
     /// Extracts and reads `path` as an FMU of `version`; an archive of the other version is
     /// refused with the option that chooses it.
     pub fn load_as(path: &Path, version: FmiVersion) -> Result<Fmu> {
+        Fmu::load_for(path, version, Interface::Cs)
+    }
+
+    /// Extracts and reads `path` as the FMI version its model description declares.
+    pub fn load_declared(path: &Path, interface: Interface) -> Result<Fmu> {
+        let version = match declared_version(path) {
+            Some(v) if v.starts_with("3.") => FmiVersion::V3,
+            Some(v) if v.starts_with("2.") => FmiVersion::V2,
+            Some(v) => bail!(
+                "{} is an FMI {v} FMU; only FMI 2.0 and 3.0 FMUs can be run",
+                path.display()
+            ),
+            // Missing or unreadable: the importer says what is wrong with the archive.
+            None => FmiVersion::V2,
+        };
+        Fmu::load_for(path, version, interface)
+    }
+
+    /// Extracts and reads `path` as an FMU of `version` to be run through `interface`.
+    pub fn load_for(path: &Path, version: FmiVersion, interface: Interface) -> Result<Fmu> {
         if !path.is_file() {
             bail!(
                 "FMU not found: {} (build and pack the FMUs with `cargo build --release` in the \
@@ -285,32 +357,76 @@ impl Fmu {
                 path.display()
             )
         };
-        let (import, model_identifier, vars, guid) = match version {
+        let (import, model_identifier, vars, guid, shape) = match version {
             FmiVersion::V2 => {
                 let import: Fmi2Import = fmi::import::from_path(path).with_context(|| {
                     format!("cannot import {} as an FMI 2.0 FMU", path.display())
                 })?;
                 let md = import.model_description();
-                let id = md
-                    .co_simulation
-                    .as_ref()
-                    .map(|cs| cs.model_identifier.clone());
+                let id = match interface {
+                    Interface::Cs => md
+                        .co_simulation
+                        .as_ref()
+                        .map(|i| i.model_identifier.clone()),
+                    Interface::Me => md
+                        .model_exchange
+                        .as_ref()
+                        .map(|i| i.model_identifier.clone()),
+                };
+                let shape = Shape {
+                    states: md.num_states(),
+                    event_indicators: md.num_event_indicators(),
+                    completed_step_needed: md.model_exchange.as_ref().is_some_and(|me| {
+                        !me.completed_integrator_step_not_needed.unwrap_or(false)
+                    }),
+                    variable_step: md.co_simulation.as_ref().is_some_and(|cs| {
+                        cs.can_handle_variable_communication_step_size
+                            .unwrap_or(false)
+                    }),
+                };
                 let (vars, guid) = (variables(md), md.guid.clone());
-                (Import::V2(import), id, vars, guid)
+                (Import::V2(import), id, vars, guid, shape)
             }
             FmiVersion::V3 => {
                 let import = crate::import3::import(path).map_err(wrong)?;
                 let md = import.model_description();
-                let id = md
-                    .co_simulation
-                    .as_ref()
-                    .map(|cs| cs.model_identifier.clone());
+                let id = match interface {
+                    Interface::Cs => md
+                        .co_simulation
+                        .as_ref()
+                        .map(|i| i.model_identifier.clone()),
+                    Interface::Me => md
+                        .model_exchange
+                        .as_ref()
+                        .map(|i| i.model_identifier.clone()),
+                };
+                let shape = Shape {
+                    states: md.model_structure.continuous_state_derivatives().count(),
+                    event_indicators: md.model_structure.event_indicators().count(),
+                    completed_step_needed: md
+                        .model_exchange
+                        .as_ref()
+                        .is_some_and(|me| me.needs_completed_integrator_step.unwrap_or(false)),
+                    variable_step: md.co_simulation.as_ref().is_some_and(|cs| {
+                        cs.can_handle_variable_communication_step_size
+                            .unwrap_or(false)
+                    }),
+                };
                 let (vars, guid) = (variables3(md), md.instantiation_token.clone());
-                (Import::V3(import), id, vars, guid)
+                (Import::V3(import), id, vars, guid, shape)
             }
         };
-        let model_identifier = model_identifier
-            .ok_or_else(|| anyhow!("{} has no Co-Simulation interface", path.display()))?;
+        let model_identifier = model_identifier.ok_or_else(|| {
+            anyhow!(
+                "{} has no {} interface (no <{}> in its model description)",
+                path.display(),
+                match interface {
+                    Interface::Cs => "Co-Simulation",
+                    Interface::Me => "Model Exchange",
+                },
+                interface.element()
+            )
+        })?;
         // The binary is loaded at the first instantiation; a damaged one would crash the
         // process inside dlopen, so it is checked now.
         let (lib, archive) = match &import {
@@ -339,8 +455,25 @@ impl Fmu {
             vars,
             model_identifier,
             guid,
+            interface,
+            shape,
             _scratch: scratch,
         })
+    }
+
+    /// The interface this FMU was loaded for.
+    pub fn interface(&self) -> Interface {
+        self.interface
+    }
+
+    /// States, event indicators and capability flags of the model description.
+    pub fn shape(&self) -> Shape {
+        self.shape
+    }
+
+    /// The variables by name, with their types, causalities and start values.
+    pub fn variables(&self) -> &BTreeMap<String, VarInfo> {
+        &self.vars
     }
 
     /// The FMI version this FMU was imported as.
@@ -362,7 +495,7 @@ impl Fmu {
         &self.path
     }
 
-    /// The modelIdentifier of the Co-Simulation interface.
+    /// The modelIdentifier of the interface this FMU was loaded for.
     pub fn model_identifier(&self) -> &str {
         &self.model_identifier
     }
@@ -420,6 +553,29 @@ impl Fmu {
                 .instantiate_cs(instance_name, false, false, false, false, &[])
                 .map(|i| Instance::V3(Box::new(i)))
                 .with_context(|| what("fmi3InstantiateCoSimulation")),
+        }
+    }
+}
+
+impl Fmu {
+    /// A new Model Exchange instance (logging off, as [`Fmu::instantiate`]).
+    pub fn instantiate_me(&self, instance_name: &str) -> Result<MeInstance> {
+        let what = |call: &str| {
+            format!(
+                "{call} of {} ({}) failed",
+                self.model_identifier,
+                self.path.display()
+            )
+        };
+        match &self.import {
+            Import::V2(i) => i
+                .instantiate_me(instance_name, false, false)
+                .map(|i| MeInstance::V2(Box::new(i)))
+                .with_context(|| what("fmi2Instantiate")),
+            Import::V3(i) => i
+                .instantiate_me(instance_name, false, false)
+                .map(|i| MeInstance::V3(Box::new(i)))
+                .with_context(|| what("fmi3InstantiateModelExchange")),
         }
     }
 }

@@ -4,10 +4,14 @@
 //! version (`fmi2DoStep`, `fmi3DoStep`) and the status it returned, so messages read as the
 //! standard of the FMU that failed. No call allocates except on the error path.
 
+use fmi::EventFlags;
 use fmi::fmi2::Fmi2Error;
-use fmi::fmi2::instance::{CoSimulation as _, Common as _, InstanceCS as Instance2};
-use fmi::fmi3::instance::InstanceCS as Instance3;
+use fmi::fmi2::instance::{
+    CoSimulation as _, Common as _, InstanceCS as Instance2, InstanceME as Instance2Me,
+};
+use fmi::fmi3::instance::{InstanceCS as Instance3, InstanceME as Instance3Me};
 use fmi::fmi3::{CoSimulation as _, Common as _, Fmi3Error, GetSet as _};
+use fmi::traits::FmiModelExchange;
 
 use crate::fmu::{FmiVersion, Value, VarInfo};
 
@@ -47,6 +51,22 @@ pub enum Call {
     DoStep,
     /// fmi2/3Terminate.
     Terminate,
+    /// fmi2/3EnterEventMode (Model Exchange).
+    EnterEventMode,
+    /// fmi2NewDiscreteStates, fmi3UpdateDiscreteStates.
+    UpdateDiscreteStates,
+    /// fmi2/3EnterContinuousTimeMode.
+    EnterContinuousTimeMode,
+    /// fmi2/3CompletedIntegratorStep.
+    CompletedIntegratorStep,
+    /// fmi2/3SetTime.
+    SetTime,
+    /// fmi2/3SetContinuousStates.
+    SetContinuousStates,
+    /// fmi2/3GetContinuousStates.
+    GetContinuousStates,
+    /// fmi2GetDerivatives, fmi3GetContinuousStateDerivatives.
+    GetDerivatives,
 }
 
 impl Call {
@@ -68,6 +88,22 @@ impl Call {
             (Call::DoStep, V3) => "fmi3DoStep",
             (Call::Terminate, V2) => "fmi2Terminate",
             (Call::Terminate, V3) => "fmi3Terminate",
+            (Call::EnterEventMode, V2) => "fmi2EnterEventMode",
+            (Call::EnterEventMode, V3) => "fmi3EnterEventMode",
+            (Call::UpdateDiscreteStates, V2) => "fmi2NewDiscreteStates",
+            (Call::UpdateDiscreteStates, V3) => "fmi3UpdateDiscreteStates",
+            (Call::EnterContinuousTimeMode, V2) => "fmi2EnterContinuousTimeMode",
+            (Call::EnterContinuousTimeMode, V3) => "fmi3EnterContinuousTimeMode",
+            (Call::CompletedIntegratorStep, V2) => "fmi2CompletedIntegratorStep",
+            (Call::CompletedIntegratorStep, V3) => "fmi3CompletedIntegratorStep",
+            (Call::SetTime, V2) => "fmi2SetTime",
+            (Call::SetTime, V3) => "fmi3SetTime",
+            (Call::SetContinuousStates, V2) => "fmi2SetContinuousStates",
+            (Call::SetContinuousStates, V3) => "fmi3SetContinuousStates",
+            (Call::GetContinuousStates, V2) => "fmi2GetContinuousStates",
+            (Call::GetContinuousStates, V3) => "fmi3GetContinuousStates",
+            (Call::GetDerivatives, V2) => "fmi2GetDerivatives",
+            (Call::GetDerivatives, V3) => "fmi3GetContinuousStateDerivatives",
         }
     }
 }
@@ -98,15 +134,25 @@ impl Instance {
     /// Enters Initialization Mode at start time 0 with `stop_time` (2.0: fmi2SetupExperiment
     /// then fmi2EnterInitializationMode; 3.0: fmi3EnterInitializationMode with both).
     pub fn enter_initialization(&mut self, stop_time: Option<f64>) -> Result<(), CallError> {
+        self.enter_initialization_at(None, 0.0, stop_time)
+    }
+
+    /// Enters Initialization Mode with an experiment's tolerance, start and stop time.
+    pub fn enter_initialization_at(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop_time: Option<f64>,
+    ) -> Result<(), CallError> {
         match self {
             Instance::V2(i) => {
-                i.setup_experiment(None, 0.0, stop_time)
+                i.setup_experiment(tolerance, start, stop_time)
                     .map_err(e2(Call::SetupExperiment))?;
                 i.enter_initialization_mode()
                     .map_err(e2(Call::EnterInitializationMode))?;
             }
             Instance::V3(i) => {
-                i.enter_initialization_mode(None, 0.0, stop_time)
+                i.enter_initialization_mode(tolerance, start, stop_time)
                     .map_err(e3(Call::EnterInitializationMode))?;
             }
         }
@@ -222,6 +268,170 @@ impl Instance {
             Instance::V2(i) => i.terminate().map(|_| ()).map_err(e2(Call::Terminate)),
             Instance::V3(i) => i.terminate().map(|_| ()).map_err(e3(Call::Terminate)),
         }
+    }
+}
+
+/// A Model Exchange instance of an FMI 2.0 or an FMI 3.0 FMU, with the calls of an
+/// importer that integrates its states ([`crate::verify`]).
+pub enum MeInstance {
+    /// An FMI 2.0 instance.
+    V2(Box<Instance2Me>),
+    /// An FMI 3.0 instance.
+    V3(Box<Instance3Me>),
+}
+
+/// Runs the same generic Model Exchange call on either version's instance, mapping its error
+/// to a [`CallError`] named after that version's function.
+macro_rules! me_call {
+    ($self:expr, $call:expr, |$i:ident| $body:expr) => {
+        match $self {
+            MeInstance::V2($i) => $body.map_err(e2($call)),
+            MeInstance::V3($i) => $body.map_err(e3($call)),
+        }
+    };
+}
+
+impl MeInstance {
+    /// The version of the FMU this is an instance of.
+    pub fn version(&self) -> FmiVersion {
+        match self {
+            MeInstance::V2(_) => FmiVersion::V2,
+            MeInstance::V3(_) => FmiVersion::V3,
+        }
+    }
+
+    /// Enters Initialization Mode with an experiment's tolerance, start and stop time.
+    pub fn enter_initialization_at(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop_time: Option<f64>,
+    ) -> Result<(), CallError> {
+        me_call!(self, Call::EnterInitializationMode, |i| {
+            fmi::traits::FmiInstance::enter_initialization_mode(
+                &mut **i, tolerance, start, stop_time,
+            )
+            .map(|_| ())
+        })
+    }
+
+    /// Leaves Initialization Mode (into Event Mode).
+    pub fn exit_initialization(&mut self) -> Result<(), CallError> {
+        me_call!(self, Call::ExitInitializationMode, |i| {
+            fmi::traits::FmiInstance::exit_initialization_mode(&mut **i).map(|_| ())
+        })
+    }
+
+    /// Reads the Real (3.0: Float64) variables `vrs` into `values`.
+    pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), CallError> {
+        match self {
+            MeInstance::V2(i) => i
+                .get_real(vrs, values)
+                .map(|_| ())
+                .map_err(e2(Call::GetReal)),
+            MeInstance::V3(i) => i
+                .get_float64(vrs, values)
+                .map(|_| ())
+                .map_err(e3(Call::GetReal)),
+        }
+    }
+
+    /// Sets the Real (3.0: Float64) variables `vrs` to `values`.
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
+        match self {
+            MeInstance::V2(i) => i
+                .set_real(vrs, values)
+                .map(|_| ())
+                .map_err(e2(Call::SetReal)),
+            MeInstance::V3(i) => i
+                .set_float64(vrs, values)
+                .map(|_| ())
+                .map_err(e3(Call::SetReal)),
+        }
+    }
+
+    /// Sets `value` on `var` through the setter of its type; the error is the status.
+    pub fn set_value(&mut self, var: &VarInfo, value: Value) -> Result<(), String> {
+        let vr = [var.vr];
+        match self {
+            MeInstance::V2(i) => match value {
+                Value::Real(v) => i.set_real(&vr, &[v]),
+                Value::Integer(v) => i.set_integer(&vr, &[v]),
+                Value::Boolean(v) => i.set_boolean(&vr, &[i32::from(v)]),
+            }
+            .map(|_| ())
+            .map_err(|e| format!("returned fmi2{e}")),
+            MeInstance::V3(i) => match value {
+                Value::Real(v) => i.set_float64(&vr, &[v]),
+                Value::Integer(v) => i.set_int32(&vr, &[v]),
+                Value::Boolean(v) => i.set_boolean(&vr, &[v]),
+            }
+            .map(|_| ())
+            .map_err(|e| format!("returned fmi3{e}")),
+        }
+    }
+
+    /// Enters Event Mode.
+    pub fn enter_event_mode(&mut self) -> Result<(), CallError> {
+        me_call!(self, Call::EnterEventMode, |i| {
+            FmiModelExchange::enter_event_mode(&mut **i).map(|_| ())
+        })
+    }
+
+    /// One event iteration (2.0: fmi2NewDiscreteStates); its flags go to `flags`.
+    pub fn update_discrete_states(&mut self, flags: &mut EventFlags) -> Result<(), CallError> {
+        me_call!(self, Call::UpdateDiscreteStates, |i| {
+            FmiModelExchange::update_discrete_states(&mut **i, flags).map(|_| ())
+        })
+    }
+
+    /// Enters Continuous-Time Mode.
+    pub fn enter_continuous_time_mode(&mut self) -> Result<(), CallError> {
+        me_call!(self, Call::EnterContinuousTimeMode, |i| i
+            .enter_continuous_time_mode()
+            .map(|_| ()))
+    }
+
+    /// Reports a completed integrator step; returns (enter event mode, terminate).
+    pub fn completed_integrator_step(&mut self) -> Result<(bool, bool), CallError> {
+        let (mut event, mut terminate) = (false, false);
+        me_call!(self, Call::CompletedIntegratorStep, |i| i
+            .completed_integrator_step(true, &mut event, &mut terminate)
+            .map(|_| ()))?;
+        Ok((event, terminate))
+    }
+
+    /// Sets the independent variable.
+    pub fn set_time(&mut self, t: f64) -> Result<(), CallError> {
+        me_call!(self, Call::SetTime, |i| i.set_time(t).map(|_| ()))
+    }
+
+    /// Sets the continuous states.
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), CallError> {
+        me_call!(self, Call::SetContinuousStates, |i| i
+            .set_continuous_states(x)
+            .map(|_| ()))
+    }
+
+    /// Reads the continuous states.
+    pub fn get_continuous_states(&mut self, x: &mut [f64]) -> Result<(), CallError> {
+        me_call!(self, Call::GetContinuousStates, |i| i
+            .get_continuous_states(x)
+            .map(|_| ()))
+    }
+
+    /// Reads the state derivatives.
+    pub fn get_derivatives(&mut self, dx: &mut [f64]) -> Result<(), CallError> {
+        me_call!(self, Call::GetDerivatives, |i| i
+            .get_continuous_state_derivatives(dx)
+            .map(|_| ()))
+    }
+
+    /// Terminates the instance.
+    pub fn terminate(&mut self) -> Result<(), CallError> {
+        me_call!(self, Call::Terminate, |i| {
+            fmi::traits::FmiInstance::terminate(&mut **i).map(|_| ())
+        })
     }
 }
 

@@ -46,6 +46,7 @@ pub mod softstart;
 pub mod spec;
 pub mod sweep;
 pub mod tune;
+pub mod verify;
 
 /// The build script's rule for the nested FMU build's environment, compiled here for its tests.
 #[cfg(test)]

@@ -25,6 +25,7 @@ use cli::simulate::SimulateArgs;
 use cli::softstart::SoftstartArgs;
 use cli::sweep::SweepArgs;
 use cli::tune::TuneArgs;
+use cli::verify::VerifyArgs;
 
 /// Closed-loop co-simulation of the crane FMUs (anti-sway DOBC of Wu, Xu & He 2020) through a
 /// native FMI 2.0 master.
@@ -59,6 +60,11 @@ enum Command {
     /// with the paper's step target and with soft_start_time = 10 s·√(|p_d − x0|/30 m) (G1, published
     /// rule); writes a table and a figure.
     Softstart(SoftstartArgs),
+    /// Run an FMU's reference experiments (its FMI-LS-REF material, or --experiments FILE)
+    /// and judge every reference signal by its stated tolerance and the Cross-Check ε-band;
+    /// prints a table, writes <case>_out.csv, summary.md and JUnit XML; exit 0 all passed,
+    /// 1 a check failed, 2 an error.
+    Verify(VerifyArgs),
 }
 
 /// What one run is; shared by `simulate` and `sweep`. Later sources win: scenario preset,
@@ -104,21 +110,25 @@ impl RunArgs {
 fn main() -> ExitCode {
     crane_dobc_fmu::capture::install();
     let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Paper(a) => cli::paper::run(&a),
-        Command::Simulate(a) => cli::simulate::run(&a),
-        Command::Sweep(a) => cli::sweep::run(&a),
-        Command::Envelope(a) => cli::envelope::run(&a),
-        Command::Tune(a) => cli::tune::run(&a),
-        Command::Softstart(a) => cli::softstart::run(&a),
+    let done = |r: Result<()>| r.map(|()| true);
+    let (result, error_code) = match cli.command {
+        Command::Paper(a) => (done(cli::paper::run(&a)), 1),
+        Command::Simulate(a) => (done(cli::simulate::run(&a)), 1),
+        Command::Sweep(a) => (done(cli::sweep::run(&a)), 1),
+        Command::Envelope(a) => (done(cli::envelope::run(&a)), 1),
+        Command::Tune(a) => (done(cli::tune::run(&a)), 1),
+        Command::Softstart(a) => (done(cli::softstart::run(&a)), 1),
+        // verify tells a failed check (1) from a run it could not do (2), as test tools do
+        Command::Verify(a) => (cli::verify::run(&a), 2),
     };
     // Every FMU is unloaded by now: the extracted archives go with this process's folder.
     crane_dobc_fmu::scratch::remove();
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            ExitCode::from(error_code)
         }
     }
 }

@@ -30,6 +30,7 @@ pub mod simulate;
 pub mod softstart;
 pub mod sweep;
 pub mod tune;
+pub mod verify;
 
 /// The residual limits a run (`sweep`) or a cell (`envelope`) is judged by; the defaults are
 /// [`Limits::default`]'s.

@@ -34,6 +34,28 @@ pub struct CraneController {
     state: ControllerState,
     /// Model Exchange only: the sample times are `start + k·period`, `next_sample` the next k.
     sampling: Option<Sampling>,
+    /// Test-only mutant (mutant-late-force): the F computed by the previous sample.
+    #[cfg(feature = "mutant-late-force")]
+    previous_force: Option<f64>,
+}
+
+/// The outputs of a sample as this build reports them: in the late-force mutant F is the
+/// previous sample's (a macro, so that it borrows only the field, not the whole model).
+macro_rules! reported {
+    ($model:ident, $out:expr) => {{
+        #[cfg(feature = "mutant-late-force")]
+        let out = {
+            let out = $out;
+            let late = $model
+                .previous_force
+                .replace(out.force)
+                .unwrap_or(out.force);
+            ControlOutput { force: late, ..out }
+        };
+        #[cfg(not(feature = "mutant-late-force"))]
+        let out = $out;
+        out
+    }};
 }
 
 /// The sample clock of a Model Exchange instance.
@@ -94,6 +116,13 @@ fn validated(vars: &Variables, log: &mut Logger) -> Result<Controller, Reject> {
         (Ok(l), Ok(r), Ok(d)) => (l, r, d),
         (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => return Err(invalid(log, &e)),
     };
+    // Test-only mutants (features mutant-*): one wrong parameter each.
+    let exponent_rule = if cfg!(feature = "mutant-theory-rule") {
+        ExponentRule::Theory
+    } else {
+        exponent_rule
+    };
+    let mutated = |v: f64, on: bool| if on { v * 1.1 } else { v };
     Controller::new(ControllerParams {
         law,
         exponent_rule,
@@ -104,8 +133,8 @@ fn validated(vars: &Variables, log: &mut Logger) -> Result<Controller, Reject> {
         payload_mass: p.m,
         cable_length: p.l,
         gravity: p.g,
-        kappa: p.kappa,
-        k1: p.k1,
+        kappa: mutated(p.kappa, cfg!(feature = "mutant-kappa")),
+        k1: mutated(p.k1, cfg!(feature = "mutant-k1")),
         k2: p.k2,
         k3: p.k3,
         k4: p.k4,
@@ -173,6 +202,8 @@ impl Model for CraneController {
             controller: None,
             state: ControllerState::default(),
             sampling: None,
+            #[cfg(feature = "mutant-late-force")]
+            previous_force: None,
         }
     }
 
@@ -260,6 +291,7 @@ impl Model for CraneController {
                         sampling.next_sample
                     ))
                 })?;
+            let out = reported!(self, out);
             write_outputs(vars, &out);
             let next = after.max(sampling.next_sample + 1);
             if next > sampling.next_sample + 1 {
@@ -299,6 +331,7 @@ impl Model for CraneController {
                     "{call} at t = {t} s: {e}; nothing was changed"
                 ))
             })?;
+        let out = reported!(self, out);
         write_outputs(vars, &out);
         let period = md::Parameters::read(vars).sample_period;
         if (h - period).abs() > 1e-9 * h.max(period) {

@@ -289,3 +289,78 @@ pub fn softstart_command<'py>(
     d.set_item("points", rows)?;
     Ok(d)
 }
+
+/// `verify`: the FMU's reference experiments (or `experiments`), judged signal by signal, as
+/// `crane-dobc-fmu verify` (the same library call); `out` is required here (the Python layer
+/// passes a temporary folder when the caller gives none).
+#[pyfunction]
+#[pyo3(name = "verify")]
+pub fn verify_command<'py>(
+    py: Python<'py>,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use crane_dobc_fmu::fmu::Interface;
+    use crane_dobc_fmu::verify;
+    let fmu: PathBuf =
+        get(options, "fmu")?.ok_or_else(|| PyValueError::new_err("verify needs the FMU's path"))?;
+    let interface = match get::<String>(options, "interface")? {
+        Some(i) => Interface::parse(&i).map_err(value_error)?,
+        None => Interface::Cs,
+    };
+    let set = get::<Vec<String>>(options, "set")?
+        .unwrap_or_default()
+        .iter()
+        .map(|s| verify::parse_setting(s))
+        .collect::<anyhow::Result<Vec<_>>>()
+        .map_err(value_error)?;
+    let out: PathBuf = get(options, "out")?
+        .ok_or_else(|| PyValueError::new_err("verify needs an output folder"))?;
+    let req = verify::Request {
+        fmu,
+        interface,
+        experiments: get(options, "experiments")?,
+        set,
+        junit: get(options, "junit")?,
+        out,
+    };
+    let report = py.detach(|| verify::verify(&req)).map_err(failed)?;
+    let d = PyDict::new(py);
+    d.set_item("passed", report.passed())?;
+    d.set_item("table", report.table())?;
+    d.set_item("markdown", report.markdown())?;
+    d.set_item("junit", report.junit())?;
+    d.set_item("model", &report.model)?;
+    d.set_item("fmi_version", report.version.number())?;
+    let mut rows = Vec::new();
+    for c in &report.cases {
+        for v in &c.signals {
+            let r = PyDict::new(py);
+            r.set_item("case", &c.name)?;
+            r.set_item("signal", &v.signal)?;
+            r.set_item("unit", &v.unit)?;
+            r.set_item("tolerance", v.tolerance)?;
+            r.set_item("max_error", v.error.max_error)?;
+            r.set_item("worst_time", v.error.worst_time)?;
+            r.set_item("worst_result", v.error.worst_result)?;
+            r.set_item("worst_reference", v.error.worst_reference)?;
+            r.set_item("band_outside", v.band.fraction())?;
+            r.set_item("passed", v.passed())?;
+            r.set_item("failure", v.failure())?;
+            rows.push(r);
+        }
+    }
+    d.set_item("signals", rows)?;
+    let cases = report
+        .cases
+        .iter()
+        .map(|c| {
+            (
+                c.name.clone(),
+                c.out_csv.display().to_string(),
+                c.run_failure.clone(),
+            )
+        })
+        .collect::<Vec<_>>();
+    d.set_item("cases", cases)?;
+    Ok(d)
+}

@@ -673,5 +673,6 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(commands::envelope_command, m)?)?;
     m.add_function(wrap_pyfunction!(commands::tune_command, m)?)?;
     m.add_function(wrap_pyfunction!(commands::softstart_command, m)?)?;
+    m.add_function(wrap_pyfunction!(commands::verify_command, m)?)?;
     Ok(())
 }

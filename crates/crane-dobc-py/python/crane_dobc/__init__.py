@@ -7,6 +7,8 @@ the packed FMUs through the rust-fmi importer), from Python.
 - :func:`sweep` runs a grid and/or Monte Carlo sweep on local threads or, given a
   ``dask.distributed.Client``, as Dask tasks on its workers, and returns the CLI's runs table
   as a DataFrame.
+- :func:`verify` runs an FMU's reference experiments and judges each signal, as
+  ``crane-dobc-fmu verify``.
 - :func:`paper`, :func:`envelope`, :func:`tune` and :func:`softstart` are the CLI's commands
   of those names (the same library code): they return the command's tables as DataFrames and
   texts, the tuned gains as a dict, equal to the CLI's files, and write those files given
@@ -57,7 +59,7 @@ __all__ = ["FmuError", "ParameterError", "SweepStopped", "Run", "simulate", "swe
            "read_runs", "default_fmus", "FMI_OPTIONS", "UNITS", "METRICS", "SIMULATE_OPTIONS", "RUN_OPTIONS",
            "__version__",
            "paper", "envelope", "tune", "softstart", "Paper", "Envelope", "Tuned", "Softstart",
-           "TUNE_OPTIONS"]
+           "TUNE_OPTIONS", "verify", "Verification"]
 
 #: A path argument: a string or any ``os.PathLike`` (``pathlib.Path``).
 PathArg = Union[str, "os.PathLike[str]"]
@@ -792,8 +794,10 @@ from ._commands import (  # noqa: E402
     Paper,
     Softstart,
     Tuned,
+    Verification,
     envelope,
     paper,
     softstart,
     tune,
+    verify,
 )

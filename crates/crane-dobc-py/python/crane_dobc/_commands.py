@@ -1,4 +1,4 @@
-"""The CLI's ``paper``, ``envelope``, ``tune`` and ``softstart`` commands from Python.
+"""The CLI's ``paper``, ``envelope``, ``tune``, ``softstart`` and ``verify`` commands from Python.
 
 Each runs the same library code as the command (``crane_dobc_fmu::paper``, ``batch``,
 ``tune::study``, ``softstart``), so what it returns is the command's output bit for bit: the
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import os
+import tempfile
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -34,7 +35,7 @@ from . import (
 )
 
 __all__ = ["Paper", "Envelope", "Tuned", "Softstart", "paper", "envelope", "tune", "softstart",
-           "TUNE_OPTIONS"]
+           "TUNE_OPTIONS", "Verification", "verify"]
 
 #: The run options :func:`tune` takes besides its own, by name and alias: those of
 #: :data:`RUN_OPTIONS` marked for tune (the CLI's ``tune`` has the same; its scenario set fixes
@@ -321,3 +322,55 @@ def softstart(pd: Sequence[float] = (5, 10, 15, 20, 30), *, h: float = 1e-3,
         rows.append(row)
     files = [Path(out) / "softstart.md", Path(out) / "softstart.png"] if out is not None else []
     return Softstart(table=_pd.DataFrame(rows), markdown=r["markdown"], files=files)
+
+
+@dataclass
+class Verification:
+    """What ``crane-dobc-fmu verify`` found.
+
+    ``passed``: every signal of every experiment met its stated tolerance and the ε-band.
+    ``signals``: one row per experiment and reference signal (``case``, ``signal``, ``unit``,
+    ``tolerance``, ``max_error``, ``worst_time``, ``worst_result``, ``worst_reference``,
+    ``band_outside`` (fraction of samples outside the band), ``passed``, ``failure``).
+    ``results``: per experiment its recorded signals (the ``<case>_out.csv``). ``table``,
+    ``markdown``, ``junit``: the printed table, ``summary.md`` and the JUnit XML.
+    ``run_failures``: per experiment that stopped early, why.
+    """
+
+    passed: bool
+    signals: _pd.DataFrame
+    results: dict[str, _pd.DataFrame] = field(repr=False)
+    table: str = field(repr=False)
+    markdown: str = field(repr=False)
+    junit: str = field(repr=False)
+    run_failures: dict[str, str] = field(default_factory=dict)
+
+
+def verify(fmu: PathArg, *, interface: str = "cs", experiments: PathArg | None = None,
+           set: Mapping[str, Any] | None = None, junit: PathArg | None = None,
+           out: PathArg | None = None) -> Verification:
+    """Runs the reference experiments of ``fmu`` (its FMI-LS-REF material, or the experiments
+    file ``experiments``) through ``interface`` (``"cs"`` or ``"me"``) and judges every reference
+    signal by its stated tolerance and the Cross-Check ε-band, as ``crane-dobc-fmu verify``.
+    ``set`` overrides parameters after each experiment's parameter set. With ``out``, writes
+    ``<case>_out.csv`` and ``summary.md`` there; with ``junit``, the JUnit XML. A failed check
+    is ``passed == False``, not an exception; what verify cannot run raises :class:`FmuError`
+    (an unreadable file, an FMU that does not load) or ``ValueError`` (bad arguments).
+    """
+    if interface not in ("cs", "me"):
+        raise ValueError(f"interface must be 'cs' or 'me', not {interface!r}")
+    opts: dict[str, Any] = {
+        "fmu": _out(fmu),
+        "interface": interface,
+        "experiments": _out(experiments),
+        "set": [f"{k}={_number(v)}" for k, v in (set or {}).items()],
+        "junit": _out(junit),
+    }
+    with tempfile.TemporaryDirectory(prefix="crane-dobc-verify-") as scratch:
+        opts["out"] = _out(out) if out is not None else scratch
+        r = _native_call(_native.verify, opts)
+        results = {name: _pd.read_csv(path) for name, path, _ in r["cases"]}
+    return Verification(passed=bool(r["passed"]), signals=_pd.DataFrame(r["signals"]),
+                        results=results, table=r["table"], markdown=r["markdown"],
+                        junit=r["junit"],
+                        run_failures={n: f for n, _, f in r["cases"] if f is not None})

@@ -33,6 +33,14 @@ pub fn sig(y: f64, a: f64) -> f64 {
     }
 }
 
+/// The direction the observer moves φ̂d: +1, or −1 in the test-only mutant that `verify` must
+/// catch (the product multiplies by exactly 1.0, which changes no bit).
+const OBSERVER_SIGN: f64 = if cfg!(feature = "mutant-observer-sign") {
+    -1.0
+} else {
+    1.0
+};
+
 /// `sgn(y)` with `sgn(0) = 0` (unlike `f64::signum`); NaN propagates.
 pub(super) fn sgn(y: f64) -> f64 {
     if y == 0.0 { 0.0 } else { y.signum() }
@@ -211,7 +219,10 @@ impl Controller {
                 e_prev: e,
                 h_prev: h,
                 integral_mu: finite(integral_mu, "integral_mu")?,
-                phi_d_hat: finite(phi_d_hat + phi_gap.clamp(-h * gain, h * gain), "phi_d_hat")?,
+                phi_d_hat: finite(
+                    phi_d_hat + OBSERVER_SIGN * phi_gap.clamp(-h * gain, h * gain),
+                    "phi_d_hat",
+                )?,
                 integral_sin: state.integral_sin,
                 fe_applied: finite((r - e_star) / h, "fe_applied")?,
                 c2g_prev: c2g,
@@ -227,7 +238,10 @@ impl Controller {
                 e_prev: e,
                 h_prev: h,
                 integral_mu: finite(integral_mu, "integral_mu")?,
-                phi_d_hat: finite(phi_d_hat + h * gain * sgn(ed), "phi_d_hat")?,
+                phi_d_hat: finite(
+                    phi_d_hat + OBSERVER_SIGN * (h * gain * sgn(ed)),
+                    "phi_d_hat",
+                )?,
                 start_x,
                 elapsed: elapsed + h,
                 ..*state
