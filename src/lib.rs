@@ -18,7 +18,10 @@
 //! - `envelope` ([`envelope`], [`batch`]): a two-parameter grid, heatmaps and the pass region;
 //! - `tune` ([`tune`], [`tune::study`]): gain optimization against the worst-case settling
 //!   time;
-//! - `softstart` ([`softstart`]): Remark 4's soft cart start against the transfer distance.
+//! - `softstart` ([`softstart`]): Remark 4's soft cart start against the transfer distance;
+//! - `verify` ([`verify`]): an FMU's reference experiments (FMI-LS-REF, or a user's file),
+//!   each signal judged by its stated tolerance and the Cross-Check ε-band;
+//! - `cross-check` ([`crosscheck`]): the FMI Cross-Check tree of the two FMUs.
 
 // The master drives the FMUs through the safe `fmi` importer; `unsafe` stays at the FFI edge.
 #![forbid(unsafe_code)]
@@ -28,6 +31,7 @@ use std::path::PathBuf;
 pub mod batch;
 pub mod capture;
 pub mod cosim;
+pub mod crosscheck;
 pub mod elf;
 pub mod envelope;
 pub mod fmu;

@@ -1,7 +1,9 @@
 //! `crane-dobc-fmu`: runs the packaged CraneController and CranePlant FMUs in closed loop
 //! through the rust-fmi importer: the paper's Table 1 and figures (`paper`), one run
 //! (`simulate`) or many (`sweep`), the operating envelope of a gain set (`envelope`), tuned
-//! gains (`tune`) and the soft cart start (`softstart`). This file is the argument parser: each
+//! gains (`tune`), the soft cart start (`softstart`), an FMU's reference experiments judged
+//! signal by signal (`verify`) and the FMI Cross-Check tree (`cross-check`). This file is the
+//! argument parser: each
 //! command's options and printing are in its module of `src/cli/`, its work in the library
 //! (whose docs list the modules behind each; the Python package calls the same code). The test
 //! below keeps every list equal to the `Command` enum.
@@ -19,6 +21,7 @@ use crane_dobc_fmu::spec::{RunRequest, RunSpec, Setting};
 mod cli;
 
 use cli::FmuArgs;
+use cli::crosscheck::CrossCheckArgs;
 use cli::envelope::EnvelopeArgs;
 use cli::paper::PaperArgs;
 use cli::simulate::SimulateArgs;
@@ -65,6 +68,10 @@ enum Command {
     /// prints a table, writes <case>_out.csv, summary.md and JUnit XML; exit 0 all passed,
     /// 1 a check failed, 2 an error.
     Verify(VerifyArgs),
+    /// Export the FMI Cross-Check tree of the two FMI 2.0 FMUs:
+    /// fmus/2.0/{cs,me}/linux64/crane-dobc-fmu/<version>/<Model>/ with the FMU, _in.csv,
+    /// _ref.csv, _ref.opt, ReadMe.md and LICENSE.txt (default-parameter cases at FMPy's 32 ms).
+    CrossCheck(CrossCheckArgs),
 }
 
 /// What one run is; shared by `simulate` and `sweep`. Later sources win: scenario preset,
@@ -120,6 +127,7 @@ fn main() -> ExitCode {
         Command::Softstart(a) => (done(cli::softstart::run(&a)), 1),
         // verify tells a failed check (1) from a run it could not do (2), as test tools do
         Command::Verify(a) => (cli::verify::run(&a), 2),
+        Command::CrossCheck(a) => (done(cli::crosscheck::run(&a)), 1),
     };
     // Every FMU is unloaded by now: the extracted archives go with this process's folder.
     crane_dobc_fmu::scratch::remove();
@@ -224,7 +232,10 @@ mod tests {
 
     /// Options whose value is a name, a path or a text: a leading `-` there is more likely a
     /// forgotten value than a value, so clap keeps refusing it.
-    const TEXT: [&str; 14] = [
+    const TEXT: [&str; 17] = [
+        "interface",
+        "experiments",
+        "junit",
         "config",
         "scenario",
         "set",

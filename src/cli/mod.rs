@@ -24,6 +24,7 @@ macro_rules! say {
     }};
 }
 
+pub mod crosscheck;
 pub mod envelope;
 pub mod paper;
 pub mod simulate;
