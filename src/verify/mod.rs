@@ -71,38 +71,50 @@ impl SignalVerdict {
         if self.passed() {
             return None;
         }
+        let worst = format!(
+            "max |error| {:.3e} {u} at t = {} s (result {}, reference {})",
+            self.error.max_error,
+            time_text(self.error.worst_time),
+            self.error.worst_result,
+            self.error.worst_reference,
+            u = self.unit
+        );
         let mut why = Vec::new();
         if let Some(t) = self.error.missing_from {
             why.push(format!(
-                "the run did not reach the reference row at t = {t} s"
+                "the run did not reach the reference row at t = {} s",
+                time_text(t)
             ));
         }
-        if let Some(tol) = self.tolerance
-            && self.error.max_error > tol
-        {
-            why.push(format!(
-                "max |error| {:.3e} {u} at t = {} s (result {}, reference {}) exceeds the stated tolerance {tol:e} {u}",
-                self.error.max_error,
-                self.error.worst_time,
-                self.error.worst_result,
-                self.error.worst_reference,
-                u = self.unit
-            ));
+        let over = self.tolerance.filter(|tol| self.error.max_error > *tol);
+        match over {
+            Some(tol) => why.push(format!(
+                "{worst} exceeds the stated tolerance {tol:e} {}",
+                self.unit
+            )),
+            None => why.push(worst),
         }
         if !self.band.passed() {
             why.push(format!(
-                "{:.1} % of the {} samples are outside the ε-band (first at t = {} s; FMPy passes < 10 %); max |error| {:.3e} {} at t = {} s (result {}, reference {})",
+                "{:.1} % of the {} samples are outside the ε-band (first at t = {} s; FMPy passes < 10 %)",
                 100.0 * self.band.fraction(),
                 self.band.samples,
-                self.band.first_outside.map_or("-".into(), |t| t.to_string()),
-                self.error.max_error,
-                self.unit,
-                self.error.worst_time,
-                self.error.worst_result,
-                self.error.worst_reference
+                self.band.first_outside.map_or("-".into(), time_text)
             ));
         }
         Some(why.join("; "))
+    }
+}
+
+/// A communication time as a reader wants it: the float noise of k·h (4.2700000000000005)
+/// rounded away at 1e-9 s.
+pub fn time_text(t: f64) -> String {
+    let s = format!("{t:.9}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s.is_empty() || s == "-" {
+        "0".into()
+    } else {
+        s.to_owned()
     }
 }
 
@@ -187,7 +199,7 @@ impl Report {
                     v.signal,
                     v.tolerance.map_or("-".into(), |t| format!("{t:.0e}")),
                     v.error.max_error,
-                    v.error.worst_time,
+                    time_text(v.error.worst_time),
                     100.0 * v.band.fraction(),
                     if v.passed() { "passed" } else { "FAILED" }
                 );
@@ -230,7 +242,7 @@ impl Report {
                         .map_or("-".into(), |t| format!("{t:.0e} {}", v.unit)),
                     v.error.max_error,
                     v.unit,
-                    v.error.worst_time,
+                    time_text(v.error.worst_time),
                     100.0 * v.band.fraction(),
                     if v.passed() { "passed" } else { "**failed**" }
                 );
