@@ -50,6 +50,7 @@ MACHINE_FIGURES = [
     re.compile(r"(?<=\bwall time )\d+(?:\.\d+)? s\b"),  # a sweep's summary line
     re.compile(r"\d+(?:\.\d+)? runs/s\b"),              # throughput
     re.compile(r"(?<=\bon )\d+(?= threads?\b)"),         # the machine's core count
+    re.compile(r'(?<= time=")\d+(?:\.\d+)?(?=")'),        # JUnit's wall time per test
 ]
 
 

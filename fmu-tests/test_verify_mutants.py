@@ -166,4 +166,5 @@ def test_ten_percent_on_a_gain_passes_the_band_in_closed_loop(gain, value, tmp_p
     fraction = band_fraction(t, F, ref["t"], ref["F"])
     assert fraction < 0.1, fraction
     assert np.max(np.abs(F - ref["F"])) > 1e-3
-    print(f"{gain} + 10 %: {100 * fraction:.1f} % of F outside the band")
+    # the figures README.md states ("0.0 % and 3.6 % of F fall outside FMPy's band")
+    assert f"{100 * fraction:.1f}" == {"kappa": "0.0", "k1": "3.6"}[gain], fraction
