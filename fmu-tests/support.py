@@ -70,11 +70,11 @@ def run_binary(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return done
 
 
-def assert_refused(done: subprocess.CompletedProcess, *fragments: str) -> None:
-    """The CLI refused cleanly: exit code 1, no panic, no backtrace, no allocation failure, and
-    each of `fragments` in its stderr."""
+def assert_refused(done: subprocess.CompletedProcess, *fragments: str, code: int = 1) -> None:
+    """The CLI refused cleanly: exit code `code` (1; `verify` exits 2 when it cannot run), no
+    panic, no backtrace, no allocation failure, and each of `fragments` in its stderr."""
     text = done.stdout + done.stderr
-    assert done.returncode == 1, (done.returncode, text)
+    assert done.returncode == code, (done.returncode, text)
     assert "panicked" not in text and "backtrace" not in text.lower(), text
     assert "memory allocation" not in text, text
     for f in fragments:

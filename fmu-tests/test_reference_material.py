@@ -6,8 +6,11 @@ files, byte for byte except the reference results, which are compared as numbers
 same times, |difference| <= 1e-3 x the signal's tolerance). Plus the structure the readers rely
 on: the manifest lists every file, the experiments file is in the MA-HS-Experiments element
 order with a tolerance per reference signal, the Cross-Check files pass FMPy's readers and the
-rules' limits, and each archive's material stays small. No FMU is needed (`--measure` of the
-script is what runs the FMUs against the material).
+rules' limits (the controller's input file drives every input, p_d constant at its default),
+and each archive's material stays small. These need no FMU (`--measure` of the script is what
+runs the FMUs against the material); the last tests read the built archives (2.0 and 3.0): each
+carries exactly the committed material, byte for byte, with a manifest in the layered
+standard's namespace whose every source resolves inside the archive, and stays under 2 MB.
 
 Regenerate after a change: .venv/bin/python scripts/reference-material.py
 """
@@ -15,14 +18,17 @@ Regenerate after a change: .venv/bin/python scripts/reference-material.py
 from __future__ import annotations
 
 import importlib.util
+import posixpath
 import re
 import sys
 import xml.etree.ElementTree as ET
+import zipfile
 from pathlib import Path
 
 import pytest
 
-from support import REPO_ROOT
+from model_defaults import start_values
+from support import FMU_DIR, REPO_ROOT, fmi3_fmu
 
 SCRIPT = REPO_ROOT / "scripts" / "reference-material.py"
 TREES = ("modelDescription/reference", "modelDescription/cross-check")
@@ -34,6 +40,9 @@ ROLE = re.compile(r"(document|requirement|specification|model|parameter|system|t
                   r"serialized-state(/.*)?|meta-data|other)")
 # what one archive's material may add: the archive (about 300 KB without it) stays < 2 MB
 MAX_COMPRESSED = 1_500_000
+MAX_ARCHIVE = 2_000_000
+LS_DESCRIPTION = "Layered Standard providing information on related files included in an FMU."
+MODELS = ("CraneController", "CranePlant")
 
 
 def _load_script():
@@ -113,8 +122,7 @@ def test_the_manifest_lists_every_related_file(rm, generated, model):
     assert root.tag == "fmiReferences"
     assert root.get(f"{LS_NS}fmi-ls-name") == "org.fmi-standard.fmi-ls-ref"
     assert root.get(f"{LS_NS}fmi-ls-version") == "1.0.0-beta.1"
-    assert root.get(f"{LS_NS}fmi-ls-description") == (
-        "Layered Standard providing information on related files included in an FMU.")
+    assert root.get(f"{LS_NS}fmi-ls-description") == LS_DESCRIPTION
     listed = set()
     for rel in root.findall("Related"):
         assert ROLE.fullmatch(rel.get("role")), rel.attrib
@@ -220,3 +228,75 @@ def test_each_archives_material_stays_small(rm, generated):
     for model in ("CraneController", "CranePlant"):
         size = rm.compressed_size(generated / "modelDescription" / "reference" / model)
         assert size < MAX_COMPRESSED, (model, size)
+
+
+@pytest.mark.parametrize("model", ["CraneController", "CranePlant"])
+def test_the_cross_check_input_file_drives_every_input(generated, model):
+    """FMPy's runner sets only what the input file has (it warns "missing input for variable"
+    otherwise): every input of the model description is a column, in the description's order,
+    and an input the recorded G1 loop does not drive (the controller's p_d) is its default."""
+    md = ET.parse(REPO_ROOT / "modelDescription" / f"{model}.xml").getroot()
+    inputs = [v.get("name") for v in md.iter("ScalarVariable") if v.get("causality") == "input"]
+    defaults = start_values(model)
+    for kind in ("cs", "me"):
+        header, rows = _read_csv(generated / "modelDescription" / "cross-check" / model / kind
+                                 / f"{model}_in.csv")
+        assert header == ["time", *inputs], (kind, header)
+        if model == "CraneController":
+            p_d = header.index("p_d")
+            assert {r[p_d] for r in rows} == {defaults["p_d"]}, kind
+
+
+# --- the built archives carry the committed material ------------------------------------------
+
+def _archive(version: str, model: str) -> Path:
+    if version == "3.0":
+        return fmi3_fmu(model)
+    path = FMU_DIR / f"{model}.fmu"
+    if not path.is_file():
+        pytest.fail(f"{path} is missing: build with `cargo build --release` at {REPO_ROOT}",
+                    pytrace=False)
+    return path
+
+
+def _material(fmu: Path) -> dict:
+    """{archive path: bytes} of the archive's FMI-LS-REF folder and its documentation page."""
+    with zipfile.ZipFile(fmu) as z:
+        return {n: z.read(n) for n in z.namelist()
+                if n.startswith("extra/org.fmi-standard.fmi-ls-ref/")
+                or n == "documentation/fmi-ls-ref.html"}
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+@pytest.mark.parametrize("model", MODELS)
+def test_each_archives_manifest_resolves_inside_it(version, model):
+    fmu = _archive(version, model)
+    assert fmu.stat().st_size < MAX_ARCHIVE, (fmu, fmu.stat().st_size)
+    manifest = "extra/org.fmi-standard.fmi-ls-ref/fmi-ls-manifest.xml"
+    with zipfile.ZipFile(fmu) as z:
+        names = set(z.namelist())
+        root = ET.fromstring(z.read(manifest))
+    assert root.tag == "fmiReferences"
+    assert root.get(f"{LS_NS}fmi-ls-name") == "org.fmi-standard.fmi-ls-ref"
+    assert root.get(f"{LS_NS}fmi-ls-version")
+    assert root.get(f"{LS_NS}fmi-ls-description") == LS_DESCRIPTION
+    related = root.findall("Related")
+    assert related
+    for rel in related:
+        assert ROLE.fullmatch(rel.get("role")), rel.attrib
+        target = posixpath.normpath(posixpath.join(posixpath.dirname(manifest),
+                                                   rel.get("source")))
+        assert not target.startswith("../"), f"{rel.get('source')} leaves the archive"
+        assert target in names, (rel.get("source"), target)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_the_2_0_and_3_0_archives_carry_the_committed_material(model):
+    tree = REPO_ROOT / "modelDescription" / "reference" / model
+    committed = {p.relative_to(tree).as_posix(): p.read_bytes()
+                 for p in tree.rglob("*") if p.is_file()}
+    v2, v3 = _material(_archive("2.0", model)), _material(_archive("3.0", model))
+    assert sorted(v2) == sorted(committed), sorted(set(v2) ^ set(committed))
+    for name, data in committed.items():
+        assert v2[name] == data, f"{name} in the 2.0 archive is not the committed file"
+    assert v3 == v2, sorted(n for n in set(v2) | set(v3) if v2.get(n) != v3.get(n))

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import subprocess
 import uuid
 import zipfile
@@ -36,7 +35,7 @@ def mutant_guid(name: str) -> str:
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"crane-dobc-fmu/mutant/{name}")) + "}"
 
 
-def build_mutant(name: str, out_dir) -> "os.PathLike":
+def build_mutant(name: str, out_dir) -> os.PathLike:
     """The mutant's library, built natively into target/mutants and repacked as an FMU."""
     env = dict(os.environ, CRANE_DOBC_MUTANT_GUID=mutant_guid(name))
     done = subprocess.run(

@@ -129,6 +129,9 @@ XC_N = 625
 XC_STRIDE = 32  # rows of the 1 ms G1 record per cross-check point
 XC_REF_OPT = "StartTime,0\nStopTime,20\nStepSize,0.032\nRelTol,1e-06\n"
 PLANT_XC_IN = ("F", "d_ext")
+# the controller's Cross-Check inputs: the recorded measurements and the target p_d, constant at
+# its default (the runner passes no start values, and FMPy warns of an input the file lacks)
+CTRL_XC_IN = (*CTRL_IN, "p_d")
 
 
 # ---------------------------------------------------------------------------
@@ -493,8 +496,11 @@ def page_text(model: str) -> str:
             "the output grid and the value the plant reports there differs from the left limit "
             "(the piece that ends at b), the reference has two rows at time b: first the left "
             "limit (<code>d</code>, <code>phi_d</code> of the old piece, the same state), then "
-            "the reported value. A checker compares the FMU's output at b with the second row; "
-            "a reader that interpolates sees the jump. G2_2 has them at b = 2, 8 and 12 s; at "
+            "the reported value. An importer may report either side at an event (a Co-Simulation "
+            "step that ends at b reports the new piece; a Model Exchange master that reads before "
+            "handling the event at b, the old one), so a checker compares the FMU's output at b "
+            "with the nearer of the two rows (crane-dobc-fmu verify does); a reader that "
+            "interpolates sees the jump. G2_2 has them at b = 2, 8 and 12 s; at "
             "20 s the piece that includes 20 s is what both sides give, so there is one row; "
             "G1 has none.</p>")
     out += ['<h2 id="tolerances">Tolerances</h2>',
@@ -600,11 +606,13 @@ def me_sample_inputs(U: list) -> list:
 def controller_cross_check() -> CrossCheck:
     rec, _ = recorded("G1")
     ts = xc_times()
-    in_rows = [[exact(ts[n])] + [g10(rec[s][XC_STRIDE * n]) for s in CTRL_IN]
-               for n in range(XC_N + 1)]
-    U = [[float(v) for v in row[1:]] for row in in_rows]
-    p = R.ControllerParams()
     p_d = R.DEFAULT_P_D
+    in_rows = [[exact(ts[n])] + [g10(rec[s][XC_STRIDE * n]) for s in CTRL_IN] + [g10(p_d)]
+               for n in range(XC_N + 1)]
+    U = [[float(v) for v in row[1:1 + len(CTRL_IN)]] for row in in_rows]
+    if any(float(row[-1]) != p_d for row in in_rows):
+        raise AssertionError(f"p_d = {p_d} does not survive its text {g10(p_d)}")
+    p = R.ControllerParams()
     # cs: FMPy steps from t_n to t_(n+1) (h_n = t_(n+1) - t_n, as FMPy computes it) with the
     # inputs of row n; the row at t_(n+1) is that step's output, the row at 0 the initial one
     c = R.Controller(p)
@@ -620,7 +628,7 @@ def controller_cross_check() -> CrossCheck:
         o = c.step(*inputs, p_d, p.sample_period)
         if j % XC_STRIDE == 0:
             me.append((ts[j // XC_STRIDE], o.F, o.phi_d_hat, o.d_hat))
-    return CrossCheck(("time", *CTRL_IN), in_rows, ("time", *CTRL_OUT), {"cs": cs, "me": me})
+    return CrossCheck(("time", *CTRL_XC_IN), in_rows, ("time", *CTRL_OUT), {"cs": cs, "me": me})
 
 
 def plant_cross_check() -> CrossCheck:
@@ -842,7 +850,7 @@ def measure_cross_check(root: Path) -> None:
                 if model == CONTROLLER and fmi_type:
                     xc = cross_check(CONTROLLER)
                     U = np.array([u + [R.DEFAULT_P_D] for u in me_sample_inputs(
-                        [[float(v) for v in row[1:]] for row in xc.in_rows])])
+                        [[float(v) for v in row[1:1 + len(CTRL_IN)]] for row in xc.in_rows])])
                     T = R.ControllerParams().sample_period
                     out = M.replay_controller(fmus[model], {}, U, np.arange(len(U)) * T,
                                               np.full(len(U), T))

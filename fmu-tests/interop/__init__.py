@@ -8,5 +8,5 @@
 * :mod:`interop.tools` -- running CraneSystem.ssp in FMPy and libcosim, the
   libcosim ``connect_real_variables`` loop, and ``fmutool -check``.
 * :mod:`interop.pyplant` -- building the independent pythonfmu plant
-  (``interop/PyCranePlant.py``) at test time.
+  (``interop/PyCranePlant.py``), or any pythonfmu script (``build_script``), at test time.
 """

@@ -366,6 +366,9 @@ fn experiments_of(req: &Request) -> Result<(Vec<Experiment>, String)> {
 /// do (a missing file, a malformed experiment, an FMU that cannot be loaded), not failed
 /// checks.
 pub fn verify(req: &Request) -> Result<Report> {
+    if !req.fmu.is_file() {
+        bail!("FMU not found: {}", req.fmu.display());
+    }
     let (experiments, from) = experiments_of(req)?;
     let fmu = Fmu::load_declared(&req.fmu, req.interface)?;
     let units = units(&req.fmu);

@@ -59,7 +59,7 @@ impl Ports {
             }
             if input && v.causality != "input" {
                 bail!(
-                    "experiment {}: stimulus `{name}` is a {} variable, not an input",
+                    "experiment {}: stimulus `{name}` has causality {}; only inputs can be driven by stimuli",
                     exp.name,
                     v.causality
                 );
