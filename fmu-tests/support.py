@@ -57,6 +57,18 @@ def fmi3_fmu(name: str) -> Path:
     return path
 
 
+def built_fmu(version: str, model: str) -> Path:
+    """The packed archive of `model` for FMI `version` ("2.0" or "3.0"); the calling test FAILS
+    (not skips) when the build has not packed it."""
+    if version == "3.0":
+        return fmi3_fmu(model)
+    path = FMU_DIR / f"{model}.fmu"
+    if not path.is_file():
+        pytest.fail(f"{path} is missing: build with `cargo build --release` at {REPO_ROOT}",
+                    pytrace=False)
+    return path
+
+
 def run_cli(*args: str, cwd=None, env=None, timeout: float = 300) -> subprocess.CompletedProcess:
     """The CLI with `args`, text output captured, whatever its exit code."""
     return subprocess.run([str(binary()), *args], capture_output=True, text=True,

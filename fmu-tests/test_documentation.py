@@ -71,7 +71,9 @@ def _page(fmu: Path, tmp: Path) -> Path:
     tool would, and returns the page."""
     with zipfile.ZipFile(fmu) as z:
         docs = [n for n in z.namelist() if n.startswith("documentation/")]
-        assert sorted(docs) == ["documentation/index.html", "documentation/style.css"], docs
+        # the main page, its stylesheet and the page of the reference material it links
+        assert sorted(docs) == ["documentation/fmi-ls-ref.html", "documentation/index.html",
+                                "documentation/style.css"], docs
         z.extractall(tmp, members=docs)
     return tmp / "documentation" / "index.html"
 
@@ -97,6 +99,8 @@ def test_documentation_page_renders_cleanly(which, request, tmp_path):
     html = page.read_text()
     # Equations are MathML; the old Unicode <pre> blocks are gone (only code examples remain).
     assert "<math" in html
+    # FMI-LS-REF recommends that the main page link the reference material's page
+    assert 'href="fmi-ls-ref.html"' in html
     for pre in re.findall(r"<pre>(.*?)</pre>", html, flags=re.S):
         assert not re.search("[θξφζμ]", pre), f"an equation left in a <pre> block: {pre[:80]}"
     probe_page = page.with_name("probe.html")
@@ -136,6 +140,32 @@ def test_documentation_page_renders_cleanly(which, request, tmp_path):
     assert probe["annotationsHidden"], probe
     assert shot.exists() and shot.stat().st_size > 10_000, "no screenshot"
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("model", ["CraneController", "CranePlant"])
+def test_the_reference_material_page_renders_and_states_every_tolerance(model, tmp_path):
+    """documentation/fmi-ls-ref.html renders without console errors and its tolerance table has
+    a row per experiment and signal of the packed validation.exp, with the tolerance it states."""
+    import xml.etree.ElementTree as ET
+    fmu = support.FMU_DIR / f"{model}.fmu"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(tmp_path, members=[n for n in z.namelist() if n.startswith("documentation/")])
+        exp = ET.fromstring(z.read("extra/org.fmi-standard.fmi-ls-ref/validation.exp"))
+    page = tmp_path / "documentation" / "fmi-ls-ref.html"
+    profile = tempfile.mkdtemp(prefix="chromium-profile-")
+    try:
+        dom = _run(["--dump-dom", page.as_uri()], profile)
+    finally:
+        shutil.rmtree(profile, ignore_errors=True)
+    console = [l for l in dom.stderr.splitlines()
+               if "CONSOLE" in l and ("ERROR" in l or "Uncaught" in l)]
+    assert not console, console
+    rows = set(re.findall(r"<tr><td>(\w+)</td><td><code>(\w+)</code></td><td>[^<]*</td>"
+                          r"<td>([^<]+)</td>", dom.stdout))
+    stated = {(e.get("name"), t.get("variable"), t.get("absolute"))
+              for e in exp.iter("Experiment") for t in e.iter("Tolerance")}
+    assert stated and {(c, v, float(a)) for c, v, a in stated} == {
+        (c, v, float(a)) for c, v, a in rows}, (stated, rows)
 
 
 def test_the_checks_catch_a_broken_page(plant_fmu, tmp_path):

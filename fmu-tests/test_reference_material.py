@@ -28,7 +28,7 @@ from pathlib import Path
 import pytest
 
 from model_defaults import start_values
-from support import FMU_DIR, REPO_ROOT, fmi3_fmu
+from support import REPO_ROOT, built_fmu
 
 SCRIPT = REPO_ROOT / "scripts" / "reference-material.py"
 TREES = ("modelDescription/reference", "modelDescription/cross-check")
@@ -249,14 +249,6 @@ def test_the_cross_check_input_file_drives_every_input(generated, model):
 
 # --- the built archives carry the committed material ------------------------------------------
 
-def _archive(version: str, model: str) -> Path:
-    if version == "3.0":
-        return fmi3_fmu(model)
-    path = FMU_DIR / f"{model}.fmu"
-    if not path.is_file():
-        pytest.fail(f"{path} is missing: build with `cargo build --release` at {REPO_ROOT}",
-                    pytrace=False)
-    return path
 
 
 def _material(fmu: Path) -> dict:
@@ -270,7 +262,7 @@ def _material(fmu: Path) -> dict:
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 @pytest.mark.parametrize("model", MODELS)
 def test_each_archives_manifest_resolves_inside_it(version, model):
-    fmu = _archive(version, model)
+    fmu = built_fmu(version, model)
     assert fmu.stat().st_size < MAX_ARCHIVE, (fmu, fmu.stat().st_size)
     manifest = "extra/org.fmi-standard.fmi-ls-ref/fmi-ls-manifest.xml"
     with zipfile.ZipFile(fmu) as z:
@@ -295,7 +287,7 @@ def test_the_2_0_and_3_0_archives_carry_the_committed_material(model):
     tree = REPO_ROOT / "modelDescription" / "reference" / model
     committed = {p.relative_to(tree).as_posix(): p.read_bytes()
                  for p in tree.rglob("*") if p.is_file()}
-    v2, v3 = _material(_archive("2.0", model)), _material(_archive("3.0", model))
+    v2, v3 = _material(built_fmu("2.0", model)), _material(built_fmu("3.0", model))
     assert sorted(v2) == sorted(committed), sorted(set(v2) ^ set(committed))
     for name, data in committed.items():
         assert v2[name] == data, f"{name} in the 2.0 archive is not the committed file"

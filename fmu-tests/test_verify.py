@@ -23,7 +23,7 @@ from junitparser import JUnitXml
 import lsref
 import reference as R
 from metrics import REPORT
-from support import FMU_DIR, REPO_ROOT, assert_refused, fmi3_fmu
+from support import assert_refused, built_fmu
 
 MODELS = ("CraneController", "CranePlant")
 VERSIONS = ("2.0", "3.0")
@@ -31,15 +31,6 @@ INTERFACES = ("cs", "me")
 ARCHIVES = [(v, m) for v in VERSIONS for m in MODELS]
 
 
-def archive(version: str, model: str) -> Path:
-    """The built archive; the test FAILS (not skips) when it is missing."""
-    if version == "3.0":
-        return fmi3_fmu(model)
-    path = FMU_DIR / f"{model}.fmu"
-    if not path.is_file():
-        pytest.fail(f"{path} is missing: build with `cargo build --release` at {REPO_ROOT}",
-                    pytrace=False)
-    return path
 
 
 def junit_cases(junit: Path) -> list:
@@ -83,7 +74,7 @@ def own_runs(tmp_path_factory):
         key = (version, model, interface)
         if key not in cache:
             folder = tmp_path_factory.mktemp(f"verify-{model}-{version}-{interface}")
-            cache[key] = Run(archive(version, model), folder, "--interface", interface)
+            cache[key] = Run(built_fmu(version, model), folder, "--interface", interface)
         return cache[key]
 
     return get
@@ -130,7 +121,7 @@ def test_a_parameter_off_the_reference_fails_the_tolerance(tmp_path, version, mo
     fails, exit 1, and each failed testcase names its worst time and values, which are the ones
     recomputed from <case>_out.csv; a signal the setting does not change (the plant's d) still
     passes."""
-    run = Run(archive(version, model), tmp_path, "--set", setting)
+    run = Run(built_fmu(version, model), tmp_path, "--set", setting)
     assert run.done.returncode == 1, run.done.stdout + run.done.stderr
     cases = {(c.classname, c.name): c for c in junit_cases(run.junit)}
     failed = 0
@@ -201,14 +192,14 @@ def test_a_missing_fmu_is_named(tmp_path):
 
 
 def test_a_missing_experiments_file_is_named(tmp_path):
-    done = lsref.verify_cli(archive("2.0", "CranePlant"), tmp_path / "out", "--experiments",
+    done = lsref.verify_cli(built_fmu("2.0", "CranePlant"), tmp_path / "out", "--experiments",
                             str(tmp_path / "none.exp"))
     assert_refused(done, "none.exp", code=2)
 
 
 def test_a_stimulus_that_is_not_an_input_is_refused(tmp_path):
     exp = plant_experiment(tmp_path, stimuli="time,x\n0,0\n2,0\n")
-    done = lsref.verify_cli(archive("2.0", "CranePlant"), tmp_path / "out",
+    done = lsref.verify_cli(built_fmu("2.0", "CranePlant"), tmp_path / "out",
                             "--experiments", str(exp))
     assert_refused(done, "stimulus `x` has causality output", "only inputs can be driven", code=2)
 
@@ -216,7 +207,7 @@ def test_a_stimulus_that_is_not_an_input_is_refused(tmp_path):
 def test_a_steady_state_experiment_is_refused(tmp_path):
     # verify runs TransientSimulation experiments only
     exp = plant_experiment(tmp_path, analysis="SteadyState")
-    done = lsref.verify_cli(archive("2.0", "CranePlant"), tmp_path / "out",
+    done = lsref.verify_cli(built_fmu("2.0", "CranePlant"), tmp_path / "out",
                             "--experiments", str(exp))
     assert_refused(done, "the analysis type is SteadyState", "only TransientSimulation", code=2)
 
@@ -230,7 +221,7 @@ def test_a_steady_state_experiment_is_refused(tmp_path):
 def test_a_malformed_csv_is_refused_with_its_line(tmp_path, text, message):
     exp = plant_experiment(tmp_path)
     (tmp_path / "ref.csv").write_text(text)
-    done = lsref.verify_cli(archive("2.0", "CranePlant"), tmp_path / "out",
+    done = lsref.verify_cli(built_fmu("2.0", "CranePlant"), tmp_path / "out",
                             "--experiments", str(exp))
     assert_refused(done, message, code=2)
 
@@ -245,7 +236,7 @@ def test_model_exchange_with_event_indicators_is_refused(tmp_path):
         assert 'numberOfEventIndicators="0"' in text
         return text.replace('numberOfEventIndicators="0"', 'numberOfEventIndicators="2"')
 
-    fmu = lsref.copy_archive(archive("2.0", "CranePlant"), tmp_path / "CranePlant.fmu",
+    fmu = lsref.copy_archive(built_fmu("2.0", "CranePlant"), tmp_path / "CranePlant.fmu",
                              edit=edit)
     done = lsref.verify_cli(fmu, tmp_path / "me", "--interface", "me")
     assert_refused(done, "2 event indicators", "--interface cs", code=2)
@@ -256,7 +247,7 @@ def test_model_exchange_with_event_indicators_is_refused(tmp_path):
 def test_a_reference_that_is_not_real_is_refused(tmp_path):
     exp = plant_experiment(tmp_path)
     (tmp_path / "ref.csv").write_text("time,disturbance\n0,0\n2,0\n")  # an Integer
-    done = lsref.verify_cli(archive("2.0", "CranePlant"), tmp_path / "out",
+    done = lsref.verify_cli(built_fmu("2.0", "CranePlant"), tmp_path / "out",
                             "--experiments", str(exp))
     assert_refused(done, "`disturbance` is not a Real variable", code=2)
 
@@ -267,13 +258,13 @@ def test_a_stimulus_of_another_mime_type_is_refused(tmp_path):
     assert '<Stimuli source="in.csv"/>' in text
     exp.write_text(text.replace('<Stimuli source="in.csv"/>',
                                 '<Stimuli type="text/plain" source="in.csv"/>'))
-    done = lsref.verify_cli(archive("2.0", "CranePlant"), tmp_path / "out",
+    done = lsref.verify_cli(built_fmu("2.0", "CranePlant"), tmp_path / "out",
                             "--experiments", str(exp))
     assert_refused(done, "text/plain cannot be read", code=2)
 
 
 def test_an_unknown_setting_is_refused(tmp_path):
-    done = lsref.verify_cli(archive("2.0", "CranePlant"), tmp_path / "out", "--set", "nosuch=1")
+    done = lsref.verify_cli(built_fmu("2.0", "CranePlant"), tmp_path / "out", "--set", "nosuch=1")
     assert_refused(done, "no variable `nosuch`", code=2)
 
 
@@ -303,7 +294,7 @@ def test_a_user_experiment_passes_against_dop853(tmp_path, plant_dop853, interfa
     exp = plant_experiment(tmp_path, reference_rows=plant_dop853.tolist(),
                            tolerances={s: TOL_PLANT for s in PLANT_SIGNALS})
     run_out = tmp_path / "out"
-    done = lsref.verify_cli(archive("2.0", "CranePlant"), run_out, "--interface", interface,
+    done = lsref.verify_cli(built_fmu("2.0", "CranePlant"), run_out, "--interface", interface,
                             "--experiments", str(exp), junit=tmp_path / "j.xml")
     assert done.returncode == 0, done.stdout + done.stderr
     assert [c.name for c in junit_cases(tmp_path / "j.xml")] == list(PLANT_SIGNALS)
@@ -327,7 +318,7 @@ def test_a_reference_off_by_1e_6_fails_the_tolerance_inside_the_band(tmp_path, p
     shifted[:, 1] += 1e-6
     exp = plant_experiment(tmp_path, reference_rows=shifted.tolist(),
                            tolerances={s: TOL_PLANT for s in PLANT_SIGNALS})
-    done = lsref.verify_cli(archive("2.0", "CranePlant"), tmp_path / "out", "--interface",
+    done = lsref.verify_cli(built_fmu("2.0", "CranePlant"), tmp_path / "out", "--interface",
                             interface, "--experiments", str(exp), junit=tmp_path / "j.xml")
     assert done.returncode == 1, done.stdout + done.stderr
     cases = {c.name: c for c in junit_cases(tmp_path / "j.xml")}
@@ -376,7 +367,7 @@ def test_the_band_counts_fmpys_outliers(tmp_path):
     sample for sample."""
     import crane_dobc
 
-    fmu = archive("2.0", "CranePlant")
+    fmu = built_fmu("2.0", "CranePlant")
     base = plant_experiment(tmp_path / "base")
     first = crane_dobc.verify(fmu, experiments=base)
     result = first.results["const_F"]

@@ -537,13 +537,7 @@ impl Fmu {
     /// A new Co-Simulation instance (logging off: the FMUs still report errors; FMI 3.0:
     /// no Event Mode, no early return, no intermediate update).
     pub fn instantiate(&self, instance_name: &str) -> Result<Instance> {
-        let what = |call: &str| {
-            format!(
-                "{call} of {} ({}) failed",
-                self.model_identifier,
-                self.path.display()
-            )
-        };
+        let what = |call: &str| self.failed(call);
         match &self.import {
             Import::V2(i) => i
                 .instantiate_cs(instance_name, false, false)
@@ -558,15 +552,18 @@ impl Fmu {
 }
 
 impl Fmu {
+    /// "`call` of <model> (<file>) failed", the context of a failed instantiation.
+    fn failed(&self, call: &str) -> String {
+        format!(
+            "{call} of {} ({}) failed",
+            self.model_identifier,
+            self.path.display()
+        )
+    }
+
     /// A new Model Exchange instance (logging off, as [`Fmu::instantiate`]).
     pub fn instantiate_me(&self, instance_name: &str) -> Result<MeInstance> {
-        let what = |call: &str| {
-            format!(
-                "{call} of {} ({}) failed",
-                self.model_identifier,
-                self.path.display()
-            )
-        };
+        let what = |call: &str| self.failed(call);
         match &self.import {
             Import::V2(i) => i
                 .instantiate_me(instance_name, false, false)

@@ -173,55 +173,6 @@ impl Instance {
         }
     }
 
-    /// Reads the Real (3.0: Float64) variables `vrs` into `values`.
-    pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), CallError> {
-        match self {
-            Instance::V2(i) => i
-                .get_real(vrs, values)
-                .map(|_| ())
-                .map_err(e2(Call::GetReal)),
-            Instance::V3(i) => i
-                .get_float64(vrs, values)
-                .map(|_| ())
-                .map_err(e3(Call::GetReal)),
-        }
-    }
-
-    /// Sets the Real (3.0: Float64) variables `vrs` to `values`.
-    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
-        match self {
-            Instance::V2(i) => i
-                .set_real(vrs, values)
-                .map(|_| ())
-                .map_err(e2(Call::SetReal)),
-            Instance::V3(i) => i
-                .set_float64(vrs, values)
-                .map(|_| ())
-                .map_err(e3(Call::SetReal)),
-        }
-    }
-
-    /// Sets `value` on `var` through the setter of its type; the error is the status.
-    pub fn set_value(&mut self, var: &VarInfo, value: Value) -> Result<(), String> {
-        let vr = [var.vr];
-        match self {
-            Instance::V2(i) => match value {
-                Value::Real(v) => i.set_real(&vr, &[v]),
-                Value::Integer(v) => i.set_integer(&vr, &[v]),
-                Value::Boolean(v) => i.set_boolean(&vr, &[i32::from(v)]),
-            }
-            .map(|_| ())
-            .map_err(|e| format!("returned fmi2{e}")),
-            Instance::V3(i) => match value {
-                Value::Real(v) => i.set_float64(&vr, &[v]),
-                Value::Integer(v) => i.set_int32(&vr, &[v]),
-                Value::Boolean(v) => i.set_boolean(&vr, &[v]),
-            }
-            .map(|_| ())
-            .map_err(|e| format!("returned fmi3{e}")),
-        }
-    }
-
     /// Steps from `t` over `h`. A 3.0 step that returns OK but asks to terminate, returns
     /// early or needs Event Mode (which this master did not ask for) is an error too.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), CallError> {
@@ -270,6 +221,66 @@ impl Instance {
         }
     }
 }
+
+/// The Real and typed-value calls both enums share: the importers' Co-Simulation and Model
+/// Exchange instances of one version have the same get/set functions.
+macro_rules! values_io {
+    ($enum:ident) => {
+        impl $enum {
+            /// Reads the Real (3.0: Float64) variables `vrs` into `values`.
+            pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), CallError> {
+                match self {
+                    $enum::V2(i) => i
+                        .get_real(vrs, values)
+                        .map(|_| ())
+                        .map_err(e2(Call::GetReal)),
+                    $enum::V3(i) => i
+                        .get_float64(vrs, values)
+                        .map(|_| ())
+                        .map_err(e3(Call::GetReal)),
+                }
+            }
+
+            /// Sets the Real (3.0: Float64) variables `vrs` to `values`.
+            pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
+                match self {
+                    $enum::V2(i) => i
+                        .set_real(vrs, values)
+                        .map(|_| ())
+                        .map_err(e2(Call::SetReal)),
+                    $enum::V3(i) => i
+                        .set_float64(vrs, values)
+                        .map(|_| ())
+                        .map_err(e3(Call::SetReal)),
+                }
+            }
+
+            /// Sets `value` on `var` through the setter of its type; the error is the status.
+            pub fn set_value(&mut self, var: &VarInfo, value: Value) -> Result<(), String> {
+                let vr = [var.vr];
+                match self {
+                    $enum::V2(i) => match value {
+                        Value::Real(v) => i.set_real(&vr, &[v]),
+                        Value::Integer(v) => i.set_integer(&vr, &[v]),
+                        Value::Boolean(v) => i.set_boolean(&vr, &[i32::from(v)]),
+                    }
+                    .map(|_| ())
+                    .map_err(|e| format!("returned fmi2{e}")),
+                    $enum::V3(i) => match value {
+                        Value::Real(v) => i.set_float64(&vr, &[v]),
+                        Value::Integer(v) => i.set_int32(&vr, &[v]),
+                        Value::Boolean(v) => i.set_boolean(&vr, &[v]),
+                    }
+                    .map(|_| ())
+                    .map_err(|e| format!("returned fmi3{e}")),
+                }
+            }
+        }
+    };
+}
+
+values_io!(Instance);
+values_io!(MeInstance);
 
 /// A Model Exchange instance of an FMI 2.0 or an FMI 3.0 FMU, with the calls of an
 /// importer that integrates its states ([`crate::verify`]).
@@ -320,55 +331,6 @@ impl MeInstance {
         me_call!(self, Call::ExitInitializationMode, |i| {
             fmi::traits::FmiInstance::exit_initialization_mode(&mut **i).map(|_| ())
         })
-    }
-
-    /// Reads the Real (3.0: Float64) variables `vrs` into `values`.
-    pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), CallError> {
-        match self {
-            MeInstance::V2(i) => i
-                .get_real(vrs, values)
-                .map(|_| ())
-                .map_err(e2(Call::GetReal)),
-            MeInstance::V3(i) => i
-                .get_float64(vrs, values)
-                .map(|_| ())
-                .map_err(e3(Call::GetReal)),
-        }
-    }
-
-    /// Sets the Real (3.0: Float64) variables `vrs` to `values`.
-    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
-        match self {
-            MeInstance::V2(i) => i
-                .set_real(vrs, values)
-                .map(|_| ())
-                .map_err(e2(Call::SetReal)),
-            MeInstance::V3(i) => i
-                .set_float64(vrs, values)
-                .map(|_| ())
-                .map_err(e3(Call::SetReal)),
-        }
-    }
-
-    /// Sets `value` on `var` through the setter of its type; the error is the status.
-    pub fn set_value(&mut self, var: &VarInfo, value: Value) -> Result<(), String> {
-        let vr = [var.vr];
-        match self {
-            MeInstance::V2(i) => match value {
-                Value::Real(v) => i.set_real(&vr, &[v]),
-                Value::Integer(v) => i.set_integer(&vr, &[v]),
-                Value::Boolean(v) => i.set_boolean(&vr, &[i32::from(v)]),
-            }
-            .map(|_| ())
-            .map_err(|e| format!("returned fmi2{e}")),
-            MeInstance::V3(i) => match value {
-                Value::Real(v) => i.set_float64(&vr, &[v]),
-                Value::Integer(v) => i.set_int32(&vr, &[v]),
-                Value::Boolean(v) => i.set_boolean(&vr, &[v]),
-            }
-            .map(|_| ())
-            .map_err(|e| format!("returned fmi3{e}")),
-        }
     }
 
     /// Enters Event Mode.

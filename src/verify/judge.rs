@@ -2,7 +2,7 @@
 //! (max error over the reference's rows, with the worst time) and the FMI Cross-Check ε-band
 //! as FMPy computes it (`fmpy.util.validate_signal` and `validate_result`).
 
-use super::table::same_instant;
+use super::table::{Side, read, same_instant};
 
 /// The outcome of the tolerance check of one signal.
 #[derive(Clone, Debug, PartialEq)]
@@ -45,7 +45,8 @@ pub fn max_error(
         while j < reference_time.len() && same_instant(reference_time[j], t) {
             j += 1;
         }
-        let Some(y) = at(result_time, result, t) else {
+        // at an instant the result lists twice (an event), the value after it
+        let Some(y) = read(result_time, result, t, Side::Right) else {
             if last.is_none_or(|l| t > l) {
                 check.missing_from = Some(t);
                 break;
@@ -68,25 +69,6 @@ pub fn max_error(
         i = j;
     }
     check
-}
-
-/// The result at instant `t`: the row at that instant (the last of several), else the linear
-/// interpolation between the neighbouring rows; `None` outside the result's span.
-fn at(time: &[f64], y: &[f64], t: f64) -> Option<f64> {
-    let n = time.len();
-    let lo = time.partition_point(|&x| x < t && !same_instant(x, t));
-    if lo < n && same_instant(time[lo], t) {
-        let mut hi = lo;
-        while hi + 1 < n && same_instant(time[hi + 1], t) {
-            hi += 1;
-        }
-        return Some(y[hi]);
-    }
-    if lo == 0 || lo == n {
-        return None;
-    }
-    let w = (t - time[lo - 1]) / (time[lo] - time[lo - 1]);
-    Some(y[lo - 1] + w * (y[lo] - y[lo - 1]))
 }
 
 /// FMPy's band: the number of samples the reference is resampled to.

@@ -118,29 +118,12 @@ impl Table {
     /// Column `c` read at `t` from `side`: constant before the first and after the last row,
     /// linear between rows, the first or last of rows at the same instant.
     pub fn value(&self, c: usize, t: f64, side: Side) -> f64 {
-        let (ts, ys) = (&self.time, &self.columns[c]);
-        let n = ts.len();
-        // first row at or after t (within the same instant)
-        let lo = ts.partition_point(|&x| x < t && !same_instant(x, t));
-        if lo < n && same_instant(ts[lo], t) {
-            let mut hi = lo;
-            while hi + 1 < n && same_instant(ts[hi + 1], t) {
-                hi += 1;
-            }
-            return match side {
-                Side::Left => ys[lo],
-                Side::Right => ys[hi],
-            };
-        }
-        if lo == 0 {
-            return ys[0];
-        }
-        if lo == n {
-            return ys[n - 1];
-        }
-        let (t0, t1) = (ts[lo - 1], ts[lo]);
-        let w = (t - t0) / (t1 - t0);
-        ys[lo - 1] + w * (ys[lo] - ys[lo - 1])
+        let ys = &self.columns[c];
+        read(&self.time, ys, t, side).unwrap_or(if t < self.time[0] {
+            ys[0]
+        } else {
+            ys[ys.len() - 1]
+        })
     }
 
     /// The first instant after `t` (not the same instant) at which the table jumps (a time
@@ -159,6 +142,28 @@ impl Table {
         let lo = ts.partition_point(|&x| x < t && !same_instant(x, t));
         lo + 1 < ts.len() && same_instant(ts[lo], t) && same_instant(ts[lo + 1], t)
     }
+}
+
+/// The series (`ts` non-decreasing) read at `t` from `side`: at rows of the same instant the
+/// first (`Left`) or last (`Right`), between rows linear, outside the span `None`.
+pub fn read(ts: &[f64], ys: &[f64], t: f64, side: Side) -> Option<f64> {
+    let n = ts.len();
+    let lo = ts.partition_point(|&x| x < t && !same_instant(x, t));
+    if lo < n && same_instant(ts[lo], t) {
+        let mut hi = lo;
+        while hi + 1 < n && same_instant(ts[hi + 1], t) {
+            hi += 1;
+        }
+        return Some(match side {
+            Side::Left => ys[lo],
+            Side::Right => ys[hi],
+        });
+    }
+    if lo == 0 || lo == n {
+        return None;
+    }
+    let w = (t - ts[lo - 1]) / (ts[lo] - ts[lo - 1]);
+    Some(ys[lo - 1] + w * (ys[lo] - ys[lo - 1]))
 }
 
 /// Formats a table as CSV with a header, every number in Rust's shortest round-trip form.
