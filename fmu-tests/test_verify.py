@@ -180,6 +180,14 @@ def plant_experiment(folder: Path, *, reference_rows=None, stimuli="time,F\n0,2\
     return folder / "plant.exp"
 
 
+def test_a_file_that_is_not_an_fmu_is_named_as_such(tmp_path):
+    not_fmu = tmp_path / "notes.fmu"
+    not_fmu.write_text("not a zip file\n")
+    done = lsref.verify_cli(not_fmu, tmp_path / "out")
+    assert_refused(done, "notes.fmu is not an FMU archive", code=2)
+    assert "reference material" not in done.stderr, done.stderr
+
+
 def test_a_missing_fmu_is_named(tmp_path):
     missing = tmp_path / "nope.fmu"
     done = lsref.verify_cli(missing, tmp_path / "out")

@@ -196,6 +196,12 @@ pub struct Related {
 
 /// The manifest's entries; its root must be an FMI-LS-REF `fmiReferences`.
 pub fn manifest(source: &Source) -> Result<Vec<Related>> {
+    if let Source::Archive(fmu) = source {
+        let file =
+            std::fs::File::open(fmu).with_context(|| format!("cannot open {}", fmu.display()))?;
+        zip::ZipArchive::new(file)
+            .map_err(|e| anyhow!("{} is not an FMU archive (a zip file): {e}", fmu.display()))?;
+    }
     let text = source.text(MANIFEST).map_err(|_| {
         anyhow!("the FMU has no reference material: no {MANIFEST} (give an experiments file with --experiments)")
     })?;
