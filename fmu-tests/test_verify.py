@@ -12,7 +12,9 @@ in test_reference_material.py.
 
 from __future__ import annotations
 
+import io
 import re
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -178,6 +180,32 @@ def plant_experiment(folder: Path, *, reference_rows=None, stimuli="time,F\n0,2\
     files["plant.exp"] = lsref.experiments_text([exp])
     lsref.write_files(folder, files)
     return folder / "plant.exp"
+
+
+@pytest.mark.parametrize("interface", INTERFACES)
+def test_a_run_that_fails_half_way_fails_its_checks_and_keeps_what_it_computed(interface,
+                                                                             tmp_path):
+    """theta_limit = 0.02 rad: the controller refuses the sample at which the recorded swing
+    first reaches it. verify exits 1 (a failed check, not an error), every signal fails with
+    the row the run did not reach, the run's failure carries what the FMU logged, and the rows
+    up to the failure are kept in <case>_out.csv."""
+    fmu = built_fmu("2.0", "CraneController")
+    junit = tmp_path / "j.xml"
+    done = lsref.verify_cli(fmu, tmp_path / "out", "--interface", interface,
+                            "--set", "theta_limit=0.02", "--junit", str(junit))
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "run stopped:" in done.stdout and "is not below theta_limit" in done.stdout
+    assert "illegal call" not in done.stdout + done.stderr
+    stimuli = np.genfromtxt(io.BytesIO(zipfile.ZipFile(fmu).read(
+        "extra/org.fmi-standard.fmi-ls-ref/G1_in.csv")), delimiter=",", names=True)
+    first = stimuli["time"][np.argmax(np.abs(stimuli["theta"]) >= 0.02)]
+    out = np.genfromtxt(tmp_path / "out" / "G1_out.csv", delimiter=",", names=True)
+    # CS: the step from the first sample at the limit is refused, so the last row is that
+    # sample's time; ME: the sample event there is refused, after the row recorded at it
+    assert out["time"][-1] == pytest.approx(first, abs=1e-12)
+    cases = junit_cases(junit)
+    assert cases and all(c.result for c in cases)
+    assert all("the run stopped early" in c.result[0].message for c in cases)
 
 
 def test_a_file_that_is_not_an_fmu_is_named_as_such(tmp_path):

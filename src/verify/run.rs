@@ -144,7 +144,9 @@ fn failed(call: CallError, t: f64) -> String {
 pub fn run(fmu: &Fmu, exp: &Experiment, set: &[(String, String)]) -> Result<Recording> {
     let settings = settings(fmu, exp, set)?;
     let ports = Ports::of(fmu, exp)?;
-    match fmu.interface() {
+    // what the FMU logs during this run goes with its failure, if it fails
+    crate::capture::clear();
+    let mut rec = match fmu.interface() {
         Interface::Cs => run_cs(fmu, exp, &settings, ports),
         Interface::Me => {
             let shape = fmu.shape();
@@ -164,7 +166,14 @@ pub fn run(fmu: &Fmu, exp: &Experiment, set: &[(String, String)]) -> Result<Reco
             }
             run_me(fmu, exp, &settings, ports)
         }
+    }?;
+    let logged = crate::capture::take();
+    if let Some(f) = &mut rec.failure
+        && !logged.is_empty()
+    {
+        f.push_str(&format!("; the FMU logged: {}", logged.join(" | ")));
     }
+    Ok(rec)
 }
 
 fn run_cs(
@@ -235,7 +244,11 @@ fn run_cs(
         t = next;
         rec.push(t, &ports.output_values);
     }
-    let _ = inst.terminate();
+    // after an error the instance may only be freed (or reset): fmi2Terminate would be an
+    // illegal call
+    if rec.failure.is_none() {
+        let _ = inst.terminate();
+    }
     Ok(rec)
 }
 
@@ -464,6 +477,10 @@ fn run_me_n<const N: usize>(
             k += 1;
         }
     }
-    let _ = inst.terminate();
+    // after an error the instance may only be freed (or reset): fmi2Terminate would be an
+    // illegal call
+    if rec.failure.is_none() {
+        let _ = inst.terminate();
+    }
     Ok(rec)
 }
