@@ -11,14 +11,12 @@ why.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import subprocess
+import sys
 
-import numpy as np
 import pytest
-from fmpy import simulate_fmu
 
 from support import REPO_ROOT, built_fmu
 
@@ -28,16 +26,30 @@ RUNS = [(version, model, fmi_type) for version in ("2.0", "3.0")
         for fmi_type in ("CoSimulation", "ModelExchange")]
 
 
+# Each run is made in a process of its own: FMPy's logger proxy keeps the Python logger of an
+# earlier simulate_fmu(logger=...) in the same process (test_sample_period.py passes one), and
+# the first message a later FMU logs then calls that freed callback and crashes the process.
+HASH_RUN = """
+import hashlib, sys
+import numpy as np
+from fmpy import simulate_fmu
+result = simulate_fmu(sys.argv[1], fmi_type=sys.argv[2], output=None, record_events=True)
+h = hashlib.sha256()
+for name in result.dtype.names:
+    h.update(name.encode() + b"\\0")
+    h.update(np.ascontiguousarray(result[name], dtype="<f8").tobytes())
+print(h.hexdigest(), len(result))
+"""
+
+
 def signals_hash(version: str, model: str, fmi_type: str) -> tuple[str, int]:
     """sha256 over the names and the float64 bytes of every recorded variable (outputs and
     locals FMPy records by default), and the number of rows."""
-    result = simulate_fmu(str(built_fmu(version, model)), fmi_type=fmi_type,
-                          output=None, record_events=True)
-    h = hashlib.sha256()
-    for name in result.dtype.names:
-        h.update(name.encode() + b"\0")
-        h.update(np.ascontiguousarray(result[name], dtype="<f8").tobytes())
-    return h.hexdigest(), len(result)
+    done = subprocess.run([sys.executable, "-c", HASH_RUN, str(built_fmu(version, model)),
+                           fmi_type], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    digest, rows = done.stdout.split()[-2:]
+    return digest, int(rows)
 
 
 @pytest.fixture(scope="module")
