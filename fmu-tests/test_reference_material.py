@@ -190,6 +190,36 @@ def test_the_plant_reference_has_double_rows_at_the_g2_2_jumps(generated):
     assert len(g1) == 2001
 
 
+def test_the_controller_reference_is_in_the_importers_convention():
+    """The row at t holds the F computed from the inputs at the previous communication point
+    (the output after the step that ends at t), not run.csv's pairing of F_k with the state at
+    t_k: the committed G1 reference follows the closed loop's F one sample behind, and the two
+    pairings are 0.1226 N apart at worst (the first step), six orders of magnitude beyond F's
+    stated tolerance, so a slip of convention cannot pass verify."""
+    import numpy as np
+
+    from reference import reference_scenario
+
+    rec, _ = reference_scenario("G1")
+    F = rec["F"]
+    material = REPO_ROOT / "modelDescription" / "reference" / "CraneController" / "extra" / \
+        "org.fmi-standard.fmi-ls-ref"
+    ref = np.genfromtxt(material / "G1_ref.csv", delimiter=",", names=True)
+    k = np.rint(ref["time"] / 1e-3).astype(int)
+    # the replay runs on stimuli rounded to 10 digits, through which the observer drifts from
+    # the loop by about 1.6e-4 N; pairing with F_k instead is off by 0.094 N at these rows
+    aligned = float(np.max(np.abs(ref["F"] - F[np.maximum(k - 1, 0)])))
+    at_rows = float(np.max(np.abs(ref["F"] - F[k])))
+    assert aligned < 1e-3 and at_rows > 100 * aligned, (aligned, at_rows)
+    unaligned = float(np.max(np.abs(np.diff(F))))
+    print(f"run.csv's pairing vs the importer's: {unaligned:.4f} N apart at worst "
+          f"({at_rows:.3f} N at the reference rows; the aligned pairing {aligned:.1e} N)")
+    assert f"{unaligned:.4f}" == "0.1226"
+    tolerance = float(ET.parse(material / "validation.exp").find(
+        ".//Experiment[@name='G1']//Tolerance[@variable='F']").get("absolute"))
+    assert unaligned > 1e6 * tolerance
+
+
 def test_the_stimuli_encode_the_steps(generated):
     """Controller stimuli: one row per 1 ms point; plant stimuli: a zero-order hold with a
     repeated time at every step."""

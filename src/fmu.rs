@@ -471,11 +471,6 @@ impl Fmu {
         self.shape
     }
 
-    /// The variables by name, with their types, causalities and start values.
-    pub fn variables(&self) -> &BTreeMap<String, VarInfo> {
-        &self.vars
-    }
-
     /// The FMI version this FMU was imported as.
     pub fn version(&self) -> FmiVersion {
         match self.import {

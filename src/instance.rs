@@ -303,14 +303,6 @@ macro_rules! me_call {
 }
 
 impl MeInstance {
-    /// The version of the FMU this is an instance of.
-    pub fn version(&self) -> FmiVersion {
-        match self {
-            MeInstance::V2(_) => FmiVersion::V2,
-            MeInstance::V3(_) => FmiVersion::V3,
-        }
-    }
-
     /// Enters Initialization Mode with an experiment's tolerance, start and stop time.
     pub fn enter_initialization_at(
         &mut self,

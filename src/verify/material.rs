@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, anyhow, bail};
 use quick_xml::events::{BytesStart, Event};
@@ -56,11 +56,6 @@ impl Source {
             }
             Source::Disk => std::fs::read(path).with_context(|| format!("cannot read {path}")),
         }
-    }
-
-    /// Whether `path` exists.
-    pub fn exists(&self, path: &str) -> bool {
-        self.read(path).is_ok()
     }
 
     fn text(&self, path: &str) -> Result<String> {
@@ -454,11 +449,6 @@ pub fn parameter_set(source: &Source, path: &str) -> Result<Vec<ParameterValue>>
         });
     }
     Ok(out)
-}
-
-/// The disk path of a file given on the command line, as a [`Source::Disk`] path.
-pub fn disk_path(path: &Path) -> String {
-    path.to_string_lossy().into_owned()
 }
 
 #[cfg(test)]

@@ -341,7 +341,7 @@ pub fn parse_setting(text: &str) -> Result<(String, String)> {
 fn experiments_of(req: &Request) -> Result<(Vec<Experiment>, String)> {
     match &req.experiments {
         Some(file) => {
-            let path = material::disk_path(file);
+            let path = file.to_string_lossy();
             Ok((
                 material::experiments(&Source::Disk, &path)?,
                 file.display().to_string(),

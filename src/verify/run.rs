@@ -12,7 +12,7 @@ use fmi::EventFlags;
 
 use super::material::Experiment;
 use super::table::{Side, Table, same_instant};
-use crate::fmu::{Fmu, Interface, Value, VarType};
+use crate::fmu::{Fmu, Interface, Value, VarInfo, VarType};
 use crate::instance::{CallError, Instance, MeInstance};
 
 /// The most continuous states the Model Exchange solver is compiled for.
@@ -97,12 +97,27 @@ impl Ports {
     }
 }
 
+/// One value of an experiment's parameter set or of the user's `--set`, typed after its
+/// variable.
+struct Setting {
+    name: String,
+    var: VarInfo,
+    value: Value,
+}
+
+/// Sets every setting through `set` (the instance's typed setter), in order.
+fn apply(
+    settings: &[Setting],
+    mut set: impl FnMut(&VarInfo, Value) -> Result<(), String>,
+) -> Result<()> {
+    for s in settings {
+        set(&s.var, s.value).map_err(|e| anyhow!("setting {} = {}: {e}", s.name, s.value))?;
+    }
+    Ok(())
+}
+
 /// The parameter set and the user's settings, typed after each variable.
-fn settings(
-    fmu: &Fmu,
-    exp: &Experiment,
-    set: &[(String, String)],
-) -> Result<Vec<(crate::fmu::VarInfo, Value)>> {
+fn settings(fmu: &Fmu, exp: &Experiment, set: &[(String, String)]) -> Result<Vec<Setting>> {
     let mut out = Vec::new();
     let given = exp
         .parameters
@@ -115,7 +130,11 @@ fn settings(
             .map_err(|e| anyhow!("experiment {} ({from}): {e}", exp.name))?;
         let value = Value::parse(var.ty, text)
             .map_err(|e| anyhow!("experiment {} ({from}): {name} = {text}: {e}", exp.name))?;
-        out.push((var.clone(), value));
+        out.push(Setting {
+            name: name.to_owned(),
+            var: var.clone(),
+            value,
+        });
     }
     Ok(out)
 }
@@ -179,16 +198,13 @@ pub fn run(fmu: &Fmu, exp: &Experiment, set: &[(String, String)]) -> Result<Reco
 fn run_cs(
     fmu: &Fmu,
     exp: &Experiment,
-    settings: &[(crate::fmu::VarInfo, Value)],
+    settings: &[Setting],
     mut ports: Ports,
 ) -> Result<Recording> {
     let mut inst: Instance = fmu.instantiate(&format!("verify-{}", exp.name))?;
     let stimuli = exp.stimuli.as_ref();
     let mut rec = Recording::new(ports.output_vrs.len());
-    for (var, value) in settings {
-        inst.set_value(var, *value)
-            .map_err(|e| anyhow!("setting {} = {value}: {e}", var_name(fmu, var.vr, var.ty)))?;
-    }
+    apply(settings, |var, value| inst.set_value(var, value))?;
     let mut t = exp.start;
     ports.read_inputs(stimuli, t, Side::Right);
     let setup = (|| {
@@ -252,14 +268,6 @@ fn run_cs(
     Ok(rec)
 }
 
-fn var_name(fmu: &Fmu, vr: u32, ty: VarType) -> String {
-    fmu.variables()
-        .iter()
-        .find(|(_, v)| v.vr == vr && v.ty == ty)
-        .map(|(n, _)| n.clone())
-        .unwrap_or_else(|| format!("vr {vr}"))
-}
-
 /// The event iteration at the current instant: fmi2NewDiscreteStates / fmi3UpdateDiscreteStates
 /// until no further one is needed; returns the next time event and whether the FMU asked to
 /// terminate.
@@ -281,12 +289,7 @@ fn event_iteration(inst: &mut MeInstance, t: f64) -> Result<(Option<f64>, bool),
     ))
 }
 
-fn run_me(
-    fmu: &Fmu,
-    exp: &Experiment,
-    settings: &[(crate::fmu::VarInfo, Value)],
-    ports: Ports,
-) -> Result<Recording> {
+fn run_me(fmu: &Fmu, exp: &Experiment, settings: &[Setting], ports: Ports) -> Result<Recording> {
     macro_rules! dispatch {
         ($($n:literal)*) => {
             match fmu.shape().states {
@@ -301,16 +304,13 @@ fn run_me(
 fn run_me_n<const N: usize>(
     fmu: &Fmu,
     exp: &Experiment,
-    settings: &[(crate::fmu::VarInfo, Value)],
+    settings: &[Setting],
     mut ports: Ports,
 ) -> Result<Recording> {
     let mut inst = fmu.instantiate_me(&format!("verify-{}", exp.name))?;
     let stimuli = exp.stimuli.as_ref();
     let mut rec = Recording::new(ports.output_vrs.len());
-    for (var, value) in settings {
-        inst.set_value(var, *value)
-            .map_err(|e| anyhow!("setting {} = {value}: {e}", var_name(fmu, var.vr, var.ty)))?;
-    }
+    apply(settings, |var, value| inst.set_value(var, value))?;
     let tol = exp.tolerance.unwrap_or(DEFAULT_TOLERANCE);
     let mut solver = Dopri5::new(tol, tol);
     let completed_needed = fmu.shape().completed_step_needed;
